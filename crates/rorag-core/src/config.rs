@@ -1,0 +1,42 @@
+//! The whole configuration of one [`crate::Generator`]: one section per SPEC
+//! section, validated together.
+
+use crate::damper::DamperConfig;
+use crate::error::ConfigError;
+use crate::filter::FilterConfig;
+use crate::frequency::SyncConfig;
+use crate::oscillator::CpgConfig;
+use crate::params::GaitParams;
+
+/// Core configuration (the `[gait]`, `[cpg]`, `[sync]`, `[filter]` and
+/// `[damper]` tables of a RORAG TOML file).
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Config {
+    /// Gait parameters (SPEC section 1).
+    pub gait: GaitParams,
+    /// Oscillator constants and integration step (SPEC section 2).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub cpg: CpgConfig,
+    /// Frequency control (SPEC section 4).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub sync: SyncConfig,
+    /// Signal conditioning and input rejection (SPEC section 5).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub filter: FilterConfig,
+    /// Knee tracking law and damper model (SPEC section 6).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub damper: DamperConfig,
+}
+
+impl Config {
+    /// Checks every section; the first broken rule is returned.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.gait.validate()?;
+        self.cpg.validate()?;
+        self.sync.validate()?;
+        self.filter.validate()?;
+        self.damper.validate()?;
+        Ok(())
+    }
+}

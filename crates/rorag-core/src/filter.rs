@@ -1,0 +1,116 @@
+//! First-order Butterworth low-pass and input limits (SPEC section 5).
+//!
+//! Bilinear transform of `H(s) = wc / (s + wc)` with the cutoff pre-warped at
+//! the actual sample interval `dt` (samples may be irregular, so the
+//! coefficients follow each interval):
+//!
+//! ```text
+//! K = tan(pi fc dt),   b = K / (1 + K),   a = (K - 1) / (K + 1)
+//! y[n] = b (x[n] + x[n-1]) - a y[n-1]
+//! ```
+//!
+//! At DC the gain is `2b / (1 + a) = 1`; at `fc` it is `1/sqrt(2)` (-3 dB)
+//! exactly, whatever `dt`. The derivative is the backward difference of the
+//! filtered signal, `(y[n] - y[n-1]) / dt`.
+
+use crate::error::{ConfigError, Reason, positive, within};
+use crate::params::ANGLE_LIMIT_DEG;
+
+/// Signal conditioning and input-rejection settings (SPEC section 5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct FilterConfig {
+    /// Cutoff of the thigh-angle low-pass, Hz (paper: 1st order, not given).
+    pub thigh_cutoff_hz: f64,
+    /// Cutoff of the knee-angle low-pass, Hz.
+    pub knee_cutoff_hz: f64,
+    /// Angles beyond +-this are rejected, degrees (SPEC: 180).
+    pub angle_limit_deg: f64,
+    /// A gap between two accepted samples longer than this is not integrated
+    /// as one interval: the model advances by at most this much and the output
+    /// is flagged [`crate::Status::GAP`], seconds.
+    pub max_gap_s: f64,
+    /// This many rejected samples in a row put the generator into the safe state.
+    pub reject_burst_limit: u32,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        Self {
+            thigh_cutoff_hz: 6.0,
+            knee_cutoff_hz: 10.0,
+            angle_limit_deg: ANGLE_LIMIT_DEG,
+            max_gap_s: 0.1,
+            reject_burst_limit: 20,
+        }
+    }
+}
+
+impl FilterConfig {
+    /// Validates the settings.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        within("filter.thigh_cutoff_hz", self.thigh_cutoff_hz, 0.1, 100.0)?;
+        within("filter.knee_cutoff_hz", self.knee_cutoff_hz, 0.1, 100.0)?;
+        within("filter.angle_limit_deg", self.angle_limit_deg, 1.0, ANGLE_LIMIT_DEG)?;
+        positive("filter.max_gap_s", self.max_gap_s)?;
+        within("filter.max_gap_s", self.max_gap_s, 1e-3, 1.0)?;
+        if self.reject_burst_limit == 0 {
+            return Err(ConfigError::new("filter.reject_burst_limit", 0.0, Reason::Zero));
+        }
+        Ok(())
+    }
+}
+
+/// State of a first-order low-pass with its derivative.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LowPass {
+    x_prev: f64,
+    y: f64,
+    dy_per_s: f64,
+    primed: bool,
+}
+
+impl LowPass {
+    /// Feeds `x` after an interval `dt_s` (> 0) with cutoff `cutoff_hz`;
+    /// the first call primes the filter at `x` (no start-up transient).
+    pub fn update(&mut self, x: f64, dt_s: f64, cutoff_hz: f64) -> f64 {
+        if !self.primed {
+            *self = Self { x_prev: x, y: x, dy_per_s: 0.0, primed: true };
+            return x;
+        }
+        let k = libm::tan(core::f64::consts::PI * cutoff_hz * dt_s);
+        // tan is only finite below Nyquist; above it the filter passes the
+        // input through (a sample interval too long to filter anything).
+        let (b, a) = if k.is_finite() && k > 0.0 && dt_s * cutoff_hz < 0.49 {
+            (k / (1.0 + k), (k - 1.0) / (k + 1.0))
+        } else {
+            (0.5, 0.0)
+        };
+        let y = b * (x + self.x_prev) - a * self.y;
+        self.dy_per_s = (y - self.y) / dt_s;
+        self.x_prev = x;
+        self.y = y;
+        y
+    }
+
+    /// Forgets the history; the next sample primes the filter again.
+    pub fn reset(&mut self) {
+        *self = Self::default();
+    }
+
+    /// Last filtered value.
+    pub fn value(&self) -> f64 {
+        self.y
+    }
+
+    /// Derivative of the filtered value, units per second.
+    pub fn derivative_per_s(&self) -> f64 {
+        self.dy_per_s
+    }
+
+    /// Whether a sample has been fed since the last reset.
+    pub fn is_primed(&self) -> bool {
+        self.primed
+    }
+}

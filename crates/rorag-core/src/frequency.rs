@@ -1,0 +1,396 @@
+//! Frequency control unit (SPEC section 4, paper eqs. 8-10) and the baselines
+//! that share its interface.
+//!
+//! Every mode turns the wearer's filtered thigh and its turning points into the
+//! two half-cycle frequencies the CPG integrates ([`HalfFrequencies`]).
+//!
+//! # Paper mode (eqs. 8-10)
+//!
+//! A gait starts at the wearer's stance onset ([`ThighEvent::StanceOnset`]).
+//! Every `Ts` (`sync.tick_period_s`, paper 50 ms) after that, tick `k` takes the
+//! increment `dth_a[k] = th_a[k] - th_a[k-1]` of the filtered thigh and
+//! compares it with `dth_al[k]` of the last gait:
+//!
+//! ```text
+//! e[k] = dth_al[k] - dth_a[k]     A = 1 (stance, increments negative)
+//! e[k] = dth_a[k]  - dth_al[k]    A = 0 (swing,  increments positive)
+//! s[k] = s_al[k] (1 + KP e[k] + KD (e[k] - e[k-1]) / Ts)                 (eq. 8)
+//! W1   = s[k] w_half + Kt dt                                              (eq. 10)
+//! ```
+//!
+//! Choices the paper leaves open, made here:
+//! - **What `W1_al` multiplies.** The paper scales "the frequency parameter of
+//!   the last gait". Because `W1` also switches between the stance and swing
+//!   values of eq. 5, the recorded and scaled quantity is the dimensionless
+//!   factor `s = W1 / w_half`; `W1_1 = s w_half`. An unchanged gait gives
+//!   `e = 0` and repeats the last gait's `W1` exactly (the extracted text
+//!   prints the product without `1 +`, which would give zero frequency).
+//! - **Tick alignment.** Tick 0 is the first sample at or after the detected
+//!   stance onset; ticks then follow every `Ts` on the sample clock (a tick
+//!   falls on the first sample at or after its due time; missed ticks are
+//!   skipped, not replayed).
+//! - **A gait longer than the last one** (k beyond its end): `e = 0` and
+//!   `s_al` holds the last gait's final value. Gaits are stored up to
+//!   [`MAX_TICKS`] ticks.
+//! - **When `dt` applies and for how long.** `Kt dt` is added from the moment
+//!   the Figure-6 timer stops until the next wearer stance onset, then it is
+//!   cleared (one correction per gait). It is not folded into `s`, so a phase
+//!   correction does not become a lasting frequency change.
+//! - **Before the first complete gait** `s = 1`: nominal `T, T2`.
+//! - **Safe band.** Each half's `W1` is clamped to `[w_half / r, w_half r]`
+//!   with `r = sync.max_frequency_ratio`; `s` is clamped likewise so the
+//!   compounding of eq. 8 cannot run away. A clamp sets [`crate::Status::CLAMPED`].
+//!
+//! # Previous-cycle (the paper's "traditional method")
+//! At each wearer stance onset the reference takes the last gait's measured
+//! `T` (onset to onset) and `T2` (onset to the swing onset between), if both
+//! are plausible (`0.3 <= T <= 5` s, `0 < T2 < T`, within the safe band);
+//! otherwise it keeps what it had. No phase correction.
+//!
+//! # Open-loop
+//! Nominal `T, T2` from the gait parameters; no synchronization.
+
+use crate::error::{ConfigError, Reason, positive, within};
+use crate::oscillator::HalfFrequencies;
+use crate::params::{CYCLE_TIME_MAX_S, CYCLE_TIME_MIN_S};
+use crate::phase::ThighEvent;
+
+/// Longest gait the paper mode remembers, in ticks (5 s at `Ts` = 5 ms).
+pub const MAX_TICKS: usize = 1024;
+
+/// How the reference is kept in step with the wearer.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum SyncMode {
+    /// The paper's frequency control unit, eqs. 8-10 (SPEC section 4).
+    #[default]
+    Paper,
+    /// Last measured gait's `T, T2` (the paper's baseline).
+    PreviousCycle,
+    /// Nominal `T, T2`, no synchronization.
+    OpenLoop,
+}
+
+impl SyncMode {
+    /// All modes, in the order reports list them.
+    pub const ALL: [SyncMode; 3] = [SyncMode::Paper, SyncMode::PreviousCycle, SyncMode::OpenLoop];
+
+    /// The kebab-case name used in config files and on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            SyncMode::Paper => "paper",
+            SyncMode::PreviousCycle => "previous-cycle",
+            SyncMode::OpenLoop => "open-loop",
+        }
+    }
+
+    /// Parses a kebab-case name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Stable numeric code carried on the wire.
+    pub const fn code(self) -> u8 {
+        match self {
+            SyncMode::Paper => 0,
+            SyncMode::PreviousCycle => 1,
+            SyncMode::OpenLoop => 2,
+        }
+    }
+
+    /// Inverse of [`SyncMode::code`].
+    pub fn from_code(code: u8) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.code() == code)
+    }
+}
+
+/// Frequency-control settings (SPEC section 4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct SyncConfig {
+    /// Which synchronization runs.
+    pub mode: SyncMode,
+    /// `Ts`: tick period of the increments in eq. 8, seconds (paper 0.05).
+    pub tick_period_s: f64,
+    /// `KP` of eq. 8, 1/deg.
+    pub kp_per_deg: f64,
+    /// `KD` of eq. 8, s/deg.
+    pub kd_s_per_deg: f64,
+    /// `Kt` of eq. 10, rad/s per second of `dt`.
+    pub kt_rad_per_s2: f64,
+    /// Hysteresis of the wearer's turning-point detector (flag `A`), degrees.
+    pub hysteresis_deg: f64,
+    /// Safe band of `W1` around nominal: `[w / r, w r]`, dimensionless (> 1).
+    pub max_frequency_ratio: f64,
+}
+
+impl Default for SyncConfig {
+    fn default() -> Self {
+        Self {
+            mode: SyncMode::default(),
+            tick_period_s: 0.05,
+            kp_per_deg: 0.01,
+            kd_s_per_deg: 0.0,
+            kt_rad_per_s2: 2.0,
+            hysteresis_deg: 4.0,
+            max_frequency_ratio: 1.6,
+        }
+    }
+}
+
+impl SyncConfig {
+    /// Validates the settings.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        within("sync.tick_period_s", self.tick_period_s, 0.005, 0.2)?;
+        within("sync.kp_per_deg", self.kp_per_deg, 0.0, 10.0)?;
+        within("sync.kd_s_per_deg", self.kd_s_per_deg, 0.0, 10.0)?;
+        within("sync.kt_rad_per_s2", self.kt_rad_per_s2, 0.0, 1000.0)?;
+        positive("sync.hysteresis_deg", self.hysteresis_deg)?;
+        within("sync.hysteresis_deg", self.hysteresis_deg, 0.01, 90.0)?;
+        within("sync.max_frequency_ratio", self.max_frequency_ratio, 1.0, 4.0)?;
+        if self.max_frequency_ratio <= 1.0 {
+            return Err(ConfigError::new(
+                "sync.max_frequency_ratio",
+                self.max_frequency_ratio,
+                Reason::OutOfRange { min: 1.0, max: 4.0 },
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the frequency unit sees of one accepted sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SyncInput {
+    /// Sample time, ns.
+    pub t_ns: u64,
+    /// Filtered wearer thigh angle, degrees.
+    pub thigh_deg: f64,
+    /// Debounced flag `A` after this sample (`true` = wearer in stance).
+    pub a: bool,
+    /// Wearer turning point confirmed by this sample, if any.
+    pub event: Option<ThighEvent>,
+    /// Figure-6 `dt` completed by this sample, seconds, if any.
+    pub dt_s: Option<f64>,
+}
+
+/// The unit's decision for the next integration interval.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SyncCommand {
+    /// Frequencies of both halves, rad/s.
+    pub frequencies: HalfFrequencies,
+    /// A value hit the safe band.
+    pub clamped: bool,
+    /// No complete wearer gait has been seen yet (nominal `T, T2` in use).
+    pub before_first_gait: bool,
+}
+
+/// State of eq. 8 for the paper mode.
+#[derive(Clone, Debug, PartialEq)]
+struct PaperState {
+    ticks: usize,
+    next_tick_ns: u64,
+    last_tick_thigh_deg: f64,
+    e_prev: f64,
+    scale: f64,
+    dth: [f64; MAX_TICKS],
+    s: [f64; MAX_TICKS],
+    last_dth: [f64; MAX_TICKS],
+    last_s: [f64; MAX_TICKS],
+    last_len: usize,
+}
+
+impl PaperState {
+    fn new() -> Self {
+        Self {
+            ticks: 0,
+            next_tick_ns: 0,
+            last_tick_thigh_deg: 0.0,
+            e_prev: 0.0,
+            scale: 1.0,
+            dth: [0.0; MAX_TICKS],
+            s: [1.0; MAX_TICKS],
+            last_dth: [0.0; MAX_TICKS],
+            last_s: [1.0; MAX_TICKS],
+            last_len: 0,
+        }
+    }
+}
+
+/// Baseline state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PreviousCycleState {
+    last_onset_ns: Option<u64>,
+    swing_onset_ns: Option<u64>,
+    frequencies: Option<HalfFrequencies>,
+}
+
+/// The frequency control unit: one state for every mode, so a live mode
+/// change starts from what the unit has already learned.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrequencyControl {
+    gait_start_ns: Option<u64>,
+    gaits_seen: u32,
+    correction_rad_s: f64,
+    paper: PaperState,
+    previous: PreviousCycleState,
+}
+
+impl Default for FrequencyControl {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl FrequencyControl {
+    /// A unit that has seen no gait.
+    pub fn new() -> Self {
+        Self {
+            gait_start_ns: None,
+            gaits_seen: 0,
+            correction_rad_s: 0.0,
+            paper: PaperState::new(),
+            previous: PreviousCycleState { last_onset_ns: None, swing_onset_ns: None, frequencies: None },
+        }
+    }
+
+    /// Current eq. 8 scale factor `s` (1 before the first complete gait).
+    pub fn scale(&self) -> f64 {
+        self.paper.scale
+    }
+
+    /// Current eq. 10 correction `Kt dt`, rad/s.
+    pub fn correction_rad_s(&self) -> f64 {
+        self.correction_rad_s
+    }
+
+    /// Feeds one accepted sample and returns the frequencies to integrate with.
+    pub fn update(&mut self, cfg: &SyncConfig, nominal: &HalfFrequencies, input: &SyncInput) -> SyncCommand {
+        let r = cfg.max_frequency_ratio;
+        match input.event {
+            Some(ThighEvent::StanceOnset { t_ns }) => self.on_stance_onset(cfg, nominal, t_ns, input),
+            Some(ThighEvent::SwingOnset { t_ns }) => self.previous.swing_onset_ns = Some(t_ns),
+            None => {}
+        }
+        if let Some(dt_s) = input.dt_s {
+            self.correction_rad_s = cfg.kt_rad_per_s2 * dt_s;
+        }
+        if self.gait_start_ns.is_some() {
+            self.paper_tick(cfg, input);
+        }
+        let before_first_gait = self.gaits_seen < 2;
+        let (wanted, mut clamped) = match cfg.mode {
+            SyncMode::OpenLoop => (*nominal, false),
+            SyncMode::PreviousCycle => (self.previous.frequencies.unwrap_or(*nominal), false),
+            SyncMode::Paper => {
+                let s = self.paper.scale;
+                let c = self.correction_rad_s;
+                let w = HalfFrequencies {
+                    stance_rad_s: s * nominal.stance_rad_s + c,
+                    swing_rad_s: s * nominal.swing_rad_s + c,
+                };
+                (w, s <= 1.0 / r || s >= r)
+            }
+        };
+        let (stance_rad_s, c1) = clamp(wanted.stance_rad_s, nominal.stance_rad_s / r, nominal.stance_rad_s * r);
+        let (swing_rad_s, c2) = clamp(wanted.swing_rad_s, nominal.swing_rad_s / r, nominal.swing_rad_s * r);
+        clamped |= c1 || c2;
+        SyncCommand { frequencies: HalfFrequencies { stance_rad_s, swing_rad_s }, clamped, before_first_gait }
+    }
+
+    fn on_stance_onset(&mut self, cfg: &SyncConfig, nominal: &HalfFrequencies, t_ns: u64, input: &SyncInput) {
+        // Previous-cycle baseline: the gait that just ended.
+        let prev = &mut self.previous;
+        if let (Some(start), Some(swing)) = (prev.last_onset_ns, prev.swing_onset_ns) {
+            if swing > start && t_ns > swing {
+                let cycle_s = (t_ns - start) as f64 * 1e-9;
+                let stance_s = (swing - start) as f64 * 1e-9;
+                let w = HalfFrequencies::from_times(cycle_s, stance_s);
+                let r = cfg.max_frequency_ratio;
+                let plausible = (CYCLE_TIME_MIN_S..=CYCLE_TIME_MAX_S).contains(&cycle_s)
+                    && in_band(w.stance_rad_s, nominal.stance_rad_s, r)
+                    && in_band(w.swing_rad_s, nominal.swing_rad_s, r);
+                if plausible {
+                    prev.frequencies = Some(w);
+                }
+            }
+        }
+        prev.last_onset_ns = Some(t_ns);
+        prev.swing_onset_ns = None;
+
+        // Paper mode: the current gait becomes "the last gait".
+        let p = &mut self.paper;
+        if self.gait_start_ns.is_some() && p.ticks > 0 {
+            p.last_dth = p.dth;
+            p.last_s = p.s;
+            p.last_len = p.ticks;
+        }
+        // Slot 0 is the baseline sample of the first increment.
+        p.ticks = 1;
+        p.dth[0] = 0.0;
+        p.s[0] = if p.last_len > 0 { p.last_s[0] } else { 1.0 };
+        p.scale = p.s[0];
+        p.e_prev = 0.0;
+        p.next_tick_ns = input.t_ns.saturating_add(tick_ns(cfg));
+        p.last_tick_thigh_deg = input.thigh_deg;
+        self.gait_start_ns = Some(t_ns);
+        self.gaits_seen = self.gaits_seen.saturating_add(1);
+        self.correction_rad_s = 0.0;
+    }
+
+    /// One tick of eq. 8 if one is due at this sample.
+    fn paper_tick(&mut self, cfg: &SyncConfig, input: &SyncInput) {
+        let p = &mut self.paper;
+        if input.t_ns < p.next_tick_ns {
+            return;
+        }
+        let ts_ns = tick_ns(cfg);
+        let due = p.next_tick_ns.saturating_add(ts_ns);
+        p.next_tick_ns = if due > input.t_ns { due } else { input.t_ns.saturating_add(ts_ns) };
+        let k = p.ticks;
+        if k >= MAX_TICKS {
+            return;
+        }
+        let dth = input.thigh_deg - p.last_tick_thigh_deg;
+        p.last_tick_thigh_deg = input.thigh_deg;
+        let (s, e) = if p.last_len == 0 {
+            (1.0, 0.0)
+        } else if k < p.last_len {
+            let e = if input.a { p.last_dth[k] - dth } else { dth - p.last_dth[k] };
+            let s = p.last_s[k] * (1.0 + cfg.kp_per_deg * e + cfg.kd_s_per_deg * (e - p.e_prev) / cfg.tick_period_s);
+            (s, e)
+        } else {
+            (p.last_s[p.last_len - 1], 0.0)
+        };
+        let r = cfg.max_frequency_ratio;
+        let s = if s.is_finite() { clamp(s, 1.0 / r, r).0 } else { 1.0 };
+        p.dth[k] = dth;
+        p.s[k] = s;
+        p.e_prev = e;
+        p.ticks = k + 1;
+        p.scale = s;
+    }
+}
+
+fn tick_ns(cfg: &SyncConfig) -> u64 {
+    libm::round(cfg.tick_period_s * 1e9) as u64
+}
+
+fn in_band(w: f64, nominal: f64, r: f64) -> bool {
+    w >= nominal / r && w <= nominal * r
+}
+
+/// Clamps `x` into `[lo, hi]`; also reports whether it had to.
+fn clamp(x: f64, lo: f64, hi: f64) -> (f64, bool) {
+    if x < lo {
+        (lo, true)
+    } else if x > hi {
+        (hi, true)
+    } else if x.is_nan() {
+        (lo, true)
+    } else {
+        (x, false)
+    }
+}

@@ -1,0 +1,327 @@
+//! The one entry point: [`Generator::process`] turns a sensor sample into the
+//! thigh/knee references and the damper current (SPEC sections 1-7).
+//!
+//! Per accepted sample, in this order:
+//! 1. input check (SPEC 5): finite, within the angle limit, timestamp after
+//!    the last accepted one; otherwise the sample is counted as rejected and
+//!    never reaches the model;
+//! 2. `dt` from the timestamps (at most `filter.max_gap_s`);
+//! 3. low-pass of thigh and knee (SPEC 5);
+//! 4. turning-point detector -> flag `A`, wearer events (SPEC 4, eq. 9);
+//! 5. frequency control -> half frequencies (SPEC 4, eqs. 8, 10);
+//! 6. CPG integration over `dt` (SPEC 2);
+//! 7. amplitude module -> references (SPEC 3), flag `B`, Figure-6 timer;
+//! 8. damper law -> current (SPEC 6).
+//!
+//! Work per call is bounded: at most `ceil(max_gap_s / max_step_s)` RK4
+//! sub-steps and one eq. 8 tick. No allocation, no clock, no panic.
+
+use crate::amplitude::{KneePiece, knee_ref_deg, thigh_ref_deg};
+use crate::config::Config;
+use crate::error::ConfigError;
+use crate::filter::LowPass;
+use crate::frequency::{FrequencyControl, SyncInput, SyncMode};
+use crate::oscillator::{CpgState, HalfFrequencies};
+use crate::params::GaitParams;
+use crate::phase::{Figure6Timer, PhaseDetector, ThighEvent};
+
+/// One sensor sample. The timestamp is the sensor's, never a clock read here.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Sample time, ns (monotonic clock of the sensor).
+    pub t_ns: u64,
+    /// Residual-thigh angle from vertical, flexion positive, degrees.
+    pub thigh_deg: f64,
+    /// Prosthetic knee angle, flexion positive, degrees; NaN if not measured.
+    pub knee_deg: f64,
+}
+
+/// Status bits of an [`Output`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Status(pub u32);
+
+impl Status {
+    /// The sample was rejected (SPEC 5); the output repeats the last one.
+    pub const REJECTED: u32 = 1 << 0;
+    /// Safe state: the damper current is `i_safe` (SPEC 6).
+    pub const SAFE_STATE: u32 = 1 << 1;
+    /// No complete wearer gait yet: nominal `T, T2` in use.
+    pub const BEFORE_FIRST_GAIT: u32 = 1 << 2;
+    /// A frequency hit the safe band.
+    pub const CLAMPED: u32 = 1 << 3;
+    /// The knee angle is missing or invalid: no tracking law, `i_safe`.
+    pub const KNEE_MISSING: u32 = 1 << 4;
+    /// The interval since the last accepted sample exceeded `max_gap_s`.
+    pub const GAP: u32 = 1 << 5;
+    /// The sensor went stale (no valid sample within the deadline).
+    pub const SENSOR_STALE: u32 = 1 << 6;
+
+    /// Whether every bit of `mask` is set.
+    pub const fn has(self, mask: u32) -> bool {
+        self.0 & mask == mask
+    }
+}
+
+/// Everything one step produces.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Output {
+    /// Timestamp of the sample this answers, ns.
+    pub t_ns: u64,
+    /// Thigh reference, degrees.
+    pub thigh_ref_deg: f64,
+    /// Knee reference, degrees.
+    pub knee_ref_deg: f64,
+    /// MR-damper coil current, A, within `[i_min, i_max]`.
+    pub damper_current_a: f64,
+    /// Oscillator frequency `W1` in use, rad/s.
+    pub omega_rad_s: f64,
+    /// Filtered wearer thigh angle, degrees.
+    pub thigh_filtered_deg: f64,
+    /// Flag `A` of eq. 9: wearer in stance.
+    pub phase_a: bool,
+    /// Flag `B` of eq. 9: reference in stance.
+    pub phase_b: bool,
+    /// Synchronization mode that produced this output.
+    pub mode: SyncMode,
+    /// Status bits ([`Status`] constants).
+    pub status: Status,
+}
+
+/// Running counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Accepted samples.
+    pub accepted: u64,
+    /// Rejected samples.
+    pub rejected: u64,
+    /// Rejected samples in a row now.
+    pub consecutive_rejected: u32,
+    /// Wearer gaits (stance onsets) seen.
+    pub gaits: u64,
+}
+
+/// The RORAG reference generator: configuration plus all state.
+#[derive(Clone, Debug)]
+pub struct Generator {
+    cfg: Config,
+    nominal: HalfFrequencies,
+    cpg: CpgState,
+    thigh: LowPass,
+    knee: LowPass,
+    detector: PhaseDetector,
+    timer: Figure6Timer,
+    frequency: FrequencyControl,
+    last_t_ns: Option<u64>,
+    last_knee_ref_deg: f64,
+    last: Output,
+    counters: Counters,
+    stale: bool,
+}
+
+impl Generator {
+    /// Validates `cfg` and builds a generator at the start of a stance half.
+    pub fn new(cfg: &Config) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        let cpg = CpgState::default();
+        let nominal = HalfFrequencies::from_times(cfg.gait.cycle_time_s, cfg.gait.stance_time_s);
+        let knee0 = knee_ref_deg(&cfg.gait, KneePiece::of(&cpg), cpg.th2());
+        let last = Output {
+            t_ns: 0,
+            thigh_ref_deg: thigh_ref_deg(&cfg.gait, cpg.th1()),
+            knee_ref_deg: knee0,
+            damper_current_a: cfg.damper.i_safe_a,
+            omega_rad_s: nominal.stance_rad_s,
+            thigh_filtered_deg: 0.0,
+            phase_a: false,
+            phase_b: true,
+            mode: cfg.sync.mode,
+            status: Status(Status::BEFORE_FIRST_GAIT),
+        };
+        Ok(Self {
+            cfg: cfg.clone(),
+            nominal,
+            cpg,
+            thigh: LowPass::default(),
+            knee: LowPass::default(),
+            detector: PhaseDetector::new(),
+            timer: Figure6Timer::default(),
+            frequency: FrequencyControl::new(),
+            last_t_ns: None,
+            last_knee_ref_deg: knee0,
+            last,
+            counters: Counters::default(),
+            stale: false,
+        })
+    }
+
+    /// The configuration in force.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Counters since construction.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The oscillator state.
+    pub fn cpg_state(&self) -> &CpgState {
+        &self.cpg
+    }
+
+    /// The last output produced.
+    pub fn last_output(&self) -> &Output {
+        &self.last
+    }
+
+    /// Replaces the gait parameters between two steps (validated; on error
+    /// nothing changes). The oscillator keeps its phase.
+    pub fn set_params(&mut self, gait: &GaitParams) -> Result<(), ConfigError> {
+        gait.validate()?;
+        self.cfg.gait = *gait;
+        self.nominal = HalfFrequencies::from_times(gait.cycle_time_s, gait.stance_time_s);
+        Ok(())
+    }
+
+    /// Switches the synchronization mode between two steps. The frequency
+    /// unit keeps what it has learned of the wearer.
+    pub fn set_mode(&mut self, mode: SyncMode) {
+        self.cfg.sync.mode = mode;
+    }
+
+    /// Replaces the whole configuration between two steps (validated; on
+    /// error nothing changes). State is kept.
+    pub fn set_config(&mut self, cfg: &Config) -> Result<(), ConfigError> {
+        cfg.validate()?;
+        self.cfg = cfg.clone();
+        self.nominal = HalfFrequencies::from_times(cfg.gait.cycle_time_s, cfg.gait.stance_time_s);
+        Ok(())
+    }
+
+    /// The sensor went stale (the caller's deadline passed without a valid
+    /// sample): returns the last references with the safe-state current,
+    /// flagged [`Status::SAFE_STATE`] | [`Status::SENSOR_STALE`]. The next
+    /// accepted sample leaves the safe state.
+    pub fn sensor_timeout(&mut self) -> Output {
+        self.stale = true;
+        let mut out = self.last;
+        out.damper_current_a = self.cfg.damper.i_safe_a;
+        out.status = Status((out.status.0 & !Status::REJECTED) | Status::SAFE_STATE | Status::SENSOR_STALE);
+        self.last = out;
+        out
+    }
+
+    fn accepts(&self, s: &Sample) -> bool {
+        let lim = self.cfg.filter.angle_limit_deg;
+        let time_ok = self.last_t_ns.is_none_or(|t| s.t_ns > t);
+        time_ok && s.thigh_deg.is_finite() && s.thigh_deg.abs() <= lim
+    }
+
+    /// One control step. Never fails, never allocates, bounded work.
+    pub fn process(&mut self, s: Sample) -> Output {
+        if !self.accepts(&s) {
+            return self.reject(s.t_ns);
+        }
+        let cfg = &self.cfg;
+        let first = self.last_t_ns.is_none();
+        let raw_dt_s = self.last_t_ns.map_or(0.0, |t| (s.t_ns - t) as f64 * 1e-9);
+        let gap = raw_dt_s > cfg.filter.max_gap_s;
+        let dt_s = if gap { cfg.filter.max_gap_s } else { raw_dt_s };
+        self.last_t_ns = Some(s.t_ns);
+        self.counters.accepted += 1;
+        self.counters.consecutive_rejected = 0;
+        self.stale = false;
+
+        // SPEC 5: filters (a gap restarts them: the old state says nothing).
+        if gap {
+            self.thigh.reset();
+            self.knee.reset();
+        }
+        let thigh = self.thigh.update(s.thigh_deg, dt_s, cfg.filter.thigh_cutoff_hz);
+        let lim = cfg.filter.angle_limit_deg;
+        let knee_ok = s.knee_deg.is_finite() && s.knee_deg.abs() <= lim;
+        if knee_ok {
+            self.knee.update(s.knee_deg, dt_s, cfg.filter.knee_cutoff_hz);
+        } else {
+            self.knee.reset();
+        }
+
+        // SPEC 4: wearer phase and events, Figure-6 pairing of A onsets.
+        let half_cycle_ns = (cfg.gait.cycle_time_s * 0.5e9) as u64;
+        let event = self.detector.update(s.t_ns, thigh, cfg.sync.hysteresis_deg);
+        let mut dt_sync = None;
+        if let Some(ThighEvent::StanceOnset { t_ns }) = event {
+            self.counters.gaits += 1;
+            dt_sync = self.timer.wearer_stance_onset(t_ns, half_cycle_ns);
+        }
+        let input = SyncInput { t_ns: s.t_ns, thigh_deg: thigh, a: self.detector.a(), event, dt_s: dt_sync };
+        let command = self.frequency.update(&cfg.sync, &self.nominal, &input);
+
+        // SPEC 2: integrate the CPG over the interval.
+        let was_stance = self.cpg.in_stance();
+        if !first {
+            self.cpg.advance(&cfg.cpg, &command.frequencies, dt_s);
+        }
+        let b = self.cpg.in_stance();
+        if b && !was_stance {
+            if let Some(dt) = self.timer.reference_stance_onset(s.t_ns, half_cycle_ns) {
+                // Completed by the reference: applies from the next step on.
+                let late = SyncInput { event: None, dt_s: Some(dt), ..input };
+                self.frequency.update(&cfg.sync, &self.nominal, &late);
+            }
+        }
+
+        // SPEC 3: references.
+        let thigh_ref = thigh_ref_deg(&cfg.gait, self.cpg.th1());
+        let knee_ref = knee_ref_deg(&cfg.gait, KneePiece::of(&self.cpg), self.cpg.th2());
+        let knee_ref_rate = if dt_s > 0.0 { (knee_ref - self.last_knee_ref_deg) / dt_s } else { 0.0 };
+        self.last_knee_ref_deg = knee_ref;
+
+        // SPEC 6: damper.
+        let mut status = 0;
+        let current = if knee_ok && self.knee.is_primed() {
+            cfg.damper.current_a(knee_ref, knee_ref_rate, self.knee.value(), self.knee.derivative_per_s())
+        } else {
+            status |= Status::KNEE_MISSING;
+            cfg.damper.i_safe_a
+        };
+        if command.before_first_gait {
+            status |= Status::BEFORE_FIRST_GAIT;
+        }
+        if command.clamped {
+            status |= Status::CLAMPED;
+        }
+        if gap {
+            status |= Status::GAP;
+        }
+        let out = Output {
+            t_ns: s.t_ns,
+            thigh_ref_deg: thigh_ref,
+            knee_ref_deg: knee_ref,
+            damper_current_a: current,
+            omega_rad_s: command.frequencies.for_half(b),
+            thigh_filtered_deg: thigh,
+            phase_a: self.detector.a(),
+            phase_b: b,
+            mode: cfg.sync.mode,
+            status: Status(status),
+        };
+        self.last = out;
+        out
+    }
+
+    fn reject(&mut self, t_ns: u64) -> Output {
+        self.counters.rejected += 1;
+        self.counters.consecutive_rejected = self.counters.consecutive_rejected.saturating_add(1);
+        let mut out = self.last;
+        out.t_ns = t_ns;
+        let mut status = (out.status.0 & !(Status::GAP)) | Status::REJECTED;
+        if self.counters.consecutive_rejected >= self.cfg.filter.reject_burst_limit || self.stale {
+            status |= Status::SAFE_STATE;
+            out.damper_current_a = self.cfg.damper.i_safe_a;
+        }
+        out.status = Status(status);
+        out
+    }
+}

@@ -1,0 +1,30 @@
+#![doc = include_str!("../README.md")]
+#![no_std]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+#[cfg(feature = "alloc")]
+extern crate alloc;
+
+pub mod amplitude;
+pub mod config;
+pub mod damper;
+pub mod error;
+pub mod filter;
+pub mod frequency;
+pub mod generator;
+pub mod oscillator;
+pub mod params;
+pub mod phase;
+#[cfg(feature = "alloc")]
+pub mod replay;
+pub mod time;
+
+pub use config::Config;
+pub use damper::{DamperConfig, DamperModelKind};
+pub use error::{ConfigError, Reason};
+pub use filter::FilterConfig;
+pub use frequency::{SyncConfig, SyncMode};
+pub use generator::{Counters, Generator, Output, Sample, Status};
+pub use oscillator::CpgConfig;
+pub use params::GaitParams;

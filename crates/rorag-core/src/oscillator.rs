@@ -1,0 +1,174 @@
+//! The CPG: two coupled Rayleigh oscillators with the stance/swing frequency
+//! switch (SPEC section 2, paper eqs. 1, 4, 5, 6).
+//!
+//! ```text
+//! th1'' - d1 (1 - q1 th1'^2) th1' + W1^2 th1 - c1 th2' th2 = 0
+//! th2'' - d2 (1 - q2 th2'^2) th2' + W2^2 th2 - c2 th1' th1 = 0
+//! W2 = 2 W1,  q1 = 4 / (3 W1^2),  q2 = (4 d2 + c2) / (12 d2 W1^2)      (eq. 4)
+//! W1 = w_stance while th1' <= 0,  W1 = w_swing while th1' > 0           (eq. 5)
+//! ```
+//!
+//! With `w_stance = pi / T2` and `w_swing = pi / (T - T2)` one cycle of `th1`
+//! lasts `T`, its falling half (stance, `+1 -> -1`) lasts `T2`, and `th2` makes
+//! one full cycle in each half. `q1, q2` follow `W1` at every evaluation so the
+//! limit-cycle amplitude stays 1 (eq. 6 is eq. 4 with these `W1`).
+//!
+//! Integration: classic RK4 on the state `[th1, th1', th2, th2']`, in equal
+//! sub-steps no longer than `max_step_s`. `W1` is chosen once per sub-step from
+//! the sign of `th1'` at its start and held through the four stages, so the
+//! right-hand side is smooth inside every sub-step. Pure `f64` arithmetic: the
+//! same inputs give bit-identical states on every platform with IEEE doubles.
+
+use nalgebra::Vector4;
+
+use crate::error::{ConfigError, positive, within};
+
+/// Oscillator constants (SPEC section 2) and the integrator's step bound.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct CpgConfig {
+    /// `d1`: attenuation of oscillator 1 (dimensionless, 1/s in eq. 1). Paper: 0.1.
+    pub damping_1: f64,
+    /// `d2`: attenuation of oscillator 2. Paper: 0.1.
+    pub damping_2: f64,
+    /// `c1`: coupling of oscillator 2 into 1. Paper: 0.0001.
+    pub coupling_1: f64,
+    /// `c2`: coupling of oscillator 1 into 2. Paper: 0.0001.
+    pub coupling_2: f64,
+    /// Longest integration sub-step, seconds (default 1 ms).
+    pub max_step_s: f64,
+}
+
+impl Default for CpgConfig {
+    fn default() -> Self {
+        Self { damping_1: 0.1, damping_2: 0.1, coupling_1: 1e-4, coupling_2: 1e-4, max_step_s: 1e-3 }
+    }
+}
+
+impl CpgConfig {
+    /// Validates the constants.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("cpg.damping_1", self.damping_1)?;
+        positive("cpg.damping_2", self.damping_2)?;
+        within("cpg.coupling_1", self.coupling_1, -1.0, 1.0)?;
+        within("cpg.coupling_2", self.coupling_2, -1.0, 1.0)?;
+        within("cpg.max_step_s", self.max_step_s, 1e-5, 1e-2)?;
+        Ok(())
+    }
+}
+
+/// State of the oscillator pair: `[th1, th1', th2, th2']` (dimensionless, 1/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CpgState {
+    /// `[th1, th1', th2, th2']`.
+    pub x: Vector4<f64>,
+}
+
+impl Default for CpgState {
+    /// On the limit cycle at stance onset: `th1 = 1, th1' = 0, th2 = 1, th2' = 0`.
+    fn default() -> Self {
+        Self { x: Vector4::new(1.0, 0.0, 1.0, 0.0) }
+    }
+}
+
+impl CpgState {
+    /// `th1`.
+    pub fn th1(&self) -> f64 {
+        self.x[0]
+    }
+    /// `th1'`, 1/s.
+    pub fn th1_dot(&self) -> f64 {
+        self.x[1]
+    }
+    /// `th2`.
+    pub fn th2(&self) -> f64 {
+        self.x[2]
+    }
+    /// `th2'`, 1/s.
+    pub fn th2_dot(&self) -> f64 {
+        self.x[3]
+    }
+    /// Stance half of the oscillator: `th1' <= 0` (eq. 5; flag `B` of eq. 9).
+    pub fn in_stance(&self) -> bool {
+        self.x[1] <= 0.0
+    }
+}
+
+/// Angular frequencies of the two halves of a cycle, rad/s (eq. 5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HalfFrequencies {
+    /// `W1` while `th1' <= 0` (nominally `pi / T2`).
+    pub stance_rad_s: f64,
+    /// `W1` while `th1' > 0` (nominally `pi / (T - T2)`).
+    pub swing_rad_s: f64,
+}
+
+impl HalfFrequencies {
+    /// Nominal frequencies from a cycle time and a stance-half time (eq. 5).
+    pub fn from_times(cycle_time_s: f64, stance_time_s: f64) -> Self {
+        Self {
+            stance_rad_s: core::f64::consts::PI / stance_time_s,
+            swing_rad_s: core::f64::consts::PI / (cycle_time_s - stance_time_s),
+        }
+    }
+
+    /// Both frequencies multiplied by `factor`.
+    pub fn scaled(self, factor: f64) -> Self {
+        Self { stance_rad_s: self.stance_rad_s * factor, swing_rad_s: self.swing_rad_s * factor }
+    }
+
+    /// The one that applies in the given half.
+    pub fn for_half(&self, stance: bool) -> f64 {
+        if stance { self.stance_rad_s } else { self.swing_rad_s }
+    }
+}
+
+/// Right-hand side of eq. 1 with `W1 = w1` (eq. 4 for `W2, q1, q2`).
+fn derivative(cfg: &CpgConfig, x: &Vector4<f64>, w1: f64) -> Vector4<f64> {
+    let (th1, v1, th2, v2) = (x[0], x[1], x[2], x[3]);
+    let w1_sq = w1 * w1;
+    let w2_sq = 4.0 * w1_sq;
+    let q1 = 4.0 / (3.0 * w1_sq);
+    let q2 = (4.0 * cfg.damping_2 + cfg.coupling_2) / (12.0 * cfg.damping_2 * w1_sq);
+    let a1 = cfg.damping_1 * (1.0 - q1 * v1 * v1) * v1 - w1_sq * th1 + cfg.coupling_1 * v2 * th2;
+    let a2 = cfg.damping_2 * (1.0 - q2 * v2 * v2) * v2 - w2_sq * th2 + cfg.coupling_2 * v1 * th1;
+    Vector4::new(v1, a1, v2, a2)
+}
+
+/// One RK4 step of length `h_s` with `W1 = w1` held.
+fn rk4(cfg: &CpgConfig, x: &Vector4<f64>, w1: f64, h_s: f64) -> Vector4<f64> {
+    let k1 = derivative(cfg, x, w1);
+    let k2 = derivative(cfg, &(x + k1 * (0.5 * h_s)), w1);
+    let k3 = derivative(cfg, &(x + k2 * (0.5 * h_s)), w1);
+    let k4 = derivative(cfg, &(x + k3 * h_s), w1);
+    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h_s / 6.0)
+}
+
+/// Largest number of sub-steps one call may take: bounds the work per sample.
+pub const MAX_SUBSTEPS: u32 = 10_000;
+
+impl CpgState {
+    /// Advances the oscillators by `dt_s` in `ceil(dt_s / max_step_s)` equal
+    /// RK4 sub-steps (at most [`MAX_SUBSTEPS`]; the caller bounds `dt_s`).
+    /// Returns the number of sub-steps taken. A non-positive or non-finite
+    /// `dt_s` leaves the state unchanged.
+    pub fn advance(&mut self, cfg: &CpgConfig, w: &HalfFrequencies, dt_s: f64) -> u32 {
+        if !(dt_s > 0.0) || !dt_s.is_finite() {
+            return 0;
+        }
+        let n_f = libm::ceil(dt_s / cfg.max_step_s);
+        let n = if n_f >= MAX_SUBSTEPS as f64 { MAX_SUBSTEPS } else if n_f < 1.0 { 1 } else { n_f as u32 };
+        let h = dt_s / f64::from(n);
+        for _ in 0..n {
+            let w1 = w.for_half(self.in_stance());
+            let next = rk4(cfg, &self.x, w1, h);
+            // A non-finite state can only come from non-finite frequencies,
+            // which the frequency unit never produces; keep the last good state.
+            if next.iter().all(|v| v.is_finite()) {
+                self.x = next;
+            }
+        }
+        n
+    }
+}

@@ -1,0 +1,31 @@
+//! Offline re-run of the core over a recorded walk, exactly as the daemon
+//! runs it: one [`Generator::process`] per row, in row order.
+
+use alloc::vec::Vec;
+
+use crate::generator::{Generator, Output, Sample};
+use crate::time::seconds_to_ns;
+
+/// Builds the sample for one recording row (`knee_deg` NaN when the walk has
+/// no knee column). A time with no wire representation (negative, NaN)
+/// becomes a sample with a NaN thigh angle, which the input check rejects.
+pub fn row_sample(t_s: f64, thigh_deg: f64, knee_deg: f64) -> Sample {
+    match seconds_to_ns(t_s) {
+        Some(t_ns) => Sample { t_ns, thigh_deg, knee_deg },
+        // Not representable: make it a sample the input check refuses.
+        None => Sample { t_ns: 0, thigh_deg: f64::NAN, knee_deg },
+    }
+}
+
+/// Runs `generator` over every row; `knee_deg` may be `None` (thigh only).
+/// Returns exactly one output per row. Lengths must match (the caller checks;
+/// extra entries of longer slices are ignored).
+pub fn replay(generator: &mut Generator, t_s: &[f64], thigh_deg: &[f64], knee_deg: Option<&[f64]>) -> Vec<Output> {
+    let n = t_s.len().min(thigh_deg.len());
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let knee = knee_deg.and_then(|k| k.get(i).copied()).unwrap_or(f64::NAN);
+        out.push(generator.process(row_sample(t_s[i], thigh_deg[i], knee)));
+    }
+    out
+}
