@@ -50,8 +50,11 @@ pub fn thigh_ref_deg(p: &GaitParams, th1: f64) -> f64 {
 
 /// Knee reference of eq. 7 (paper shape), degrees, including the knee offset.
 pub fn knee_ref_deg(p: &GaitParams, piece: KneePiece, th2: f64) -> f64 {
-    let (ak1, ak2, ak3) =
-        (p.knee_stance_flexion_deg, p.knee_stance_extension_deg, p.knee_swing_flexion_deg);
+    let (ak1, ak2, ak3) = (
+        p.knee_stance_flexion_deg,
+        p.knee_stance_extension_deg,
+        p.knee_swing_flexion_deg,
+    );
     let ak4 = p.knee_swing_extension();
     let k = match piece {
         KneePiece::StanceFlexion => -ak1 * th2 / 2.0 + ak1 / 2.0,

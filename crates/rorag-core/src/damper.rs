@@ -93,15 +93,26 @@ impl DamperConfig {
         finite("damper.i_max_a", self.i_max_a)?;
         finite("damper.i_safe_a", self.i_safe_a)?;
         if !(self.i_min_a < self.i_max_a) {
-            return Err(ConfigError::new("damper.i_max_a", self.i_max_a, Reason::CurrentOrder));
+            return Err(ConfigError::new(
+                "damper.i_max_a",
+                self.i_max_a,
+                Reason::CurrentOrder,
+            ));
         }
         if !(self.i_min_a <= self.i_safe_a && self.i_safe_a <= self.i_max_a) {
-            return Err(ConfigError::new("damper.i_safe_a", self.i_safe_a, Reason::CurrentOrder));
+            return Err(ConfigError::new(
+                "damper.i_safe_a",
+                self.i_safe_a,
+                Reason::CurrentOrder,
+            ));
         }
         match self.model {
             DamperModelKind::Linear => {
                 non_negative("damper.linear_b0_nm_s_per_deg", self.linear_b0_nm_s_per_deg)?;
-                positive("damper.linear_b1_nm_s_per_deg_a", self.linear_b1_nm_s_per_deg_a)?;
+                positive(
+                    "damper.linear_b1_nm_s_per_deg_a",
+                    self.linear_b1_nm_s_per_deg_a,
+                )?;
             }
             DamperModelKind::Table => {
                 let (i, b) = (&self.table_current_a, &self.table_damping_nm_s_per_deg);
@@ -116,7 +127,11 @@ impl DamperConfig {
                     && i.windows(2).all(|w| w[0] < w[1])
                     && b.windows(2).all(|w| w[0] <= w[1]);
                 if !ok {
-                    return Err(ConfigError::new("damper.table_current_a", i.len() as f64, Reason::BadTable));
+                    return Err(ConfigError::new(
+                        "damper.table_current_a",
+                        i.len() as f64,
+                        Reason::BadTable,
+                    ));
                 }
             }
         }
@@ -126,7 +141,9 @@ impl DamperConfig {
     /// Coil current that gives damping `b` (N m s / deg), before clamping.
     fn current_for(&self, b: f64) -> f64 {
         match self.model {
-            DamperModelKind::Linear => (b - self.linear_b0_nm_s_per_deg) / self.linear_b1_nm_s_per_deg_a,
+            DamperModelKind::Linear => {
+                (b - self.linear_b0_nm_s_per_deg) / self.linear_b1_nm_s_per_deg_a
+            }
             DamperModelKind::Table => {
                 let (i, d) = (&self.table_current_a, &self.table_damping_nm_s_per_deg);
                 let n = i.len();
@@ -153,15 +170,26 @@ impl DamperConfig {
     /// Coil current of the tracking law, A, always within `[i_min, i_max]`.
     ///
     /// Inputs in degrees and deg/s. Non-finite inputs give `i_safe`.
-    pub fn current_a(&self, knee_ref_deg: f64, knee_ref_rate: f64, knee_deg: f64, knee_rate: f64) -> f64 {
-        let tau = self.kp_nm_per_deg * (knee_ref_deg - knee_deg) + self.kd_nm_s_per_deg * (knee_ref_rate - knee_rate);
+    pub fn current_a(
+        &self,
+        knee_ref_deg: f64,
+        knee_ref_rate: f64,
+        knee_deg: f64,
+        knee_rate: f64,
+    ) -> f64 {
+        let tau = self.kp_nm_per_deg * (knee_ref_deg - knee_deg)
+            + self.kd_nm_s_per_deg * (knee_ref_rate - knee_rate);
         if !tau.is_finite() || !knee_rate.is_finite() {
             return self.i_safe_a;
         }
         if tau * knee_rate >= 0.0 {
             return self.i_min_a;
         }
-        let speed = if knee_rate.abs() > self.min_speed_deg_per_s { knee_rate.abs() } else { self.min_speed_deg_per_s };
+        let speed = if knee_rate.abs() > self.min_speed_deg_per_s {
+            knee_rate.abs()
+        } else {
+            self.min_speed_deg_per_s
+        };
         let i = self.current_for(tau.abs() / speed);
         if i >= self.i_max_a {
             self.i_max_a

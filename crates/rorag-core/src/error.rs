@@ -50,7 +50,11 @@ pub struct ConfigError {
 
 impl ConfigError {
     pub(crate) const fn new(field: &'static str, value: f64, reason: Reason) -> Self {
-        Self { field, value, reason }
+        Self {
+            field,
+            value,
+            reason,
+        }
     }
 }
 
@@ -82,19 +86,31 @@ impl core::error::Error for ConfigError {}
 
 /// Checks `x` is finite.
 pub(crate) fn finite(field: &'static str, x: f64) -> Result<f64, ConfigError> {
-    if x.is_finite() { Ok(x) } else { Err(ConfigError::new(field, x, Reason::NonFinite)) }
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, x, Reason::NonFinite))
+    }
 }
 
 /// Checks `x` is finite and `> 0`.
 pub(crate) fn positive(field: &'static str, x: f64) -> Result<f64, ConfigError> {
     finite(field, x)?;
-    if x > 0.0 { Ok(x) } else { Err(ConfigError::new(field, x, Reason::NotPositive)) }
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, x, Reason::NotPositive))
+    }
 }
 
 /// Checks `x` is finite and `>= 0`.
 pub(crate) fn non_negative(field: &'static str, x: f64) -> Result<f64, ConfigError> {
     finite(field, x)?;
-    if x >= 0.0 { Ok(x) } else { Err(ConfigError::new(field, x, Reason::Negative)) }
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(ConfigError::new(field, x, Reason::Negative))
+    }
 }
 
 /// Checks `x` is finite and within `[min, max]`.

@@ -52,11 +52,20 @@ impl FilterConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         within("filter.thigh_cutoff_hz", self.thigh_cutoff_hz, 0.1, 100.0)?;
         within("filter.knee_cutoff_hz", self.knee_cutoff_hz, 0.1, 100.0)?;
-        within("filter.angle_limit_deg", self.angle_limit_deg, 1.0, ANGLE_LIMIT_DEG)?;
+        within(
+            "filter.angle_limit_deg",
+            self.angle_limit_deg,
+            1.0,
+            ANGLE_LIMIT_DEG,
+        )?;
         positive("filter.max_gap_s", self.max_gap_s)?;
         within("filter.max_gap_s", self.max_gap_s, 1e-3, 1.0)?;
         if self.reject_burst_limit == 0 {
-            return Err(ConfigError::new("filter.reject_burst_limit", 0.0, Reason::Zero));
+            return Err(ConfigError::new(
+                "filter.reject_burst_limit",
+                0.0,
+                Reason::Zero,
+            ));
         }
         Ok(())
     }
@@ -76,7 +85,12 @@ impl LowPass {
     /// the first call primes the filter at `x` (no start-up transient).
     pub fn update(&mut self, x: f64, dt_s: f64, cutoff_hz: f64) -> f64 {
         if !self.primed {
-            *self = Self { x_prev: x, y: x, dy_per_s: 0.0, primed: true };
+            *self = Self {
+                x_prev: x,
+                y: x,
+                dy_per_s: 0.0,
+                primed: true,
+            };
             return x;
         }
         let k = libm::tan(core::f64::consts::PI * cutoff_hz * dt_s);

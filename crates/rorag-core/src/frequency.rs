@@ -149,7 +149,12 @@ impl SyncConfig {
         within("sync.kt_rad_per_s2", self.kt_rad_per_s2, 0.0, 1000.0)?;
         positive("sync.hysteresis_deg", self.hysteresis_deg)?;
         within("sync.hysteresis_deg", self.hysteresis_deg, 0.01, 90.0)?;
-        within("sync.max_frequency_ratio", self.max_frequency_ratio, 1.0, 4.0)?;
+        within(
+            "sync.max_frequency_ratio",
+            self.max_frequency_ratio,
+            1.0,
+            4.0,
+        )?;
         if self.max_frequency_ratio <= 1.0 {
             return Err(ConfigError::new(
                 "sync.max_frequency_ratio",
@@ -252,7 +257,11 @@ impl FrequencyControl {
             gaits_seen: 0,
             correction_rad_s: 0.0,
             paper: PaperState::new(),
-            previous: PreviousCycleState { last_onset_ns: None, swing_onset_ns: None, frequencies: None },
+            previous: PreviousCycleState {
+                last_onset_ns: None,
+                swing_onset_ns: None,
+                frequencies: None,
+            },
         }
     }
 
@@ -267,10 +276,17 @@ impl FrequencyControl {
     }
 
     /// Feeds one accepted sample and returns the frequencies to integrate with.
-    pub fn update(&mut self, cfg: &SyncConfig, nominal: &HalfFrequencies, input: &SyncInput) -> SyncCommand {
+    pub fn update(
+        &mut self,
+        cfg: &SyncConfig,
+        nominal: &HalfFrequencies,
+        input: &SyncInput,
+    ) -> SyncCommand {
         let r = cfg.max_frequency_ratio;
         match input.event {
-            Some(ThighEvent::StanceOnset { t_ns }) => self.on_stance_onset(cfg, nominal, t_ns, input),
+            Some(ThighEvent::StanceOnset { t_ns }) => {
+                self.on_stance_onset(cfg, nominal, t_ns, input)
+            }
             Some(ThighEvent::SwingOnset { t_ns }) => self.previous.swing_onset_ns = Some(t_ns),
             None => {}
         }
@@ -294,13 +310,34 @@ impl FrequencyControl {
                 (w, s <= 1.0 / r || s >= r)
             }
         };
-        let (stance_rad_s, c1) = clamp(wanted.stance_rad_s, nominal.stance_rad_s / r, nominal.stance_rad_s * r);
-        let (swing_rad_s, c2) = clamp(wanted.swing_rad_s, nominal.swing_rad_s / r, nominal.swing_rad_s * r);
+        let (stance_rad_s, c1) = clamp(
+            wanted.stance_rad_s,
+            nominal.stance_rad_s / r,
+            nominal.stance_rad_s * r,
+        );
+        let (swing_rad_s, c2) = clamp(
+            wanted.swing_rad_s,
+            nominal.swing_rad_s / r,
+            nominal.swing_rad_s * r,
+        );
         clamped |= c1 || c2;
-        SyncCommand { frequencies: HalfFrequencies { stance_rad_s, swing_rad_s }, clamped, before_first_gait }
+        SyncCommand {
+            frequencies: HalfFrequencies {
+                stance_rad_s,
+                swing_rad_s,
+            },
+            clamped,
+            before_first_gait,
+        }
     }
 
-    fn on_stance_onset(&mut self, cfg: &SyncConfig, nominal: &HalfFrequencies, t_ns: u64, input: &SyncInput) {
+    fn on_stance_onset(
+        &mut self,
+        cfg: &SyncConfig,
+        nominal: &HalfFrequencies,
+        t_ns: u64,
+        input: &SyncInput,
+    ) {
         // Previous-cycle baseline: the gait that just ended.
         let prev = &mut self.previous;
         if let (Some(start), Some(swing)) = (prev.last_onset_ns, prev.swing_onset_ns) {
@@ -348,7 +385,11 @@ impl FrequencyControl {
         }
         let ts_ns = tick_ns(cfg);
         let due = p.next_tick_ns.saturating_add(ts_ns);
-        p.next_tick_ns = if due > input.t_ns { due } else { input.t_ns.saturating_add(ts_ns) };
+        p.next_tick_ns = if due > input.t_ns {
+            due
+        } else {
+            input.t_ns.saturating_add(ts_ns)
+        };
         let k = p.ticks;
         if k >= MAX_TICKS {
             return;
@@ -358,14 +399,25 @@ impl FrequencyControl {
         let (s, e) = if p.last_len == 0 {
             (1.0, 0.0)
         } else if k < p.last_len {
-            let e = if input.a { p.last_dth[k] - dth } else { dth - p.last_dth[k] };
-            let s = p.last_s[k] * (1.0 + cfg.kp_per_deg * e + cfg.kd_s_per_deg * (e - p.e_prev) / cfg.tick_period_s);
+            let e = if input.a {
+                p.last_dth[k] - dth
+            } else {
+                dth - p.last_dth[k]
+            };
+            let s = p.last_s[k]
+                * (1.0
+                    + cfg.kp_per_deg * e
+                    + cfg.kd_s_per_deg * (e - p.e_prev) / cfg.tick_period_s);
             (s, e)
         } else {
             (p.last_s[p.last_len - 1], 0.0)
         };
         let r = cfg.max_frequency_ratio;
-        let s = if s.is_finite() { clamp(s, 1.0 / r, r).0 } else { 1.0 };
+        let s = if s.is_finite() {
+            clamp(s, 1.0 / r, r).0
+        } else {
+            1.0
+        };
         p.dth[k] = dth;
         p.s[k] = s;
         p.e_prev = e;

@@ -207,7 +207,8 @@ impl Generator {
         self.stale = true;
         let mut out = self.last;
         out.damper_current_a = self.cfg.damper.i_safe_a;
-        out.status = Status((out.status.0 & !Status::REJECTED) | Status::SAFE_STATE | Status::SENSOR_STALE);
+        out.status =
+            Status((out.status.0 & !Status::REJECTED) | Status::SAFE_STATE | Status::SENSOR_STALE);
         self.last = out;
         out
     }
@@ -238,11 +239,14 @@ impl Generator {
             self.thigh.reset();
             self.knee.reset();
         }
-        let thigh = self.thigh.update(s.thigh_deg, dt_s, cfg.filter.thigh_cutoff_hz);
+        let thigh = self
+            .thigh
+            .update(s.thigh_deg, dt_s, cfg.filter.thigh_cutoff_hz);
         let lim = cfg.filter.angle_limit_deg;
         let knee_ok = s.knee_deg.is_finite() && s.knee_deg.abs() <= lim;
         if knee_ok {
-            self.knee.update(s.knee_deg, dt_s, cfg.filter.knee_cutoff_hz);
+            self.knee
+                .update(s.knee_deg, dt_s, cfg.filter.knee_cutoff_hz);
         } else {
             self.knee.reset();
         }
@@ -255,7 +259,13 @@ impl Generator {
             self.counters.gaits += 1;
             dt_sync = self.timer.wearer_stance_onset(t_ns, half_cycle_ns);
         }
-        let input = SyncInput { t_ns: s.t_ns, thigh_deg: thigh, a: self.detector.a(), event, dt_s: dt_sync };
+        let input = SyncInput {
+            t_ns: s.t_ns,
+            thigh_deg: thigh,
+            a: self.detector.a(),
+            event,
+            dt_s: dt_sync,
+        };
         let command = self.frequency.update(&cfg.sync, &self.nominal, &input);
 
         // SPEC 2: integrate the CPG over the interval.
@@ -267,7 +277,11 @@ impl Generator {
         if b && !was_stance {
             if let Some(dt) = self.timer.reference_stance_onset(s.t_ns, half_cycle_ns) {
                 // Completed by the reference: applies from the next step on.
-                let late = SyncInput { event: None, dt_s: Some(dt), ..input };
+                let late = SyncInput {
+                    event: None,
+                    dt_s: Some(dt),
+                    ..input
+                };
                 self.frequency.update(&cfg.sync, &self.nominal, &late);
             }
         }
@@ -275,13 +289,22 @@ impl Generator {
         // SPEC 3: references.
         let thigh_ref = thigh_ref_deg(&cfg.gait, self.cpg.th1());
         let knee_ref = knee_ref_deg(&cfg.gait, KneePiece::of(&self.cpg), self.cpg.th2());
-        let knee_ref_rate = if dt_s > 0.0 { (knee_ref - self.last_knee_ref_deg) / dt_s } else { 0.0 };
+        let knee_ref_rate = if dt_s > 0.0 {
+            (knee_ref - self.last_knee_ref_deg) / dt_s
+        } else {
+            0.0
+        };
         self.last_knee_ref_deg = knee_ref;
 
         // SPEC 6: damper.
         let mut status = 0;
         let current = if knee_ok && self.knee.is_primed() {
-            cfg.damper.current_a(knee_ref, knee_ref_rate, self.knee.value(), self.knee.derivative_per_s())
+            cfg.damper.current_a(
+                knee_ref,
+                knee_ref_rate,
+                self.knee.value(),
+                self.knee.derivative_per_s(),
+            )
         } else {
             status |= Status::KNEE_MISSING;
             cfg.damper.i_safe_a

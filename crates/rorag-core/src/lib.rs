@@ -7,18 +7,26 @@
 extern crate alloc;
 
 pub mod amplitude;
+#[cfg(feature = "alloc")]
+pub mod calibrate;
 pub mod config;
 pub mod damper;
 pub mod error;
 pub mod filter;
 pub mod frequency;
 pub mod generator;
+#[cfg(feature = "alloc")]
+pub mod metrics;
 pub mod oscillator;
 pub mod params;
 pub mod phase;
 #[cfg(feature = "alloc")]
 pub mod replay;
+#[cfg(feature = "alloc")]
+pub mod signal;
 pub mod time;
+#[cfg(feature = "alloc")]
+pub mod warp;
 
 pub use config::Config;
 pub use damper::{DamperConfig, DamperModelKind};

@@ -18,6 +18,24 @@
 //! the sign of `th1'` at its start and held through the four stages, so the
 //! right-hand side is smooth inside every sub-step. Pure `f64` arithmetic: the
 //! same inputs give bit-identical states on every platform with IEEE doubles.
+//!
+//! Two choices the paper leaves open (its `W1` is piecewise constant, switched
+//! exactly at the turning points of `th1`, where both changes below are
+//! no-ops; they matter once sampling or the frequency control move `W1`):
+//! - **A frequency change is a change of time scale.** When `W1` differs from
+//!   the previous sub-step's, both velocities are rescaled by `W1_new / W1_old`,
+//!   so the phase-plane amplitude `sqrt(th^2 + (th'/W)^2)` and the phase of
+//!   both oscillators are continuous. Without it a 5 % frequency step in
+//!   mid-swing would change the amplitude by 5 %, and the limit cycle only
+//!   recovers at the rate `d/2` (about 20 s).
+//! - **Phase interlock of `th2`.** Eq. 5 intends `th2` to make exactly one
+//!   cycle per half of `th1`, so that the knee pieces of eq. 7 meet at
+//!   `th2 = 1`. Its own nonlinear frequency shift and the half-switch timing
+//!   (quantized to a sub-step) make it drift by about 1e-4 rad per cycle
+//!   (0.6 rad after 10 000 cycles, measured). At every half switch of `th1`
+//!   the phase of `th2` is therefore re-anchored to 0 (`th2 = r2, th2' = 0`,
+//!   keeping its amplitude `r2`); the correction per switch is of the order of
+//!   that drift.
 
 use nalgebra::Vector4;
 
@@ -42,7 +60,13 @@ pub struct CpgConfig {
 
 impl Default for CpgConfig {
     fn default() -> Self {
-        Self { damping_1: 0.1, damping_2: 0.1, coupling_1: 1e-4, coupling_2: 1e-4, max_step_s: 1e-3 }
+        Self {
+            damping_1: 0.1,
+            damping_2: 0.1,
+            coupling_1: 1e-4,
+            coupling_2: 1e-4,
+            max_step_s: 1e-3,
+        }
     }
 }
 
@@ -63,12 +87,17 @@ impl CpgConfig {
 pub struct CpgState {
     /// `[th1, th1', th2, th2']`.
     pub x: Vector4<f64>,
+    /// `W1` of the last sub-step, rad/s (0 before the first).
+    pub w1_rad_s: f64,
 }
 
 impl Default for CpgState {
     /// On the limit cycle at stance onset: `th1 = 1, th1' = 0, th2 = 1, th2' = 0`.
     fn default() -> Self {
-        Self { x: Vector4::new(1.0, 0.0, 1.0, 0.0) }
+        Self {
+            x: Vector4::new(1.0, 0.0, 1.0, 0.0),
+            w1_rad_s: 0.0,
+        }
     }
 }
 
@@ -115,12 +144,19 @@ impl HalfFrequencies {
 
     /// Both frequencies multiplied by `factor`.
     pub fn scaled(self, factor: f64) -> Self {
-        Self { stance_rad_s: self.stance_rad_s * factor, swing_rad_s: self.swing_rad_s * factor }
+        Self {
+            stance_rad_s: self.stance_rad_s * factor,
+            swing_rad_s: self.swing_rad_s * factor,
+        }
     }
 
     /// The one that applies in the given half.
     pub fn for_half(&self, stance: bool) -> f64 {
-        if stance { self.stance_rad_s } else { self.swing_rad_s }
+        if stance {
+            self.stance_rad_s
+        } else {
+            self.swing_rad_s
+        }
     }
 }
 
@@ -158,15 +194,38 @@ impl CpgState {
             return 0;
         }
         let n_f = libm::ceil(dt_s / cfg.max_step_s);
-        let n = if n_f >= MAX_SUBSTEPS as f64 { MAX_SUBSTEPS } else if n_f < 1.0 { 1 } else { n_f as u32 };
+        let n = if n_f >= MAX_SUBSTEPS as f64 {
+            MAX_SUBSTEPS
+        } else if n_f < 1.0 {
+            1
+        } else {
+            n_f as u32
+        };
         let h = dt_s / f64::from(n);
         for _ in 0..n {
-            let w1 = w.for_half(self.in_stance());
+            let stance = self.in_stance();
+            let w1 = w.for_half(stance);
+            if !(w1 > 0.0 && w1.is_finite()) {
+                // The frequency unit never produces this; keep the state.
+                continue;
+            }
+            if self.w1_rad_s > 0.0 && w1 != self.w1_rad_s {
+                let ratio = w1 / self.w1_rad_s;
+                self.x[1] *= ratio;
+                self.x[3] *= ratio;
+            }
+            self.w1_rad_s = w1;
             let next = rk4(cfg, &self.x, w1, h);
-            // A non-finite state can only come from non-finite frequencies,
-            // which the frequency unit never produces; keep the last good state.
-            if next.iter().all(|v| v.is_finite()) {
-                self.x = next;
+            if !next.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            self.x = next;
+            if self.in_stance() != stance {
+                // Half switch of th1: re-anchor th2 at phase 0.
+                let w2 = 2.0 * w1;
+                let (th2, v2) = (self.x[2], self.x[3] / w2);
+                self.x[2] = libm::sqrt(th2 * th2 + v2 * v2);
+                self.x[3] = 0.0;
             }
         }
         n

@@ -35,7 +35,10 @@ pub struct GaitParams {
     /// `Ak3`: knee flexion during swing, degrees.
     pub knee_swing_flexion_deg: f64,
     /// `Ak4` as written in a file (derived; checked, never used as given).
-    #[cfg_attr(feature = "serde", serde(default, skip_serializing_if = "Option::is_none"))]
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
     pub knee_swing_extension_deg: Option<f64>,
     /// `T`: gait cycle time, seconds.
     pub cycle_time_s: f64,
@@ -66,19 +69,48 @@ impl GaitParams {
         within("gait.thigh_amplitude_deg", self.thigh_amplitude_deg, -a, a)?;
         positive("gait.thigh_amplitude_deg", self.thigh_amplitude_deg)?;
         within("gait.thigh_offset_deg", self.thigh_offset_deg, -a, a)?;
-        within("gait.knee_stance_flexion_deg", self.knee_stance_flexion_deg, -a, a)?;
+        within(
+            "gait.knee_stance_flexion_deg",
+            self.knee_stance_flexion_deg,
+            -a,
+            a,
+        )?;
         positive("gait.knee_stance_flexion_deg", self.knee_stance_flexion_deg)?;
-        within("gait.knee_swing_flexion_deg", self.knee_swing_flexion_deg, -a, a)?;
+        within(
+            "gait.knee_swing_flexion_deg",
+            self.knee_swing_flexion_deg,
+            -a,
+            a,
+        )?;
         positive("gait.knee_swing_flexion_deg", self.knee_swing_flexion_deg)?;
         let ak2_max = self.knee_stance_flexion_deg + self.knee_swing_flexion_deg;
-        within("gait.knee_stance_extension_deg", self.knee_stance_extension_deg, 0.0, ak2_max)?;
+        within(
+            "gait.knee_stance_extension_deg",
+            self.knee_stance_extension_deg,
+            0.0,
+            ak2_max,
+        )?;
         within("gait.knee_offset_deg", self.knee_offset_deg, -a, a)?;
         self.validate_ak4()?;
-        within("gait.knee_swing_extension_deg", self.knee_swing_extension(), -a, a)?;
-        within("gait.cycle_time_s", self.cycle_time_s, CYCLE_TIME_MIN_S, CYCLE_TIME_MAX_S)?;
+        within(
+            "gait.knee_swing_extension_deg",
+            self.knee_swing_extension(),
+            -a,
+            a,
+        )?;
+        within(
+            "gait.cycle_time_s",
+            self.cycle_time_s,
+            CYCLE_TIME_MIN_S,
+            CYCLE_TIME_MAX_S,
+        )?;
         let t2 = finite("gait.stance_time_s", self.stance_time_s)?;
         if !(t2 > 0.0 && t2 < self.cycle_time_s) {
-            return Err(ConfigError::new("gait.stance_time_s", t2, Reason::StanceNotInsideCycle));
+            return Err(ConfigError::new(
+                "gait.stance_time_s",
+                t2,
+                Reason::StanceNotInsideCycle,
+            ));
         }
         Ok(())
     }
@@ -90,7 +122,11 @@ impl GaitParams {
             finite(field, ak4)?;
             let expected = self.knee_swing_extension();
             if (ak4 - expected).abs() > 1e-6 {
-                return Err(ConfigError::new(field, ak4, Reason::Ak4Mismatch { expected }));
+                return Err(ConfigError::new(
+                    field,
+                    ak4,
+                    Reason::Ak4Mismatch { expected },
+                ));
             }
         }
         Ok(())

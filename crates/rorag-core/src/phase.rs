@@ -57,7 +57,12 @@ impl PhaseDetector {
     /// A detector that has not seen a sample; it starts in swing (`A = 0`),
     /// looking for the first peak flexion.
     pub const fn new() -> Self {
-        Self { stance: false, extreme_deg: 0.0, extreme_t_ns: 0, primed: false }
+        Self {
+            stance: false,
+            extreme_deg: 0.0,
+            extreme_t_ns: 0,
+            primed: false,
+        }
     }
 
     /// Flag `A`: `true` in the wearer's stance half.
@@ -78,7 +83,9 @@ impl PhaseDetector {
                 self.extreme_deg = thigh_deg;
                 self.extreme_t_ns = t_ns;
             } else if thigh_deg > self.extreme_deg + hysteresis_deg {
-                let event = ThighEvent::SwingOnset { t_ns: self.extreme_t_ns };
+                let event = ThighEvent::SwingOnset {
+                    t_ns: self.extreme_t_ns,
+                };
                 self.stance = false;
                 self.extreme_deg = thigh_deg;
                 self.extreme_t_ns = t_ns;
@@ -88,7 +95,9 @@ impl PhaseDetector {
             self.extreme_deg = thigh_deg;
             self.extreme_t_ns = t_ns;
         } else if thigh_deg < self.extreme_deg - hysteresis_deg {
-            let event = ThighEvent::StanceOnset { t_ns: self.extreme_t_ns };
+            let event = ThighEvent::StanceOnset {
+                t_ns: self.extreme_t_ns,
+            };
             self.stance = true;
             self.extreme_deg = thigh_deg;
             self.extreme_t_ns = t_ns;
@@ -120,7 +129,9 @@ pub struct Figure6Timer {
 
 impl Default for Figure6Timer {
     fn default() -> Self {
-        Self { pending: Pending::None }
+        Self {
+            pending: Pending::None,
+        }
     }
 }
 

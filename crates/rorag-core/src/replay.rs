@@ -11,16 +11,29 @@ use crate::time::seconds_to_ns;
 /// becomes a sample with a NaN thigh angle, which the input check rejects.
 pub fn row_sample(t_s: f64, thigh_deg: f64, knee_deg: f64) -> Sample {
     match seconds_to_ns(t_s) {
-        Some(t_ns) => Sample { t_ns, thigh_deg, knee_deg },
+        Some(t_ns) => Sample {
+            t_ns,
+            thigh_deg,
+            knee_deg,
+        },
         // Not representable: make it a sample the input check refuses.
-        None => Sample { t_ns: 0, thigh_deg: f64::NAN, knee_deg },
+        None => Sample {
+            t_ns: 0,
+            thigh_deg: f64::NAN,
+            knee_deg,
+        },
     }
 }
 
 /// Runs `generator` over every row; `knee_deg` may be `None` (thigh only).
 /// Returns exactly one output per row. Lengths must match (the caller checks;
 /// extra entries of longer slices are ignored).
-pub fn replay(generator: &mut Generator, t_s: &[f64], thigh_deg: &[f64], knee_deg: Option<&[f64]>) -> Vec<Output> {
+pub fn replay(
+    generator: &mut Generator,
+    t_s: &[f64],
+    thigh_deg: &[f64],
+    knee_deg: Option<&[f64]>,
+) -> Vec<Output> {
     let n = t_s.len().min(thigh_deg.len());
     let mut out = Vec::with_capacity(n);
     for i in 0..n {

@@ -1,0 +1,421 @@
+//! Calibration: a recorded walk -> gait parameters (SPEC section 1, the
+//! paper's Figure 4). Outside the real-time path; needs `alloc`.
+//!
+//! # Method
+//! 1. Rows with a non-finite time or thigh are dropped; time must increase.
+//! 2. Thigh (and knee) are smoothed zero-phase (forward-backward first-order
+//!    Butterworth, 8 Hz thigh, 12 Hz knee).
+//! 3. Thigh levels at 25 % and 75 % of its 5-95 percentile range. Each stride
+//!    is the sequence: down-cross 75 % (`d75`), down-cross 25 % (`d25`),
+//!    up-cross 25 % (`u25`), up-cross 75 % (`u75`), next `d75`. A return across
+//!    the level just left cancels the crossing, so the double-peaked flexion
+//!    plateau of slow walking, whose dip rarely reaches 75 %, gives one stride.
+//! 4. For the model's `th1` (a cosine per half) the thigh falls from 75 % to
+//!    25 % in exactly `T2 / 3` and rises back in `(T - T2) / 3`, so
+//!    `T2 = T (d25 - d75) / ((d25 - d75) + (u75 - u25))` per stride — from
+//!    level crossings only, which noise and flat peaks barely move. The stance
+//!    onset (peak flexion) is `d75 - T2/3`, the extension peak `T2` later.
+//! 5. Per stride: `At` = max near the flexion peak - min near the extension
+//!    peak (windows of +-15 % of the stride), `ht` = -min.
+//! 6. Knee, per stride from the stance onset: swing peak `P` = maximum; `m2`
+//!    = minimum before `P`; `m1` = minimum of the first half of stance (heel
+//!    strike); stance peak `P1` = maximum between `m1` and `m2`. Then
+//!    `Ak1 = P1 - m1`, `Ak2 = P1 - m2`, `Ak3 = P - m2`, knee offset `= m1`
+//!    (so `Ak4 = P - m1`).
+//! 7. Strides whose time is off the median by more than 30 % are dropped as
+//!    bad strides; every parameter is the median over the rest. Fewer than
+//!    [`MIN_STRIDES`] good strides is an error.
+
+use alloc::vec::Vec;
+use core::fmt;
+
+use crate::config::Config;
+use crate::error::ConfigError;
+use crate::params::GaitParams;
+use crate::signal::{extreme, index_range, median, percentile, smooth_zero_phase};
+
+/// Fewest good strides a calibration accepts.
+pub const MIN_STRIDES: usize = 5;
+/// Smallest stance flexion `Ak1` calibration writes, degrees: the model needs
+/// `Ak1 > 0`; a walker with no stance bump gets this.
+pub const MIN_STANCE_FLEXION_DEG: f64 = 0.5;
+
+/// Knee shape of the population: the mean of the calibrations of the three
+/// real walks in `shared/data` (NONAN GaitPrint young and middle-aged adults,
+/// Fukuchi 2018 WBDS01), used when a thigh-only walk is calibrated with no
+/// `--knee-from` walk. `tests/calibration.rs` recomputes it from the walks.
+pub const POPULATION_KNEE: KneeShape = KneeShape {
+    stance_flexion_deg: 7.9,
+    stance_extension_deg: 6.1,
+    swing_flexion_deg: 56.2,
+    offset_deg: 3.6,
+};
+
+/// The knee part of the gait parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KneeShape {
+    /// `Ak1`, degrees.
+    pub stance_flexion_deg: f64,
+    /// `Ak2`, degrees.
+    pub stance_extension_deg: f64,
+    /// `Ak3`, degrees.
+    pub swing_flexion_deg: f64,
+    /// Knee offset, degrees.
+    pub offset_deg: f64,
+}
+
+/// Where the knee parameters came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KneeSource {
+    /// The calibrated walk's own knee column.
+    Walk,
+    /// Another walk (`--knee-from`: the sound leg, or another person).
+    OtherWalk,
+    /// [`POPULATION_KNEE`].
+    Population,
+}
+
+/// Why a walk could not be calibrated.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CalibrationError {
+    /// Columns of different lengths.
+    LengthMismatch {
+        /// Length of the time column.
+        t: usize,
+        /// Length of the other column.
+        other: usize,
+    },
+    /// Time does not increase at this row (0-based).
+    TimeNotIncreasing {
+        /// Row index.
+        row: usize,
+    },
+    /// Fewer good strides than [`MIN_STRIDES`].
+    TooFewStrides {
+        /// Good strides found.
+        found: usize,
+    },
+    /// The thigh barely moves: no gait to calibrate.
+    NoThighMotion,
+    /// The result broke a rule of SPEC section 1.
+    Invalid(ConfigError),
+}
+
+impl fmt::Display for CalibrationError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::LengthMismatch { t, other } => {
+                write!(f, "columns differ in length ({t} times, {other} values)")
+            }
+            Self::TimeNotIncreasing { row } => write!(f, "time does not increase at row {row}"),
+            Self::TooFewStrides { found } => {
+                write!(
+                    f,
+                    "only {found} good strides found; calibration needs at least {MIN_STRIDES}"
+                )
+            }
+            Self::NoThighMotion => {
+                f.write_str("the thigh angle barely moves: no gait to calibrate")
+            }
+            Self::Invalid(e) => write!(f, "calibrated parameters are invalid: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for CalibrationError {}
+
+/// A walk to calibrate on: columns of equal length, time in seconds.
+#[derive(Clone, Copy, Debug)]
+pub struct Walk<'a> {
+    /// Time, seconds, strictly increasing.
+    pub t_s: &'a [f64],
+    /// Thigh angle, degrees.
+    pub thigh_deg: &'a [f64],
+    /// Knee angle, degrees, if recorded.
+    pub knee_deg: Option<&'a [f64]>,
+}
+
+/// One stride's timing, seconds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stride {
+    /// Stance onset (peak flexion).
+    pub onset_s: f64,
+    /// Stride time `T`.
+    pub cycle_s: f64,
+    /// Stance-half time `T2`.
+    pub stance_s: f64,
+}
+
+/// What calibration found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Calibration {
+    /// The gait parameters (validated).
+    pub gait: GaitParams,
+    /// Good strides used.
+    pub strides: Vec<Stride>,
+    /// Strides dropped as bad.
+    pub dropped_strides: usize,
+    /// Where the knee parameters came from.
+    pub knee_source: KneeSource,
+}
+
+impl Calibration {
+    /// A complete configuration: these gait parameters, defaults elsewhere,
+    /// and the turning-point hysteresis scaled to the thigh swing (10 % of
+    /// `At`, 1-10 deg).
+    pub fn config(&self) -> Config {
+        let mut cfg = Config {
+            gait: self.gait,
+            ..Config::default()
+        };
+        cfg.sync.hysteresis_deg = (0.1 * self.gait.thigh_amplitude_deg).clamp(1.0, 10.0);
+        cfg
+    }
+}
+
+/// Calibrates on `walk`; the knee shape comes from the walk's knee column, or
+/// else from `knee_from`, or else [`POPULATION_KNEE`].
+pub fn calibrate(
+    walk: &Walk<'_>,
+    knee_from: Option<&Walk<'_>>,
+) -> Result<Calibration, CalibrationError> {
+    let clean = Clean::new(walk)?;
+    let (strides, dropped) = clean.strides()?;
+    let thigh = clean.thigh_params(&strides);
+    let (knee, knee_source) = match clean.knee_shape(&strides) {
+        Some(k) => (k, KneeSource::Walk),
+        None => match knee_from {
+            Some(other) => {
+                let o = Clean::new(other)?;
+                let (os, _) = o.strides()?;
+                match o.knee_shape(&os) {
+                    Some(k) => (k, KneeSource::OtherWalk),
+                    None => (POPULATION_KNEE, KneeSource::Population),
+                }
+            }
+            None => (POPULATION_KNEE, KneeSource::Population),
+        },
+    };
+    let cycles: Vec<f64> = strides.iter().map(|s| s.cycle_s).collect();
+    let stances: Vec<f64> = strides.iter().map(|s| s.stance_s).collect();
+    let gait = GaitParams {
+        thigh_amplitude_deg: thigh.0,
+        thigh_offset_deg: thigh.1,
+        knee_stance_flexion_deg: knee.stance_flexion_deg,
+        knee_stance_extension_deg: knee.stance_extension_deg,
+        knee_swing_flexion_deg: knee.swing_flexion_deg,
+        knee_swing_extension_deg: None,
+        cycle_time_s: median(&cycles).unwrap_or(f64::NAN),
+        stance_time_s: median(&stances).unwrap_or(f64::NAN),
+        knee_offset_deg: knee.offset_deg,
+    };
+    gait.validate().map_err(CalibrationError::Invalid)?;
+    Ok(Calibration {
+        gait,
+        strides,
+        dropped_strides: dropped,
+        knee_source,
+    })
+}
+
+/// The walk without bad rows, smoothed.
+struct Clean {
+    t: Vec<f64>,
+    thigh: Vec<f64>,
+    knee: Option<Vec<f64>>,
+}
+
+impl Clean {
+    fn new(walk: &Walk<'_>) -> Result<Self, CalibrationError> {
+        let n = walk.t_s.len();
+        if walk.thigh_deg.len() != n {
+            return Err(CalibrationError::LengthMismatch {
+                t: n,
+                other: walk.thigh_deg.len(),
+            });
+        }
+        if let Some(k) = walk.knee_deg {
+            if k.len() != n {
+                return Err(CalibrationError::LengthMismatch {
+                    t: n,
+                    other: k.len(),
+                });
+            }
+        }
+        let (mut t, mut thigh, mut knee) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for i in 0..n {
+            let (ti, xi) = (walk.t_s[i], walk.thigh_deg[i]);
+            if !(ti.is_finite() && xi.is_finite()) {
+                continue;
+            }
+            if let Some(&last) = t.last() {
+                if ti <= last {
+                    return Err(CalibrationError::TimeNotIncreasing { row: i });
+                }
+            }
+            t.push(ti);
+            thigh.push(xi);
+            knee.push(walk.knee_deg.map_or(f64::NAN, |k| k[i]));
+        }
+        let knee_count = knee.iter().filter(|k| k.is_finite()).count();
+        let knee = if knee_count * 2 > t.len() && knee_count > 0 {
+            // Fill gaps by holding the last finite value so smoothing stays finite.
+            let mut last = knee.iter().copied().find(|k| k.is_finite()).unwrap_or(0.0);
+            for k in knee.iter_mut() {
+                if k.is_finite() {
+                    last = *k;
+                } else {
+                    *k = last;
+                }
+            }
+            Some(smooth_zero_phase(&t, &knee, 12.0))
+        } else {
+            None
+        };
+        let thigh = smooth_zero_phase(&t, &thigh, 8.0);
+        Ok(Self { t, thigh, knee })
+    }
+
+    fn strides(&self) -> Result<(Vec<Stride>, usize), CalibrationError> {
+        let (Some(p5), Some(p95)) = (percentile(&self.thigh, 5.0), percentile(&self.thigh, 95.0))
+        else {
+            return Err(CalibrationError::TooFewStrides { found: 0 });
+        };
+        if p95 - p5 < 2.0 {
+            return Err(CalibrationError::NoThighMotion);
+        }
+        let hi = p5 + 0.75 * (p95 - p5);
+        let lo = p5 + 0.25 * (p95 - p5);
+        // [d75, d25, u25, u75] per stride.
+        let mut marks: Vec<[f64; 4]> = Vec::new();
+        let mut cur = [f64::NAN; 4];
+        // 0: above hi, 1: between (descending), 2: below lo, 3: between (ascending), 4: unknown
+        let mut state = 4u8;
+        for i in 1..self.t.len() {
+            let (t0, t1, x0, x1) = (self.t[i - 1], self.t[i], self.thigh[i - 1], self.thigh[i]);
+            let cross = |level: f64| t0 + (x0 - level) / (x0 - x1) * (t1 - t0);
+            match state {
+                4 => {
+                    if x1 > hi {
+                        state = 0;
+                    }
+                }
+                0 => {
+                    if x0 >= hi && x1 < hi {
+                        cur[0] = cross(hi);
+                        state = 1;
+                    }
+                }
+                1 => {
+                    if x1 > hi {
+                        state = 0;
+                    } else if x0 >= lo && x1 < lo {
+                        cur[1] = cross(lo);
+                        state = 2;
+                    }
+                }
+                2 => {
+                    if x0 <= lo && x1 > lo {
+                        cur[2] = cross(lo);
+                        state = 3;
+                    }
+                }
+                _ => {
+                    if x1 < lo {
+                        state = 2;
+                    } else if x0 <= hi && x1 > hi {
+                        cur[3] = cross(hi);
+                        marks.push(cur);
+                        state = 0;
+                    }
+                }
+            }
+        }
+        let mut raw = Vec::new();
+        for w in marks.windows(2) {
+            let [d75, d25, u25, u75] = w[0];
+            let cycle = w[1][0] - d75;
+            let (gs, gw) = (d25 - d75, u75 - u25);
+            if !(gs > 0.0 && gw > 0.0 && cycle > 0.0) {
+                continue;
+            }
+            let stance = cycle * gs / (gs + gw);
+            raw.push(Stride {
+                onset_s: d75 - stance / 3.0,
+                cycle_s: cycle,
+                stance_s: stance,
+            });
+        }
+        let cycles: Vec<f64> = raw.iter().map(|s| s.cycle_s).collect();
+        let med = median(&cycles).unwrap_or(0.0);
+        let good: Vec<Stride> = raw
+            .iter()
+            .copied()
+            .filter(|s| (s.cycle_s - med).abs() <= 0.3 * med)
+            .collect();
+        if good.len() < MIN_STRIDES {
+            return Err(CalibrationError::TooFewStrides { found: good.len() });
+        }
+        Ok((good.clone(), raw.len() - good.len()))
+    }
+
+    /// `(At, ht)`.
+    fn thigh_params(&self, strides: &[Stride]) -> (f64, f64) {
+        let mut amplitudes = Vec::new();
+        let mut minima = Vec::new();
+        for s in strides {
+            let w = 0.15 * s.cycle_s;
+            let (a, b) = index_range(&self.t, s.onset_s - w, s.onset_s + w);
+            let ext = s.onset_s + s.stance_s;
+            let (c, d) = index_range(&self.t, ext - w, ext + w);
+            if let (Some((_, max)), Some((_, min))) = (
+                extreme(&self.thigh, a, b, true),
+                extreme(&self.thigh, c, d, false),
+            ) {
+                amplitudes.push(max - min);
+                minima.push(min);
+            }
+        }
+        (
+            median(&amplitudes).unwrap_or(f64::NAN),
+            -median(&minima).unwrap_or(f64::NAN),
+        )
+    }
+
+    fn knee_shape(&self, strides: &[Stride]) -> Option<KneeShape> {
+        let knee = self.knee.as_ref()?;
+        let (mut ak1, mut ak2, mut ak3, mut off) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for s in strides {
+            let (a, b) = index_range(&self.t, s.onset_s, s.onset_s + s.cycle_s);
+            let Some((ip, p)) = extreme(knee, a, b, true) else {
+                continue;
+            };
+            let (_, h) = index_range(&self.t, s.onset_s, s.onset_s + 0.5 * s.stance_s);
+            let Some((im1, m1)) = extreme(knee, a, h.max(a + 1).min(ip), false) else {
+                continue;
+            };
+            let Some((im2, m2)) = extreme(knee, im1, ip, false) else {
+                continue;
+            };
+            let (p1_idx, p1) = extreme(knee, im1, im2 + 1, true).unwrap_or((im1, m1));
+            let _ = p1_idx;
+            ak1.push((p1 - m1).max(MIN_STANCE_FLEXION_DEG));
+            ak2.push(p1 - m2);
+            ak3.push(p - m2);
+            off.push(m1);
+        }
+        let ak1 = median(&ak1)?;
+        let ak3 = median(&ak3)?;
+        let ak2 = median(&ak2)?.clamp(0.0, ak1 + ak3);
+        Some(KneeShape {
+            stance_flexion_deg: ak1,
+            stance_extension_deg: ak2,
+            swing_flexion_deg: ak3,
+            offset_deg: median(&off)?,
+        })
+    }
+}
