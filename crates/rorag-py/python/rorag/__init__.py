@@ -1,0 +1,336 @@
+"""RORAG from Python: the Rayleigh-oscillator reference-angle generator of the
+prosthetic knee, on numpy arrays, computed by the same Rust core as the
+``rorag`` command (bit-identical to ``rorag replay``).
+
+Quick start::
+
+    import rorag
+    walk = rorag.read_walk("walk.csv")                 # t_s, thigh_deg, knee_deg
+    cfg = rorag.calibrate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
+    out = rorag.Generator(cfg, mode="paper").process(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
+    m = rorag.metrics.cycle_metrics(walk["t_s"], walk["thigh_deg"], out["thigh_ref_deg"])
+
+Errors (all ``ValueError`` subclasses unless noted):
+
+* :class:`ConfigError` -- a configuration value broke a rule; ``.field`` names
+  it (``"gait.stance_time_s"``), ``.value`` and ``.reason`` say why.
+* :class:`InputError` -- arrays of different lengths, not 1-D, or (with
+  ``on_invalid="raise"``, the default) a row the core would reject: NaN or
+  infinite values, a time that does not increase, an angle beyond
+  ``filter.angle_limit_deg``. ``.index`` is the first offending row.
+* :class:`CalibrationError` -- the walk cannot be calibrated (too few strides).
+* ``TypeError`` -- an array of a non-numeric dtype (str, object, complex, bool).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from typing import Any, Dict, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _rorag
+from ._rorag import (
+    COLUMNS,
+    MODES,
+    STATUS_BITS,
+    CalibrationError,
+    Config,
+    ConfigError,
+    InputError,
+    __version__,
+)
+from . import metrics
+from .plotting import plot_walk
+from .recording import read_mcap
+
+__all__ = [
+    "COLUMNS",
+    "MODES",
+    "STATUS_BITS",
+    "CalibrationError",
+    "Config",
+    "ConfigError",
+    "Generator",
+    "InputError",
+    "__version__",
+    "calibrate",
+    "load_config",
+    "metrics",
+    "plot_walk",
+    "read_mcap",
+    "read_walk",
+    "save_config",
+]
+
+ArrayLike = npt.ArrayLike
+FloatArray = npt.NDArray[np.float64]
+OnInvalid = Literal["raise", "flag"]
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def as_column(name: str, values: ArrayLike) -> FloatArray:
+    """``values`` as a contiguous 1-D float64 array, or a clear error.
+
+    Integer and floating dtypes convert (exactly for every float dtype up to
+    float64). Other dtypes raise ``TypeError``; anything not 1-D raises
+    :class:`InputError`.
+    """
+    a = np.asarray(values)
+    if a.dtype.kind not in "fiu":
+        raise TypeError(f"{name}: expected real numbers (a float or int array), got dtype {a.dtype}")
+    if a.ndim != 1:
+        err = InputError(f"{name}: expected a 1-D array, got shape {a.shape}")
+        err.index = None
+        raise err
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _on_invalid(on_invalid: str) -> bool:
+    if on_invalid not in ("raise", "flag"):
+        raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
+    return on_invalid == "raise"
+
+
+def load_config(path: PathLike) -> Config:
+    """Reads a RORAG TOML config file (as ``rorag calibrate`` writes it and the
+    daemon reads it). The core tables are validated; daemon-only tables
+    (``[ipc]``, ``[loop]``, ``[recorder]``, ``[realtime]``) are kept in
+    ``Config.extra`` and written back by ``to_toml()``.
+
+    Raises ``OSError`` if the file cannot be read and :class:`ConfigError`
+    (naming the field, or the line for a syntax error) if it is refused.
+    """
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    try:
+        return Config.from_toml(text)
+    except ConfigError as e:
+        err = ConfigError(f"{os.fspath(path)}: {e}")
+        for attr in ("field", "value", "reason"):
+            setattr(err, attr, getattr(e, attr, None))
+        raise err from None
+
+
+def save_config(config: Config, path: PathLike) -> None:
+    """Writes ``config.to_toml()`` to ``path`` (readable by ``load_config``,
+    ``rorag replay --config`` and the daemon)."""
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(config.to_toml())
+
+
+def read_walk(path: PathLike) -> Dict[str, FloatArray]:
+    """Reads a walk CSV with a header (``t_s``, ``thigh_deg`` required,
+    ``knee_deg`` optional, other columns kept too) into float64 arrays.
+
+    Every cell is parsed with Python's correctly rounded ``float()``, the same
+    value Rust's parser gives, so arrays match what ``rorag replay`` reads.
+    An empty cell becomes NaN. A missing column or a non-numeric cell raises
+    :class:`InputError` naming the line and column.
+    """
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.reader(f)
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise _input_error(f"{os.fspath(path)}: empty file") from None
+        for required in ("t_s", "thigh_deg"):
+            if required not in header:
+                raise _input_error(f"{os.fspath(path)}: missing column {required!r} (header: {header})")
+        columns: list[list[float]] = [[] for _ in header]
+        for line_no, row in enumerate(reader, start=2):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise _input_error(f"{os.fspath(path)}:{line_no}: {len(row)} cells, header has {len(header)}")
+            for j, cell in enumerate(row):
+                cell = cell.strip()
+                try:
+                    columns[j].append(float(cell) if cell else math.nan)
+                except ValueError:
+                    raise _input_error(
+                        f"{os.fspath(path)}:{line_no}: column {header[j]!r}: not a number: {cell!r}"
+                    ) from None
+    return {name: np.asarray(col, dtype=np.float64) for name, col in zip(header, columns)}
+
+
+def _input_error(message: str, index: Optional[int] = None) -> InputError:
+    err = InputError(message)
+    err.index = index
+    return err
+
+
+@overload
+def calibrate(
+    t: ArrayLike,
+    thigh: ArrayLike,
+    knee: Optional[ArrayLike] = ...,
+    *,
+    knee_from: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = ...,
+    return_info: Literal[False] = ...,
+) -> Config: ...
+@overload
+def calibrate(
+    t: ArrayLike,
+    thigh: ArrayLike,
+    knee: Optional[ArrayLike] = ...,
+    *,
+    knee_from: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = ...,
+    return_info: Literal[True],
+) -> Tuple[Config, Dict[str, Any]]: ...
+def calibrate(
+    t: ArrayLike,
+    thigh: ArrayLike,
+    knee: Optional[ArrayLike] = None,
+    *,
+    knee_from: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = None,
+    return_info: bool = False,
+) -> Union[Config, Tuple[Config, Dict[str, Any]]]:
+    """Calibrates gait parameters on a recorded walk (SPEC section 1) and
+    returns the complete :class:`Config` that ``rorag calibrate`` writes.
+
+    ``knee`` None calibrates a thigh-only walk: the knee shape then comes from
+    ``knee_from`` (a ``(t, thigh, knee)`` walk of the sound leg or another
+    person) or else from the population defaults. Rows with NaN are dropped
+    by the core; ``t`` must increase (:class:`InputError` otherwise).
+    With ``return_info`` also returns ``{"strides": {"onset_s", "cycle_s",
+    "stance_s"}, "dropped_strides", "knee_source"}``.
+
+    Raises :class:`CalibrationError` for too few strides (< 5) or no motion.
+    """
+    tt = as_column("t", t)
+    th = as_column("thigh", thigh)
+    kn = None if knee is None else as_column("knee", knee)
+    other = None
+    if knee_from is not None:
+        if len(knee_from) != 3:
+            raise TypeError("knee_from must be a (t, thigh, knee) tuple")
+        other = (
+            as_column("knee_from t", knee_from[0]),
+            as_column("knee_from thigh", knee_from[1]),
+            as_column("knee_from knee", knee_from[2]),
+        )
+    config, info = _rorag.calibrate(tt, th, kn, other)
+    return (config, info) if return_info else config
+
+
+class Generator:
+    """The RORAG reference generator (the core's ``Generator``) on numpy arrays.
+
+    ``Generator(config, mode=None)``: ``mode`` (``"paper"``,
+    ``"previous-cycle"``, ``"open-loop"``) overrides ``config.mode``. The
+    generator is stateful: successive ``process``/``step`` calls continue one
+    walk (``reset()`` starts over).
+    """
+
+    def __init__(self, config: Config, mode: Optional[str] = None) -> None:
+        if not isinstance(config, Config):
+            raise TypeError(f"config must be a rorag.Config, got {type(config).__name__}")
+        self._native = _rorag.Generator(config, mode)
+
+    def process(
+        self,
+        t: ArrayLike,
+        thigh: ArrayLike,
+        knee: Optional[ArrayLike] = None,
+        *,
+        on_invalid: OnInvalid = "raise",
+    ) -> Dict[str, npt.NDArray[Any]]:
+        """Runs every row through the core, exactly as ``rorag replay`` does,
+        with the GIL released.
+
+        ``t`` in seconds (converted to integer ns as the CLI does), angles in
+        degrees; ``knee`` None for a thigh-only walk. Returns one array per
+        ``rorag replay`` column (:data:`COLUMNS`), one entry per input row:
+        float64 except ``phase_a``/``phase_b`` (bool) and ``status`` (uint32,
+        bits in :data:`STATUS_BITS`).
+
+        ``on_invalid="raise"`` (default): if any row would be rejected by the
+        core's input check (non-finite or out-of-range angle, NaN/negative
+        time, time not after the previous accepted sample) or has a NaN knee
+        angle, :class:`InputError` is raised naming the first such row and
+        nothing is processed. ``on_invalid="flag"``: such rows are handled as
+        the CLI and the daemon handle them -- rejected rows repeat the last
+        output with the ``REJECTED`` status bit, a missing knee angle gives
+        ``KNEE_MISSING`` and the safe current.
+        """
+        raise_invalid = _on_invalid(on_invalid)
+        tt = as_column("t", t)
+        th = as_column("thigh", thigh)
+        kn = None if knee is None else as_column("knee", knee)
+        return self._native.process(tt, th, kn, raise_invalid)
+
+    def step(
+        self,
+        t_s: float,
+        thigh_deg: float,
+        knee_deg: Optional[float] = None,
+        *,
+        on_invalid: OnInvalid = "raise",
+    ) -> Dict[str, Any]:
+        """One sample (``knee_deg`` None = not measured); returns the row as a
+        dict of Python scalars with the keys of :data:`COLUMNS`. ``on_invalid``
+        as for :meth:`process` (with "raise", a bad sample changes nothing)."""
+        raise_invalid = _on_invalid(on_invalid)
+        knee = None if knee_deg is None else float(knee_deg)
+        return self._native.step(float(t_s), float(thigh_deg), knee, raise_invalid)
+
+    def reset(self) -> None:
+        """Back to the state of a new generator (same configuration and mode)."""
+        self._native.reset()
+
+    def sensor_timeout(self) -> Dict[str, Any]:
+        """Tells the generator the sensor went stale: returns the last
+        references with the safe-state current (``SAFE_STATE | SENSOR_STALE``)."""
+        return self._native.sensor_timeout()
+
+    @property
+    def mode(self) -> str:
+        """Synchronization mode in force; assign to switch between two steps."""
+        return self._native.mode
+
+    @mode.setter
+    def mode(self, mode: str) -> None:
+        self._native.mode = mode
+
+    @property
+    def config(self) -> Config:
+        """A copy of the configuration in force."""
+        return self._native.config
+
+    def set_config(self, config: Config) -> None:
+        """Replaces the configuration between two steps (validated; state kept)."""
+        self._native.set_config(config)
+
+    @property
+    def counters(self) -> Dict[str, int]:
+        """``accepted``, ``rejected``, ``consecutive_rejected``, ``gaits``."""
+        return self._native.counters
+
+    def __repr__(self) -> str:
+        return repr(self._native)
+
+
+def status_names(status: int) -> Sequence[str]:
+    """Names of the bits set in one ``status`` value."""
+    return [name for name, bit in STATUS_BITS.items() if status & bit]
+
+
+def run_modes(
+    config: Config,
+    t: ArrayLike,
+    thigh: ArrayLike,
+    knee: Optional[ArrayLike] = None,
+    *,
+    modes: Optional[Sequence[str]] = None,
+    on_invalid: OnInvalid = "raise",
+) -> Mapping[str, Dict[str, npt.NDArray[Any]]]:
+    """``Generator(config, mode).process(t, thigh, knee)`` for every mode
+    (default :data:`MODES`), each from a fresh generator."""
+    return {m: Generator(config, m).process(t, thigh, knee, on_invalid=on_invalid) for m in (modes or MODES)}
+
+
+__all__ += ["as_column", "run_modes", "status_names"]

@@ -1,0 +1,250 @@
+//! Offline analysis: calibration (SPEC section 1) and the evaluation metrics
+//! of SPEC section 8. Both only call [`rorag_core::calibrate`] and
+//! [`rorag_core::metrics`], the implementations the CLI uses.
+
+use numpy::{IntoPyArray, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rorag_core::calibrate::{
+    self as core_calibrate, CalibrationError as CoreCalibrationError, KneeSource, Walk,
+};
+use rorag_core::metrics::{self as core_metrics, CycleMetrics, ErrorStats};
+
+use crate::config::Config;
+use crate::errors::{CalibrationError, input_error};
+
+/// A contiguous float64 view, or an `InputError` naming the argument.
+fn slice<'a>(py: Python<'_>, name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
+    a.as_slice()
+        .map_err(|_| input_error(py, format!("{name} must be a C-contiguous array"), None))
+}
+
+/// Checks that every column has the length of the first.
+fn same_length(py: Python<'_>, columns: &[(&str, usize)]) -> PyResult<()> {
+    let Some(&(first, n)) = columns.first() else {
+        return Ok(());
+    };
+    for &(name, len) in &columns[1..] {
+        if len != n {
+            return Err(input_error(
+                py,
+                format!("arrays differ in length: {first} has {n}, {name} has {len}"),
+                None,
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn calibration_error(py: Python<'_>, e: &CoreCalibrationError, which: &str) -> PyErr {
+    match e {
+        CoreCalibrationError::LengthMismatch { .. } => {
+            input_error(py, format!("{which}: {e}"), None)
+        }
+        CoreCalibrationError::TimeNotIncreasing { row } => {
+            input_error(py, format!("{which}: {e}"), Some(*row))
+        }
+        _ => CalibrationError::new_err(format!("{which}: {e}")),
+    }
+}
+
+/// Calibrates a walk: `(config, info)`. `info` holds `strides`
+/// (onset/cycle/stance arrays, seconds), `dropped_strides` and `knee_source`
+/// (`"walk"`, `"other-walk"`, `"population"`).
+#[pyfunction]
+#[pyo3(signature = (t, thigh, knee = None, knee_from = None))]
+#[allow(clippy::type_complexity)]
+pub fn calibrate<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    thigh: PyReadonlyArray1<'py, f64>,
+    knee: Option<PyReadonlyArray1<'py, f64>>,
+    knee_from: Option<(
+        PyReadonlyArray1<'py, f64>,
+        PyReadonlyArray1<'py, f64>,
+        PyReadonlyArray1<'py, f64>,
+    )>,
+) -> PyResult<(Config, Bound<'py, PyDict>)> {
+    let t = slice(py, "t", &t)?;
+    let thigh = slice(py, "thigh", &thigh)?;
+    let knee = knee.as_ref().map(|k| slice(py, "knee", k)).transpose()?;
+    let mut lengths = vec![("t", t.len()), ("thigh", thigh.len())];
+    if let Some(k) = knee {
+        lengths.push(("knee", k.len()));
+    }
+    same_length(py, &lengths)?;
+    let walk = Walk {
+        t_s: t,
+        thigh_deg: thigh,
+        knee_deg: knee,
+    };
+    let other = match &knee_from {
+        Some((ot, oth, ok)) => {
+            let (ot, oth, ok) = (
+                slice(py, "knee_from t", ot)?,
+                slice(py, "knee_from thigh", oth)?,
+                slice(py, "knee_from knee", ok)?,
+            );
+            same_length(
+                py,
+                &[
+                    ("knee_from t", ot.len()),
+                    ("knee_from thigh", oth.len()),
+                    ("knee_from knee", ok.len()),
+                ],
+            )?;
+            Some(Walk {
+                t_s: ot,
+                thigh_deg: oth,
+                knee_deg: Some(ok),
+            })
+        }
+        None => None,
+    };
+    let result = py.detach(|| core_calibrate::calibrate(&walk, other.as_ref()));
+    let cal = result.map_err(|e| calibration_error(py, &e, "calibration"))?;
+    let info = PyDict::new(py);
+    let strides = PyDict::new(py);
+    strides.set_item(
+        "onset_s",
+        cal.strides
+            .iter()
+            .map(|s| s.onset_s)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    strides.set_item(
+        "cycle_s",
+        cal.strides
+            .iter()
+            .map(|s| s.cycle_s)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    strides.set_item(
+        "stance_s",
+        cal.strides
+            .iter()
+            .map(|s| s.stance_s)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    info.set_item("strides", strides)?;
+    info.set_item("dropped_strides", cal.dropped_strides)?;
+    let source = match cal.knee_source {
+        KneeSource::Walk => "walk",
+        KneeSource::OtherWalk => "other-walk",
+        KneeSource::Population => "population",
+    };
+    info.set_item("knee_source", source)?;
+    let config = Config {
+        core: cal.config(),
+        extra: toml::Table::new(),
+    };
+    Ok((config, info))
+}
+
+fn stats_dict<'py>(py: Python<'py>, s: &ErrorStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("count", s.count)?;
+    d.set_item("rmse", s.rmse)?;
+    d.set_item("max_abs", s.max_abs)?;
+    d.set_item("cumulative", s.cumulative)?;
+    Ok(d)
+}
+
+fn cycle_dict<'py>(py: Python<'py>, m: CycleMetrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("reference", stats_dict(py, &m.reference)?)?;
+    d.set_item("baseline", stats_dict(py, &m.baseline)?)?;
+    d.set_item("wearer_cycles", m.wearer_cycles)?;
+    d.set_item("lost_cycles", m.lost_cycles)?;
+    d.set_item("errors_s", m.errors_s.into_pyarray(py))?;
+    d.set_item("cycle_start_s", m.cycle_start_s.into_pyarray(py))?;
+    Ok(d)
+}
+
+/// Robust cycle events of a thigh-like signal (SPEC section 8), seconds.
+#[pyfunction]
+pub fn cycle_events<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    x: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+    let (t, x) = (slice(py, "t", &t)?, slice(py, "x", &x)?);
+    same_length(py, &[("t", t.len()), ("x", x.len())])?;
+    Ok(py
+        .detach(|| core_metrics::cycle_events(t, x))
+        .into_pyarray(py))
+}
+
+/// Cycle-time metrics of `reference` against `wearer` (SPEC section 8).
+#[pyfunction]
+#[pyo3(signature = (t, wearer, reference, from_s = 0.0, warmup = core_metrics::WARMUP_CYCLES))]
+pub fn cycle_metrics<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    wearer: PyReadonlyArray1<'py, f64>,
+    reference: PyReadonlyArray1<'py, f64>,
+    from_s: f64,
+    warmup: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (t, w, r) = (
+        slice(py, "t", &t)?,
+        slice(py, "wearer", &wearer)?,
+        slice(py, "reference", &reference)?,
+    );
+    same_length(
+        py,
+        &[("t", t.len()), ("wearer", w.len()), ("reference", r.len())],
+    )?;
+    let m = py.detach(|| core_metrics::cycle_metrics(t, w, r, from_s, warmup));
+    cycle_dict(py, m)
+}
+
+/// Cycle-time metrics from already detected events (seconds, increasing).
+#[pyfunction]
+#[pyo3(signature = (wearer_events, reference_events, warmup = core_metrics::WARMUP_CYCLES))]
+pub fn cycle_metrics_from_events<'py>(
+    py: Python<'py>,
+    wearer_events: PyReadonlyArray1<'py, f64>,
+    reference_events: PyReadonlyArray1<'py, f64>,
+    warmup: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let w = slice(py, "wearer_events", &wearer_events)?;
+    let r = slice(py, "reference_events", &reference_events)?;
+    let m = core_metrics::cycle_metrics_from_events(w, r, warmup);
+    cycle_dict(py, m)
+}
+
+/// Knee-shape errors (SPEC section 8) or None when fewer than 10 pairs.
+#[pyfunction]
+#[pyo3(signature = (t, knee, reference, from_s = 0.0, max_lag_s = 0.5))]
+pub fn knee_metrics<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    knee: PyReadonlyArray1<'py, f64>,
+    reference: PyReadonlyArray1<'py, f64>,
+    from_s: f64,
+    max_lag_s: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let (t, k, r) = (
+        slice(py, "t", &t)?,
+        slice(py, "knee", &knee)?,
+        slice(py, "reference", &reference)?,
+    );
+    same_length(
+        py,
+        &[("t", t.len()), ("knee", k.len()), ("reference", r.len())],
+    )?;
+    let Some(m) = py.detach(|| core_metrics::knee_metrics(t, k, r, from_s, max_lag_s)) else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("rmse_deg", m.rmse_deg)?;
+    d.set_item("max_abs_deg", m.max_abs_deg)?;
+    d.set_item("max_relative_pct", m.max_relative_pct)?;
+    d.set_item("lag_s", m.lag_s)?;
+    d.set_item("samples", m.samples)?;
+    Ok(Some(d))
+}

@@ -1,0 +1,375 @@
+//! `Generator`: the core [`rorag_core::Generator`] over numpy columns.
+//!
+//! Batch work goes through [`rorag_core::replay::replay`], the row loop of
+//! `rorag replay`, with the GIL released, so results are bit-identical to
+//! the command line.
+
+use numpy::{IntoPyArray, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rorag_core::replay::{replay, row_sample};
+use rorag_core::time::seconds_to_ns;
+use rorag_core::{Generator as CoreGenerator, Output, Status, SyncMode};
+
+use crate::config::{Config, parse_mode};
+use crate::errors::{from_core, input_error};
+
+/// Output columns, in the order of `rorag replay`'s CSV.
+pub const COLUMNS: [&str; 10] = [
+    "t_s",
+    "thigh_deg",
+    "thigh_ref_deg",
+    "knee_ref_deg",
+    "damper_current_a",
+    "omega_rad_s",
+    "thigh_filtered_deg",
+    "phase_a",
+    "phase_b",
+    "status",
+];
+
+/// Names of the synchronization modes, in report order.
+pub fn mode_names() -> Vec<&'static str> {
+    SyncMode::ALL.iter().map(|m| m.name()).collect()
+}
+
+/// The status bits, by name.
+pub fn status_bits(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, bit) in [
+        ("REJECTED", Status::REJECTED),
+        ("SAFE_STATE", Status::SAFE_STATE),
+        ("BEFORE_FIRST_GAIT", Status::BEFORE_FIRST_GAIT),
+        ("CLAMPED", Status::CLAMPED),
+        ("KNEE_MISSING", Status::KNEE_MISSING),
+        ("GAP", Status::GAP),
+        ("SENSOR_STALE", Status::SENSOR_STALE),
+    ] {
+        d.set_item(name, bit)?;
+    }
+    Ok(d)
+}
+
+/// Why row `index` would be rejected by the core's input check (SPEC
+/// section 5), or why its knee angle is unusable; `None` if it is fine.
+/// `last_ns` is the timestamp of the last accepted sample.
+fn check_row(
+    index: usize,
+    t_s: f64,
+    thigh: f64,
+    knee: Option<f64>,
+    limit: f64,
+    last_ns: Option<u64>,
+) -> Result<u64, String> {
+    let Some(ns) = seconds_to_ns(t_s) else {
+        return Err(format!(
+            "t[{index}] = {t_s} is not a valid time (must be finite and >= 0 s)"
+        ));
+    };
+    if let Some(last) = last_ns
+        && ns <= last
+    {
+        return Err(format!(
+            "t[{index}] = {t_s} s is not after the previous sample ({} s): t must increase strictly \
+                 (compared in integer nanoseconds, as the core does)",
+            rorag_core::time::ns_to_seconds(last)
+        ));
+    }
+    if !thigh.is_finite() {
+        return Err(format!("thigh[{index}] = {thigh} is not finite"));
+    }
+    if thigh.abs() > limit {
+        return Err(format!(
+            "thigh[{index}] = {thigh} deg is outside +-{limit} deg (filter.angle_limit_deg)"
+        ));
+    }
+    if let Some(k) = knee
+        && (!k.is_finite() || k.abs() > limit)
+    {
+        return Err(format!(
+            "knee[{index}] = {k} is not a finite angle within +-{limit} deg (pass knee=None for a \
+                 thigh-only walk, or on_invalid=\"flag\" to process it as the daemon does: knee missing)"
+        ));
+    }
+    Ok(ns)
+}
+
+/// The reference generator of the core, fed from numpy arrays.
+#[pyclass(module = "rorag._rorag", name = "Generator")]
+pub struct Generator {
+    inner: CoreGenerator,
+    /// Non-core tables of the config it was built from (for `config`).
+    extra: toml::Table,
+    /// Timestamp of the last sample the core accepted (the input check's
+    /// reference for "t increases").
+    last_accepted_ns: Option<u64>,
+}
+
+impl Generator {
+    /// Checks every row; the first failure as an `InputError`.
+    fn check_rows(
+        &self,
+        t: &[f64],
+        thigh: &[f64],
+        knee: Option<&[f64]>,
+    ) -> Result<(), (String, usize)> {
+        let limit = self.inner.config().filter.angle_limit_deg;
+        let mut last = self.last_accepted_ns;
+        for i in 0..t.len() {
+            let k = knee.map(|k| k[i]);
+            last = Some(check_row(i, t[i], thigh[i], k, limit, last).map_err(|m| (m, i))?);
+        }
+        Ok(())
+    }
+
+    fn note_outputs(&mut self, outputs: &[Output]) {
+        if let Some(o) = outputs
+            .iter()
+            .rev()
+            .find(|o| !o.status.has(Status::REJECTED))
+        {
+            self.last_accepted_ns = Some(o.t_ns);
+        }
+    }
+}
+
+/// One output row as a dict of Python scalars.
+fn row_dict<'py>(
+    py: Python<'py>,
+    t_s: f64,
+    thigh_deg: f64,
+    o: &Output,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("t_s", t_s)?;
+    d.set_item("thigh_deg", thigh_deg)?;
+    d.set_item("thigh_ref_deg", o.thigh_ref_deg)?;
+    d.set_item("knee_ref_deg", o.knee_ref_deg)?;
+    d.set_item("damper_current_a", o.damper_current_a)?;
+    d.set_item("omega_rad_s", o.omega_rad_s)?;
+    d.set_item("thigh_filtered_deg", o.thigh_filtered_deg)?;
+    d.set_item("phase_a", o.phase_a)?;
+    d.set_item("phase_b", o.phase_b)?;
+    d.set_item("status", o.status.0)?;
+    Ok(d)
+}
+
+/// Columns of a batch.
+struct Columns {
+    thigh_ref_deg: Vec<f64>,
+    knee_ref_deg: Vec<f64>,
+    damper_current_a: Vec<f64>,
+    omega_rad_s: Vec<f64>,
+    thigh_filtered_deg: Vec<f64>,
+    phase_a: Vec<bool>,
+    phase_b: Vec<bool>,
+    status: Vec<u32>,
+}
+
+impl Columns {
+    fn from_outputs(outputs: &[Output]) -> Self {
+        let n = outputs.len();
+        let mut c = Columns {
+            thigh_ref_deg: Vec::with_capacity(n),
+            knee_ref_deg: Vec::with_capacity(n),
+            damper_current_a: Vec::with_capacity(n),
+            omega_rad_s: Vec::with_capacity(n),
+            thigh_filtered_deg: Vec::with_capacity(n),
+            phase_a: Vec::with_capacity(n),
+            phase_b: Vec::with_capacity(n),
+            status: Vec::with_capacity(n),
+        };
+        for o in outputs {
+            c.thigh_ref_deg.push(o.thigh_ref_deg);
+            c.knee_ref_deg.push(o.knee_ref_deg);
+            c.damper_current_a.push(o.damper_current_a);
+            c.omega_rad_s.push(o.omega_rad_s);
+            c.thigh_filtered_deg.push(o.thigh_filtered_deg);
+            c.phase_a.push(o.phase_a);
+            c.phase_b.push(o.phase_b);
+            c.status.push(o.status.0);
+        }
+        c
+    }
+}
+
+#[pymethods]
+impl Generator {
+    /// Validates `config` and builds a generator at stance onset; `mode`
+    /// overrides `config.mode`.
+    #[new]
+    #[pyo3(signature = (config, mode = None))]
+    fn py_new(py: Python<'_>, config: PyRef<'_, Config>, mode: Option<&str>) -> PyResult<Self> {
+        let mut core = config.core.clone();
+        if let Some(m) = mode {
+            core.sync.mode = parse_mode(m)?;
+        }
+        let inner = CoreGenerator::new(&core).map_err(|e| from_core(py, &e))?;
+        Ok(Self {
+            inner,
+            extra: config.extra.clone(),
+            last_accepted_ns: None,
+        })
+    }
+
+    /// Runs every row through the core (`rorag replay`'s loop) with the GIL
+    /// released. Arrays must be contiguous float64, 1-D, of equal length.
+    /// With `raise_invalid`, nothing runs if any row would be rejected.
+    #[pyo3(signature = (t, thigh, knee = None, raise_invalid = true))]
+    fn process<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: PyReadonlyArray1<'py, f64>,
+        thigh: PyReadonlyArray1<'py, f64>,
+        knee: Option<PyReadonlyArray1<'py, f64>>,
+        raise_invalid: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let contiguous =
+            |name: &str| input_error(py, format!("{name} must be a C-contiguous array"), None);
+        let t = t.as_slice().map_err(|_| contiguous("t"))?;
+        let thigh = thigh.as_slice().map_err(|_| contiguous("thigh"))?;
+        let knee = match &knee {
+            Some(k) => Some(k.as_slice().map_err(|_| contiguous("knee"))?),
+            None => None,
+        };
+        if thigh.len() != t.len() || knee.is_some_and(|k| k.len() != t.len()) {
+            let knee_len = knee.map_or(String::new(), |k| format!(", knee has {}", k.len()));
+            return Err(input_error(
+                py,
+                format!(
+                    "arrays differ in length: t has {}, thigh has {}{knee_len}",
+                    t.len(),
+                    thigh.len()
+                ),
+                None,
+            ));
+        }
+        if raise_invalid {
+            py.detach(|| self.check_rows(t, thigh, knee))
+                .map_err(|(m, i)| input_error(py, m, Some(i)))?;
+        }
+        let inner = &mut self.inner;
+        let columns = py.detach(|| {
+            let outputs = replay(inner, t, thigh, knee);
+            (
+                Columns::from_outputs(&outputs),
+                outputs
+                    .iter()
+                    .rev()
+                    .find(|o| !o.status.has(Status::REJECTED))
+                    .map(|o| o.t_ns),
+            )
+        });
+        let (c, last) = columns;
+        if last.is_some() {
+            self.last_accepted_ns = last;
+        }
+        let d = PyDict::new(py);
+        d.set_item("t_s", t.to_vec().into_pyarray(py))?;
+        d.set_item("thigh_deg", thigh.to_vec().into_pyarray(py))?;
+        d.set_item("thigh_ref_deg", c.thigh_ref_deg.into_pyarray(py))?;
+        d.set_item("knee_ref_deg", c.knee_ref_deg.into_pyarray(py))?;
+        d.set_item("damper_current_a", c.damper_current_a.into_pyarray(py))?;
+        d.set_item("omega_rad_s", c.omega_rad_s.into_pyarray(py))?;
+        d.set_item("thigh_filtered_deg", c.thigh_filtered_deg.into_pyarray(py))?;
+        d.set_item("phase_a", c.phase_a.into_pyarray(py))?;
+        d.set_item("phase_b", c.phase_b.into_pyarray(py))?;
+        d.set_item("status", c.status.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// One sample (`knee_deg` None = not measured). With `raise_invalid`, a
+    /// sample the core would reject raises `InputError` and changes nothing.
+    #[pyo3(signature = (t_s, thigh_deg, knee_deg = None, raise_invalid = true))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t_s: f64,
+        thigh_deg: f64,
+        knee_deg: Option<f64>,
+        raise_invalid: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if raise_invalid {
+            let limit = self.inner.config().filter.angle_limit_deg;
+            check_row(0, t_s, thigh_deg, knee_deg, limit, self.last_accepted_ns)
+                .map_err(|m| input_error(py, m.replace("[0]", ""), Some(0)))?;
+        }
+        let out = self
+            .inner
+            .process(row_sample(t_s, thigh_deg, knee_deg.unwrap_or(f64::NAN)));
+        self.note_outputs(&[out]);
+        row_dict(py, t_s, thigh_deg, &out)
+    }
+
+    /// Back to the state of a new generator (same configuration and mode).
+    fn reset(&mut self, py: Python<'_>) -> PyResult<()> {
+        self.inner = CoreGenerator::new(self.inner.config()).map_err(|e| from_core(py, &e))?;
+        self.last_accepted_ns = None;
+        Ok(())
+    }
+
+    /// The sensor went stale: the last references with the safe-state
+    /// current (`rorag_core::Generator::sensor_timeout`).
+    fn sensor_timeout<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let out = self.inner.sensor_timeout();
+        row_dict(
+            py,
+            rorag_core::time::ns_to_seconds(out.t_ns),
+            f64::NAN,
+            &out,
+        )
+    }
+
+    /// Synchronization mode in force; setting it switches between two steps
+    /// (the frequency unit keeps what it learned).
+    #[getter]
+    fn mode(&self) -> &'static str {
+        self.inner.config().sync.mode.name()
+    }
+
+    #[setter]
+    fn set_mode(&mut self, mode: &str) -> PyResult<()> {
+        self.inner.set_mode(parse_mode(mode)?);
+        Ok(())
+    }
+
+    /// A copy of the configuration in force.
+    #[getter]
+    fn config(&self) -> Config {
+        Config {
+            core: self.inner.config().clone(),
+            extra: self.extra.clone(),
+        }
+    }
+
+    /// Replaces the configuration between two steps (validated; state kept).
+    fn set_config(&mut self, py: Python<'_>, config: PyRef<'_, Config>) -> PyResult<()> {
+        self.inner
+            .set_config(&config.core)
+            .map_err(|e| from_core(py, &e))?;
+        self.extra = config.extra.clone();
+        Ok(())
+    }
+
+    /// Counters since construction: accepted, rejected, consecutive_rejected, gaits.
+    #[getter]
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.counters();
+        let d = PyDict::new(py);
+        d.set_item("accepted", c.accepted)?;
+        d.set_item("rejected", c.rejected)?;
+        d.set_item("consecutive_rejected", c.consecutive_rejected)?;
+        d.set_item("gaits", c.gaits)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let c = self.inner.counters();
+        format!(
+            "Generator(mode={:?}, accepted={}, rejected={})",
+            self.mode(),
+            c.accepted,
+            c.rejected
+        )
+    }
+}

@@ -1,0 +1,41 @@
+//! `rorag._rorag`: the native module of the `rorag` Python package.
+//!
+//! Thin bindings over [`rorag_core`]: every function here only converts
+//! (numpy arrays and Python dicts in, numpy arrays and dicts out) and calls
+//! the same core code the `rorag` command runs, so Python results are
+//! bit-identical to `rorag replay`. No model logic lives here.
+//!
+//! The public, documented API is the `rorag` package (`python/rorag`), which
+//! coerces user input (lists, other dtypes) before calling into this module.
+
+use pyo3::prelude::*;
+
+mod analysis;
+mod config;
+mod convert;
+mod errors;
+mod generator;
+
+/// The native module. Registered as `rorag._rorag`.
+#[pymodule]
+fn _rorag(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
+    m.add("InputError", py.get_type::<errors::InputError>())?;
+    m.add(
+        "CalibrationError",
+        py.get_type::<errors::CalibrationError>(),
+    )?;
+    m.add_class::<config::Config>()?;
+    m.add_class::<generator::Generator>()?;
+    m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::cycle_events, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::cycle_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::cycle_metrics_from_events, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::knee_metrics, m)?)?;
+    m.add("MODES", generator::mode_names())?;
+    m.add("STATUS_BITS", generator::status_bits(py)?)?;
+    m.add("COLUMNS", generator::COLUMNS.to_vec())?;
+    Ok(())
+}
