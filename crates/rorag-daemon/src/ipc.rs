@@ -1,0 +1,219 @@
+//! iceoryx2 plumbing shared by the daemon, the simulator and clients: one
+//! place that opens (or creates) every service with the same settings, so
+//! whichever process comes first, the others can open it.
+//!
+//! Service capacities are fixed constants (not configuration): iceoryx2
+//! refuses to open an existing service whose capacities are smaller than the
+//! opener asks for, so every party must ask for the same.
+
+use core::time::Duration;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+use crate::protocol::{Command, DaemonStatus, ParamsAck, ParamsRequest, SensorSample, ServiceNames};
+
+/// Publishers a sensor service admits (the sensor, plus one restarting
+/// before the dead one is cleaned up).
+pub const SENSOR_MAX_PUBLISHERS: usize = 4;
+/// Subscribers of every publish-subscribe service (daemon, recorders, tests, tools).
+pub const MAX_SUBSCRIBERS: usize = 16;
+/// Largest subscriber buffer any party may ask for, samples.
+pub const MAX_BUFFER: usize = 4096;
+/// Notifiers of an event service.
+pub const MAX_NOTIFIERS: usize = 16;
+/// Listeners of an event service.
+pub const MAX_LISTENERS: usize = 16;
+/// Nodes that may use one service.
+pub const MAX_NODES: usize = 32;
+
+/// An IPC failure, with what was being done.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct IpcError(pub String);
+
+/// Wraps an iceoryx2 error with the step that failed.
+pub fn ipc_err<E: core::fmt::Debug>(what: &str) -> impl FnOnce(E) -> IpcError + '_ {
+    move |e| IpcError(format!("{what}: {e:?}"))
+}
+
+/// The iceoryx2 service flavour used throughout (inter-process, single-threaded ports).
+pub type Ipc = ipc::Service;
+
+/// A publish-subscribe service of `T`.
+pub type PubSub<T> = PubSubFactory<Ipc, T, ()>;
+/// An event service.
+pub type Event = EventFactory<Ipc>;
+
+/// Creates a node named `name`, with iceoryx2's own signal handling off (the
+/// caller installs its own SIGTERM/SIGINT handling), after removing the
+/// stale resources of dead nodes (left behind by `kill -9`). Returns the
+/// node and the number of dead nodes cleaned.
+pub fn create_node(name: &str) -> Result<(Node<Ipc>, u64), IpcError> {
+    let node_name = NodeName::new(name).map_err(ipc_err("invalid node name"))?;
+    let node = NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(ipc_err("cannot create iceoryx2 node"))?;
+    let cleaned = node.try_cleanup_dead_nodes();
+    if cleaned.failed_cleanups > 0 {
+        tracing::warn!(failed = cleaned.failed_cleanups, "some dead iceoryx2 nodes could not be cleaned up");
+    }
+    Ok((node, cleaned.cleanups))
+}
+
+fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(ipc_err("invalid service name"))
+}
+
+/// Opens or creates the publish-subscribe service `name` of payload `T`,
+/// history `history`.
+pub fn pubsub<T: core::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    name: &str,
+    max_publishers: usize,
+    history: usize,
+) -> Result<PubSub<T>, IpcError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .max_publishers(max_publishers)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(MAX_BUFFER)
+        .history_size(history)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| IpcError(format!("cannot open or create service `{name}`: {e:?}")))
+}
+
+/// Opens or creates the event service `name`.
+pub fn event(node: &Node<Ipc>, name: &str) -> Result<Event, IpcError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(MAX_NOTIFIERS)
+        .max_listeners(MAX_LISTENERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| IpcError(format!("cannot open or create event service `{name}`: {e:?}")))
+}
+
+/// All services of one instance.
+pub struct Services {
+    /// The names.
+    pub names: ServiceNames,
+    /// `P/sensor`.
+    pub sensor: PubSub<SensorSample>,
+    /// `P/wake`.
+    pub wake: Event,
+    /// `P/command`.
+    pub command: PubSub<Command>,
+    /// `P/command/event`.
+    pub command_event: Event,
+    /// `P/params`.
+    pub params: PubSub<ParamsRequest>,
+    /// `P/params/ack`.
+    pub params_ack: PubSub<ParamsAck>,
+    /// `P/status`.
+    pub status: PubSub<DaemonStatus>,
+}
+
+impl Services {
+    /// Opens or creates every service of `instance`.
+    pub fn open(node: &Node<Ipc>, instance: &str) -> Result<Self, IpcError> {
+        let names = ServiceNames::new(instance);
+        Ok(Self {
+            sensor: pubsub(node, &names.sensor, SENSOR_MAX_PUBLISHERS, 0)?,
+            wake: event(node, &names.wake)?,
+            command: pubsub(node, &names.command, 2, 0)?,
+            command_event: event(node, &names.command_event)?,
+            params: pubsub(node, &names.params, 8, 0)?,
+            params_ack: pubsub(node, &names.params_ack, 2, 16)?,
+            status: pubsub(node, &names.status, 2, 1)?,
+            names,
+        })
+    }
+}
+
+/// Creates a subscriber with a buffer of `buffer` samples.
+pub fn subscriber<T: core::fmt::Debug + ZeroCopySend + 'static>(
+    service: &PubSub<T>,
+    buffer: usize,
+) -> Result<Subscriber<Ipc, T, ()>, IpcError> {
+    service
+        .subscriber_builder()
+        .buffer_size(buffer.clamp(1, MAX_BUFFER))
+        .create()
+        .map_err(ipc_err("cannot create subscriber"))
+}
+
+/// Creates a publisher (one preallocated loan is plenty: samples are sent at once).
+pub fn publisher<T: core::fmt::Debug + ZeroCopySend + 'static>(
+    service: &PubSub<T>,
+) -> Result<Publisher<Ipc, T, ()>, IpcError> {
+    service.publisher_builder().max_loaned_samples(2).create().map_err(ipc_err("cannot create publisher"))
+}
+
+/// Creates a notifier.
+pub fn notifier(service: &Event) -> Result<Notifier<Ipc>, IpcError> {
+    service.notifier_builder().create().map_err(ipc_err("cannot create notifier"))
+}
+
+/// Creates a listener.
+pub fn listener(service: &Event) -> Result<Listener<Ipc>, IpcError> {
+    service.listener_builder().create().map_err(ipc_err("cannot create listener"))
+}
+
+/// Sends `value`; `false` when no sample could be loaned or sent.
+/// Allocation-free: the payload is written into shared memory.
+#[inline]
+pub fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(publisher: &Publisher<Ipc, T, ()>, value: T) -> bool {
+    match publisher.loan_uninit() {
+        Ok(sample) => sample.write_payload(value).send().is_ok(),
+        Err(_) => false,
+    }
+}
+
+/// Notifies with event id `id`; errors (no listener) are ignored.
+#[inline]
+pub fn notify(notifier: &Notifier<Ipc>, id: usize) {
+    let _ = notifier.notify_with_custom_event_id(EventId::new(id));
+}
+
+/// Drains every pending notification of `listener` without blocking.
+#[inline]
+pub fn drain(listener: &Listener<Ipc>) {
+    let _ = listener.try_wait(|_| {});
+}
+
+/// Blocks on `listener` for at most `timeout`, draining what arrived.
+#[inline]
+pub fn wait(listener: &Listener<Ipc>, timeout: Duration) {
+    let _ = listener.timed_wait(|_| {}, timeout);
+}
+
+/// `CLOCK_MONOTONIC` now, ns (the time base of every sample and record).
+#[inline]
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    (ts.tv_sec as u64).wrapping_mul(1_000_000_000).wrapping_add(ts.tv_nsec as u64)
+}
+
+/// Sleeps until `CLOCK_MONOTONIC` reaches `t_ns` (absolute; no drift).
+pub fn sleep_until_ns(t_ns: u64) {
+    let ts = libc::timespec { tv_sec: (t_ns / 1_000_000_000) as libc::time_t, tv_nsec: (t_ns % 1_000_000_000) as _ };
+    loop {
+        // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let rc = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, core::ptr::null_mut()) };
+        if rc != libc::EINTR {
+            break;
+        }
+    }
+}

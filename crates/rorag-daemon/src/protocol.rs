@@ -1,0 +1,437 @@
+//! The IPC contract of the daemon (iceoryx2 0.10): payload types and service
+//! names. `docs/PROTOCOL.md` is the human-readable form of this file; a C,
+//! C++ or Python client reproduces these `#[repr(C)]` layouts field by field.
+//!
+//! Every payload starts with `layout_version: u32` ([`LAYOUT_VERSION`]); a
+//! receiver drops (and counts) payloads of another version. iceoryx2 also
+//! checks the type name, size and alignment when a port opens a service, so a
+//! client with a different layout cannot even connect.
+//!
+//! Services, all under a configurable instance prefix `P` (default `rorag`):
+//!
+//! | service | pattern | payload | who writes |
+//! |---|---|---|---|
+//! | `P/sensor` | publish-subscribe | [`SensorSample`] | the sensor (or `rorag sim`) |
+//! | `P/wake` | event | — | sensor ([`EVENT_SAMPLE`]) and parameter clients ([`EVENT_PARAMS`]) |
+//! | `P/command` | publish-subscribe | [`Command`] | the daemon |
+//! | `P/command/event` | event | — | the daemon, after each command |
+//! | `P/params` | publish-subscribe | [`ParamsRequest`] | a parameter client |
+//! | `P/params/ack` | publish-subscribe | [`ParamsAck`] | the daemon |
+//! | `P/status` | publish-subscribe | [`DaemonStatus`] | the daemon, periodically |
+
+use iceoryx2::prelude::*;
+use rorag_core::{GaitParams, Output, SyncMode};
+
+/// Version of every payload layout in this file. Bumped on any change.
+pub const LAYOUT_VERSION: u32 = 1;
+
+/// Default instance prefix of the service names.
+pub const DEFAULT_INSTANCE: &str = "rorag";
+
+/// Event id the sensor sends on `P/wake` after publishing a sample.
+pub const EVENT_SAMPLE: usize = 1;
+/// Event id a parameter client sends on `P/wake` after publishing a request.
+pub const EVENT_PARAMS: usize = 2;
+/// Event id the daemon sends on `P/command/event` after each command.
+pub const EVENT_COMMAND: usize = 1;
+/// Event id the daemon sends on `P/command/event` after a parameter ack.
+pub const EVENT_ACK: usize = 2;
+
+/// Sensor flag: the knee angle was not measured (the daemon passes NaN).
+pub const SENSOR_FLAG_NO_KNEE: u32 = 1 << 0;
+/// Sensor flag: the simulator injected a fault into this sample (test runs).
+pub const SENSOR_FLAG_INJECTED_FAULT: u32 = 1 << 1;
+
+/// Daemon status bit in [`Command::status`] (above the core's
+/// [`rorag_core::Status`] bits): the command answers a sensor timeout, not a
+/// sample; `sequence`/`t_ns` are those of the last sample received.
+pub const STATUS_TIMEOUT_COMMAND: u32 = 1 << 16;
+/// Daemon status bit: sequence numbers were skipped before this sample
+/// (samples lost between sensor and daemon).
+pub const STATUS_SEQUENCE_GAP: u32 = 1 << 17;
+
+/// One sensor sample (`P/sensor`).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rorag::SensorSample")]
+#[repr(C)]
+pub struct SensorSample {
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// `SENSOR_FLAG_*` bits.
+    pub flags: u32,
+    /// Sequence number, +1 per sample, chosen by the sensor.
+    pub sequence: u64,
+    /// Sample time, ns of the sensor's `CLOCK_MONOTONIC`.
+    pub t_ns: u64,
+    /// Residual-thigh angle, degrees, flexion positive.
+    pub thigh_deg: f64,
+    /// Prosthetic knee angle, degrees, flexion positive (NaN if absent).
+    pub knee_deg: f64,
+}
+
+impl SensorSample {
+    /// A sample of the current layout.
+    pub fn new(sequence: u64, t_ns: u64, thigh_deg: f64, knee_deg: f64, flags: u32) -> Self {
+        Self { layout_version: LAYOUT_VERSION, flags, sequence, t_ns, thigh_deg, knee_deg }
+    }
+
+    /// The core's view of this sample (a flagged-absent knee becomes NaN).
+    pub fn to_core(&self) -> rorag_core::Sample {
+        let knee_deg = if self.flags & SENSOR_FLAG_NO_KNEE != 0 { f64::NAN } else { self.knee_deg };
+        rorag_core::Sample { t_ns: self.t_ns, thigh_deg: self.thigh_deg, knee_deg }
+    }
+}
+
+/// One command (`P/command`): the answer to one sensor sample, or a
+/// safe-state command when the sensor deadline passes
+/// ([`STATUS_TIMEOUT_COMMAND`]).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rorag::Command")]
+#[repr(C)]
+pub struct Command {
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// Core [`rorag_core::Status`] bits (bits 0..16) | daemon `STATUS_*` bits.
+    pub status: u32,
+    /// Sequence number of the sample answered.
+    pub sequence: u64,
+    /// Timestamp of the sample answered, ns.
+    pub t_ns: u64,
+    /// Daemon step counter (one per generator call or parameter change;
+    /// orders the recording for replay).
+    pub step: u64,
+    /// Knee reference, degrees.
+    pub knee_ref_deg: f64,
+    /// Thigh reference, degrees.
+    pub thigh_ref_deg: f64,
+    /// MR-damper coil current, A.
+    pub damper_current_a: f64,
+    /// Oscillator frequency `W1` in use, rad/s.
+    pub omega_rad_s: f64,
+    /// Filtered wearer thigh angle, degrees.
+    pub thigh_filtered_deg: f64,
+    /// Synchronization mode ([`SyncMode::code`]).
+    pub mode: u8,
+    /// Flag `A` (wearer in stance), 0 or 1.
+    pub phase_a: u8,
+    /// Flag `B` (reference in stance), 0 or 1.
+    pub phase_b: u8,
+    /// Zero.
+    pub reserved: [u8; 5],
+    /// Revision of the parameters in force (0 = from the config file, +1 per
+    /// applied [`ParamsRequest`]).
+    pub params_revision: u64,
+}
+
+impl Command {
+    /// Builds the command for a core output.
+    pub fn from_output(out: &Output, sequence: u64, step: u64, params_revision: u64, daemon_status: u32) -> Self {
+        Self {
+            layout_version: LAYOUT_VERSION,
+            status: out.status.0 | daemon_status,
+            sequence,
+            t_ns: out.t_ns,
+            step,
+            knee_ref_deg: out.knee_ref_deg,
+            thigh_ref_deg: out.thigh_ref_deg,
+            damper_current_a: out.damper_current_a,
+            omega_rad_s: out.omega_rad_s,
+            thigh_filtered_deg: out.thigh_filtered_deg,
+            mode: out.mode.code(),
+            phase_a: u8::from(out.phase_a),
+            phase_b: u8::from(out.phase_b),
+            reserved: [0; 5],
+            params_revision,
+        }
+    }
+}
+
+/// [`ParamsRequest::fields`] bit: the gait parameters are to be replaced.
+pub const PARAMS_SET_GAIT: u32 = 1 << 0;
+/// [`ParamsRequest::fields`] bit: the synchronization mode is to be changed.
+pub const PARAMS_SET_MODE: u32 = 1 << 1;
+
+/// A live parameter change (`P/params`). Validated by the daemon, applied
+/// atomically between two steps, answered by a [`ParamsAck`] with the same
+/// `request_id`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rorag::ParamsRequest")]
+#[repr(C)]
+pub struct ParamsRequest {
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// `PARAMS_SET_*` bits: which parts apply.
+    pub fields: u32,
+    /// Chosen by the client, echoed in the ack.
+    pub request_id: u64,
+    /// `At`, degrees.
+    pub thigh_amplitude_deg: f64,
+    /// `ht`, degrees.
+    pub thigh_offset_deg: f64,
+    /// `Ak1`, degrees.
+    pub knee_stance_flexion_deg: f64,
+    /// `Ak2`, degrees.
+    pub knee_stance_extension_deg: f64,
+    /// `Ak3`, degrees.
+    pub knee_swing_flexion_deg: f64,
+    /// `T`, seconds.
+    pub cycle_time_s: f64,
+    /// `T2`, seconds.
+    pub stance_time_s: f64,
+    /// Knee offset, degrees.
+    pub knee_offset_deg: f64,
+    /// New mode ([`SyncMode::code`]) when [`PARAMS_SET_MODE`] is set.
+    pub mode: u8,
+    /// Zero.
+    pub reserved: [u8; 7],
+}
+
+impl ParamsRequest {
+    /// A request that replaces the gait parameters and/or the mode.
+    pub fn new(request_id: u64, gait: Option<&GaitParams>, mode: Option<SyncMode>) -> Self {
+        let mut r = Self {
+            layout_version: LAYOUT_VERSION,
+            fields: 0,
+            request_id,
+            thigh_amplitude_deg: 0.0,
+            thigh_offset_deg: 0.0,
+            knee_stance_flexion_deg: 0.0,
+            knee_stance_extension_deg: 0.0,
+            knee_swing_flexion_deg: 0.0,
+            cycle_time_s: 0.0,
+            stance_time_s: 0.0,
+            knee_offset_deg: 0.0,
+            mode: 0,
+            reserved: [0; 7],
+        };
+        if let Some(g) = gait {
+            r.fields |= PARAMS_SET_GAIT;
+            r.thigh_amplitude_deg = g.thigh_amplitude_deg;
+            r.thigh_offset_deg = g.thigh_offset_deg;
+            r.knee_stance_flexion_deg = g.knee_stance_flexion_deg;
+            r.knee_stance_extension_deg = g.knee_stance_extension_deg;
+            r.knee_swing_flexion_deg = g.knee_swing_flexion_deg;
+            r.cycle_time_s = g.cycle_time_s;
+            r.stance_time_s = g.stance_time_s;
+            r.knee_offset_deg = g.knee_offset_deg;
+        }
+        if let Some(m) = mode {
+            r.fields |= PARAMS_SET_MODE;
+            r.mode = m.code();
+        }
+        r
+    }
+
+    /// The gait parameters carried (meaningful only with [`PARAMS_SET_GAIT`]).
+    pub fn gait(&self) -> GaitParams {
+        GaitParams {
+            thigh_amplitude_deg: self.thigh_amplitude_deg,
+            thigh_offset_deg: self.thigh_offset_deg,
+            knee_stance_flexion_deg: self.knee_stance_flexion_deg,
+            knee_stance_extension_deg: self.knee_stance_extension_deg,
+            knee_swing_flexion_deg: self.knee_swing_flexion_deg,
+            knee_swing_extension_deg: None,
+            cycle_time_s: self.cycle_time_s,
+            stance_time_s: self.stance_time_s,
+            knee_offset_deg: self.knee_offset_deg,
+        }
+    }
+}
+
+/// [`ParamsAck::result`]: applied.
+pub const ACK_APPLIED: u32 = 0;
+/// [`ParamsAck::result`]: refused by validation; nothing changed.
+pub const ACK_INVALID: u32 = 1;
+/// [`ParamsAck::result`]: unknown mode code; nothing changed.
+pub const ACK_BAD_MODE: u32 = 2;
+/// [`ParamsAck::result`]: wrong layout version or no field selected.
+pub const ACK_MALFORMED: u32 = 3;
+
+/// Maximum length of [`ParamsAck::message`] (NUL-padded UTF-8).
+pub const ACK_MESSAGE_LEN: usize = 96;
+
+/// The daemon's answer to a [`ParamsRequest`] (`P/params/ack`).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rorag::ParamsAck")]
+#[repr(C)]
+pub struct ParamsAck {
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// `ACK_*` code.
+    pub result: u32,
+    /// The request's id.
+    pub request_id: u64,
+    /// Parameter revision in force after this request.
+    pub params_revision: u64,
+    /// Daemon step at which the change took effect (the next sample's step
+    /// is `step + 1`).
+    pub step: u64,
+    /// Why a request was refused (NUL-padded UTF-8, empty when applied).
+    pub message: [u8; ACK_MESSAGE_LEN],
+}
+
+impl ParamsAck {
+    /// The message as text (up to the first NUL).
+    pub fn message_str(&self) -> &str {
+        let end = self.message.iter().position(|&b| b == 0).unwrap_or(ACK_MESSAGE_LEN);
+        core::str::from_utf8(&self.message[..end]).unwrap_or("")
+    }
+}
+
+/// Daemon counters and loop timing (`P/status`, published every
+/// `loop.status_interval_ms`; history 1, so a late subscriber gets the last).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("rorag::DaemonStatus")]
+#[repr(C)]
+pub struct DaemonStatus {
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// 1 while in the sensor-stale safe state.
+    pub sensor_stale: u32,
+    /// Daemon `CLOCK_MONOTONIC` when published, ns.
+    pub t_ns: u64,
+    /// Samples received (any content).
+    pub samples: u64,
+    /// Samples the core rejected.
+    pub rejected: u64,
+    /// Samples of a foreign layout version, dropped unprocessed.
+    pub malformed: u64,
+    /// Sequence numbers missing between received samples.
+    pub sequence_lost: u64,
+    /// Times the sensor deadline passed without a valid sample.
+    pub deadline_misses: u64,
+    /// Commands published.
+    pub commands: u64,
+    /// Commands that could not be published (no loan available).
+    pub command_failures: u64,
+    /// Records the recorder queue could not take.
+    pub recorder_drops: u64,
+    /// Parameter requests applied.
+    pub params_applied: u64,
+    /// Parameter requests refused.
+    pub params_refused: u64,
+    /// Parameter revision in force.
+    pub params_revision: u64,
+    /// Loop latency (sample received -> command sent), median, ns, since start.
+    pub loop_p50_ns: u64,
+    /// Loop latency, 99th percentile, ns.
+    pub loop_p99_ns: u64,
+    /// Loop latency, maximum, ns.
+    pub loop_max_ns: u64,
+    /// Sensor stamp -> command sent (includes IPC), median, ns.
+    pub e2e_p50_ns: u64,
+    /// Sensor stamp -> command sent, 99th percentile, ns.
+    pub e2e_p99_ns: u64,
+    /// Sensor stamp -> command sent, maximum, ns.
+    pub e2e_max_ns: u64,
+    /// Last sequence number received.
+    pub last_sequence: u64,
+}
+
+/// The service names of one instance.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    /// `P/sensor`.
+    pub sensor: String,
+    /// `P/wake`.
+    pub wake: String,
+    /// `P/command`.
+    pub command: String,
+    /// `P/command/event`.
+    pub command_event: String,
+    /// `P/params`.
+    pub params: String,
+    /// `P/params/ack`.
+    pub params_ack: String,
+    /// `P/status`.
+    pub status: String,
+}
+
+impl ServiceNames {
+    /// The names under `instance` (`rorag` by default).
+    pub fn new(instance: &str) -> Self {
+        let p = instance.trim_end_matches('/');
+        Self {
+            sensor: format!("{p}/sensor"),
+            wake: format!("{p}/wake"),
+            command: format!("{p}/command"),
+            command_event: format!("{p}/command/event"),
+            params: format!("{p}/params"),
+            params_ack: format!("{p}/params/ack"),
+            status: format!("{p}/status"),
+        }
+    }
+}
+
+/// Checks an instance prefix: 1..=64 characters of `[A-Za-z0-9_-]`, `/`
+/// allowed inside (not first or last).
+pub fn validate_instance(instance: &str) -> Result<(), String> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '/';
+    if instance.is_empty() || instance.len() > 64 {
+        return Err(format!("instance prefix `{instance}` must be 1..=64 characters"));
+    }
+    if !instance.chars().all(ok_char) || instance.starts_with('/') || instance.ends_with('/') {
+        return Err(format!(
+            "instance prefix `{instance}` may contain only letters, digits, `_`, `-` and inner `/`"
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layouts_are_fixed() {
+        // The sizes docs/PROTOCOL.md states; a change here is a layout change.
+        assert_eq!(core::mem::size_of::<SensorSample>(), 40);
+        assert_eq!(core::mem::align_of::<SensorSample>(), 8);
+        assert_eq!(core::mem::size_of::<Command>(), 88);
+        assert_eq!(core::mem::size_of::<ParamsRequest>(), 88);
+        assert_eq!(core::mem::size_of::<ParamsAck>(), 128);
+        assert_eq!(core::mem::size_of::<DaemonStatus>(), 160);
+        assert_eq!(core::mem::offset_of!(Command, knee_ref_deg), 32);
+        assert_eq!(core::mem::offset_of!(Command, mode), 72);
+        assert_eq!(core::mem::offset_of!(Command, params_revision), 80);
+    }
+
+    #[test]
+    fn absent_knee_flag_becomes_nan() {
+        let s = SensorSample::new(1, 10, 5.0, 3.0, SENSOR_FLAG_NO_KNEE);
+        assert!(s.to_core().knee_deg.is_nan());
+        let s = SensorSample::new(1, 10, 5.0, 3.0, 0);
+        assert_eq!(s.to_core().knee_deg, 3.0);
+    }
+
+    #[test]
+    fn names_and_prefix_rules() {
+        let n = ServiceNames::new("knee_left");
+        assert_eq!(n.sensor, "knee_left/sensor");
+        assert_eq!(n.params_ack, "knee_left/params/ack");
+        assert!(validate_instance("rorag").is_ok());
+        assert!(validate_instance("test/run-1").is_ok());
+        assert!(validate_instance("").is_err());
+        assert!(validate_instance("/x").is_err());
+        assert!(validate_instance("a b").is_err());
+    }
+
+    #[test]
+    fn params_request_round_trips_gait() {
+        let g = GaitParams {
+            thigh_amplitude_deg: 40.0,
+            thigh_offset_deg: 10.0,
+            knee_stance_flexion_deg: 10.5,
+            knee_stance_extension_deg: 2.5,
+            knee_swing_flexion_deg: 36.0,
+            knee_swing_extension_deg: None,
+            cycle_time_s: 1.1,
+            stance_time_s: 0.6,
+            knee_offset_deg: 1.0,
+        };
+        let r = ParamsRequest::new(7, Some(&g), Some(SyncMode::OpenLoop));
+        assert_eq!(r.fields, PARAMS_SET_GAIT | PARAMS_SET_MODE);
+        assert_eq!(r.gait(), g);
+        assert_eq!(SyncMode::from_code(r.mode), Some(SyncMode::OpenLoop));
+    }
+}

@@ -1,0 +1,244 @@
+//! Reading daemon recordings back: the MCAP channels as typed rows, replay
+//! of the core over the recorded inputs (bit-identical check), and recovery
+//! of files that were never finished.
+//!
+//! Replay order: every recorded input is one daemon *step* (a sample, a
+//! sensor timeout, or a parameter request); replay applies them in step
+//! order to a generator built from the recording's `config/core_toml`
+//! metadata and compares each output with the command recorded at that step,
+//! field by field on the bit patterns (NaN equals NaN).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rorag_core::{Generator, Output};
+
+use crate::protocol::ACK_APPLIED;
+use crate::recorder::{CommandMsg, ParamsMsg, SensorMsg, StatusMsg, TimingMsg, topic};
+use crate::run::apply_params;
+
+/// A recording read back (all segments concatenated).
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    /// Core configuration at start (TOML).
+    pub core_toml: String,
+    /// Config file text at start.
+    pub file_toml: String,
+    /// `/rorag/sensor`.
+    pub sensor: Vec<SensorMsg>,
+    /// `/rorag/command`.
+    pub command: Vec<CommandMsg>,
+    /// `/rorag/timing`.
+    pub timing: Vec<TimingMsg>,
+    /// `/rorag/status`.
+    pub status: Vec<StatusMsg>,
+    /// `/rorag/params`.
+    pub params: Vec<ParamsMsg>,
+    /// Why reading stopped early (an unfinished file), if it did.
+    pub damage: Option<String>,
+}
+
+fn parse<T: serde::de::DeserializeOwned>(topic: &str, data: &[u8]) -> Result<T, String> {
+    serde_json::from_slice(data).map_err(|e| format!("bad {topic} message: {e}"))
+}
+
+/// Reads one file into `rec`, tolerating a missing end (crash).
+fn read_into(path: &Path, rec: &mut Recording, first: bool) -> Result<(), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    // Metadata records sit outside chunks: a linear scan finds them.
+    if first && let Ok(reader) = mcap::read::LinearReader::new_with_options(&bytes, opts) {
+        for record in reader {
+            match record {
+                Ok(mcap::records::Record::Metadata(m)) if m.name == "config" => {
+                    rec.core_toml = m.metadata.get("core_toml").cloned().unwrap_or_default();
+                    rec.file_toml = m.metadata.get("file_toml").cloned().unwrap_or_default();
+                    break;
+                }
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+    }
+    let stream = mcap::MessageStream::new_with_options(&bytes, opts)
+        .map_err(|e| format!("{}: not an MCAP file: {e}", path.display()))?;
+    for message in stream {
+        let m = match message {
+            Ok(m) => m,
+            Err(e) => {
+                rec.damage = Some(format!("{}: {e}", path.display()));
+                break;
+            }
+        };
+        match m.channel.topic.as_str() {
+            topic::SENSOR => rec.sensor.push(parse(topic::SENSOR, &m.data)?),
+            topic::COMMAND => rec.command.push(parse(topic::COMMAND, &m.data)?),
+            topic::TIMING => rec.timing.push(parse(topic::TIMING, &m.data)?),
+            topic::STATUS => rec.status.push(parse(topic::STATUS, &m.data)?),
+            topic::PARAMS => rec.params.push(parse(topic::PARAMS, &m.data)?),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Reads the segments of one recording, in order.
+pub fn read(paths: &[PathBuf]) -> Result<Recording, String> {
+    let mut rec = Recording::default();
+    for (i, p) in paths.iter().enumerate() {
+        read_into(p, &mut rec, i == 0)?;
+    }
+    if rec.core_toml.is_empty() {
+        return Err("the recording has no `config` metadata (not written by rorag run?)".into());
+    }
+    Ok(rec)
+}
+
+/// One replayed input.
+enum Input<'a> {
+    Sample(&'a SensorMsg),
+    Timeout,
+    Params(&'a ParamsMsg),
+}
+
+/// Replays the recording; returns `(step, output)` for every sample and
+/// timeout step, in step order.
+pub fn replay(rec: &Recording) -> Result<Vec<(u64, Output)>, String> {
+    let core: rorag_core::Config =
+        toml::from_str(&rec.core_toml).map_err(|e| format!("recorded core config does not parse: {e}"))?;
+    let mut generator = Generator::new(&core).map_err(|e| format!("recorded core config is invalid: {e}"))?;
+    let mut inputs: BTreeMap<u64, Input<'_>> = BTreeMap::new();
+    for s in &rec.sensor {
+        inputs.insert(s.step, Input::Sample(s));
+    }
+    for c in rec.command.iter().filter(|c| c.timeout) {
+        inputs.insert(c.step, Input::Timeout);
+    }
+    for p in &rec.params {
+        inputs.insert(p.step, Input::Params(p));
+    }
+    let mut out = Vec::with_capacity(rec.sensor.len());
+    for (&step, input) in &inputs {
+        match input {
+            Input::Sample(s) => {
+                let sample = crate::protocol::SensorSample::new(s.sequence, s.t_ns, s.thigh_deg, s.knee_deg, s.flags);
+                out.push((step, generator.process(sample.to_core())));
+            }
+            Input::Timeout => out.push((step, generator.sensor_timeout())),
+            Input::Params(p) => {
+                let (result, _) = apply_params(&mut generator, &p.request());
+                if (result == ACK_APPLIED) != (p.result == ACK_APPLIED) {
+                    return Err(format!(
+                        "parameter request {} at step {step}: recorded result {}, replay result {result}",
+                        p.request_id, p.result
+                    ));
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Result of [`verify`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Verification {
+    /// Steps replayed (samples and timeouts).
+    pub steps: usize,
+    /// Commands compared.
+    pub compared: usize,
+    /// Commands whose replayed output differs in any bit.
+    pub mismatches: usize,
+    /// Replayed steps with no recorded command (recorder drops, lost tail).
+    pub missing: usize,
+    /// First differing step.
+    pub first_mismatch_step: Option<u64>,
+}
+
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+/// Whether a replayed output equals a recorded command in every field.
+pub fn output_matches(o: &Output, c: &CommandMsg) -> bool {
+    let core_status = c.status & 0xFFFF;
+    o.t_ns == c.t_ns
+        && same(o.knee_ref_deg, c.knee_ref_deg)
+        && same(o.thigh_ref_deg, c.thigh_ref_deg)
+        && same(o.damper_current_a, c.damper_current_a)
+        && same(o.omega_rad_s, c.omega_rad_s)
+        && same(o.thigh_filtered_deg, c.thigh_filtered_deg)
+        && o.mode.code() == c.mode
+        && u8::from(o.phase_a) == c.phase_a
+        && u8::from(o.phase_b) == c.phase_b
+        && o.status.0 == core_status
+}
+
+/// Replays and compares every recorded command.
+pub fn verify(rec: &Recording) -> Result<Verification, String> {
+    let outputs = replay(rec)?;
+    let by_step: BTreeMap<u64, &CommandMsg> = rec.command.iter().map(|c| (c.step, c)).collect();
+    let mut v = Verification { steps: outputs.len(), ..Default::default() };
+    for (step, o) in &outputs {
+        match by_step.get(step) {
+            Some(c) => {
+                v.compared += 1;
+                if !output_matches(o, c) {
+                    v.mismatches += 1;
+                    v.first_mismatch_step.get_or_insert(*step);
+                }
+            }
+            None => v.missing += 1,
+        }
+    }
+    Ok(v)
+}
+
+/// Result of [`recover`].
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Recovered {
+    /// Messages copied.
+    pub messages: u64,
+    /// What could not be read (the unfinished tail), if anything.
+    pub damage: Option<String>,
+}
+
+/// Copies every readable message (and the metadata) of an unfinished MCAP
+/// file into a new, finished one (summary, indexes), so that every MCAP
+/// reader opens it.
+pub fn recover(input: &Path, output: &Path) -> Result<Recovered, String> {
+    let bytes = std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    let file = std::fs::File::create(output).map_err(|e| format!("cannot create {}: {e}", output.display()))?;
+    let werr = |e: mcap::McapError| format!("{}: {e}", output.display());
+    let mut writer = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .library(format!("rorag {} (recover)", env!("CARGO_PKG_VERSION")))
+        .create(std::io::BufWriter::new(file))
+        .map_err(werr)?;
+    if let Ok(reader) = mcap::read::LinearReader::new_with_options(&bytes, opts) {
+        for record in reader {
+            match record {
+                Ok(mcap::records::Record::Metadata(m)) => writer.write_metadata(&m).map_err(werr)?,
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+    }
+    let mut r = Recovered::default();
+    let stream = mcap::MessageStream::new_with_options(&bytes, opts)
+        .map_err(|e| format!("{}: not an MCAP file: {e}", input.display()))?;
+    for message in stream {
+        match message {
+            Ok(m) => {
+                writer.write(&m).map_err(werr)?;
+                r.messages += 1;
+            }
+            Err(e) => {
+                r.damage = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    writer.finish().map_err(werr)?;
+    Ok(r)
+}
