@@ -136,3 +136,44 @@ pub fn warp(
     }
     out
 }
+
+/// A profile string that could not be parsed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProfileParseError;
+
+impl core::fmt::Display for ProfileParseError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(
+            "speed profile must be `constant:RATE`, `ramp:FROM:TO:START_S:END_S` or `step:BEFORE:AFTER:AT_S` \
+             (rates 0.2..5, 1 = as recorded)",
+        )
+    }
+}
+
+impl core::error::Error for ProfileParseError {}
+
+impl core::str::FromStr for SpeedProfile {
+    type Err = ProfileParseError;
+
+    /// `constant:1.1`, `ramp:1.0:1.25:20:40`, `step:1.0:0.8:30`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let mut parts = s.split(':');
+        let kind = parts.next().ok_or(ProfileParseError)?;
+        let mut nums = [0.0f64; 4];
+        let mut count = 0;
+        for p in parts {
+            if count == 4 {
+                return Err(ProfileParseError);
+            }
+            nums[count] = p.trim().parse().map_err(|_| ProfileParseError)?;
+            count += 1;
+        }
+        let profile = match (kind, count) {
+            ("constant", 1) => SpeedProfile::Constant(nums[0]),
+            ("ramp", 4) => SpeedProfile::Ramp { from: nums[0], to: nums[1], start_s: nums[2], end_s: nums[3] },
+            ("step", 3) => SpeedProfile::Step { before: nums[0], after: nums[1], at_s: nums[2] },
+            _ => return Err(ProfileParseError),
+        };
+        if profile.is_valid() { Ok(profile) } else { Err(ProfileParseError) }
+    }
+}

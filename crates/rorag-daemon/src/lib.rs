@@ -1,4 +1,12 @@
-//! placeholder
+//! The `rorag` command as a library: walk files, the config file, the
+//! offline commands and (from the daemon modules) the real-time daemon.
+//! `main.rs` only parses arguments and maps errors to exit codes.
+
+pub mod config_file;
+pub mod evaluate;
+pub mod offline;
+pub mod synth;
+pub mod walk;
 pub mod daemon_config;
 pub mod ipc;
 pub mod latency;
@@ -6,5 +14,8 @@ pub mod notify;
 pub mod protocol;
 pub mod realtime;
 pub mod recorder;
-pub mod recording;
 pub mod run;
+pub mod sim;
+pub mod daemon_cli;
+pub mod demo;
+pub mod recording;

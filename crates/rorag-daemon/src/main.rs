@@ -1,1 +1,175 @@
-fn main(){}
+//! `rorag`: the RORAG command. Parses arguments, runs one subcommand, maps
+//! its error to a one-line message and an exit code (2: configuration or
+//! usage, 1: anything else).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use rorag_core::SyncMode;
+use rorag_core::warp::SpeedProfile;
+use rorag_daemon::offline;
+use rorag_daemon::synth::SynthSettings;
+
+/// RORAG: real-time reference angles and MR-damper commands for smart
+/// prosthetic knees, from the residual-thigh angle.
+#[derive(Parser, Debug)]
+#[command(name = "rorag", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Calibrate gait parameters from a recorded walk; write a complete config file.
+    Calibrate {
+        /// Walk CSV (`t_s`, `thigh_deg`, optional `knee_deg`).
+        #[arg(long)]
+        input: PathBuf,
+        /// Config TOML to write.
+        #[arg(long)]
+        output: PathBuf,
+        /// A walk whose knee shape to use when INPUT has no knee column
+        /// (the sound leg, or another person).
+        #[arg(long)]
+        knee_from: Option<PathBuf>,
+        /// Use only rows from this time on, seconds.
+        #[arg(long, default_value_t = 0.0)]
+        from_s: f64,
+        /// Use only rows before this time, seconds.
+        #[arg(long, default_value_t = f64::INFINITY)]
+        until_s: f64,
+    },
+    /// Re-run the core on every row of a walk, exactly as the daemon would.
+    Replay {
+        /// Config TOML (as written by `rorag calibrate`).
+        #[arg(long)]
+        config: PathBuf,
+        /// Walk CSV.
+        #[arg(long)]
+        input: PathBuf,
+        /// Output CSV (one row per input row).
+        #[arg(long)]
+        output: PathBuf,
+        /// Synchronization mode (default: the config's, which defaults to the best available).
+        #[arg(long, value_parser = parse_mode)]
+        mode: Option<SyncMode>,
+    },
+    /// Write a synthetic human-like walk (CSV) from the built-in stride template.
+    Synth {
+        /// Output CSV.
+        #[arg(long)]
+        output: PathBuf,
+        /// Length, seconds.
+        #[arg(long, default_value_t = 60.0)]
+        duration_s: f64,
+        /// Sample rate, Hz.
+        #[arg(long, default_value_t = 200.0)]
+        rate_hz: f64,
+        /// Stride time at speed 1, seconds.
+        #[arg(long, default_value_t = 1.0)]
+        cycle_time_s: f64,
+        /// Cadence profile: `constant:R`, `ramp:FROM:TO:START_S:END_S`, `step:BEFORE:AFTER:AT_S`.
+        #[arg(long, default_value = "constant:1")]
+        speed: SpeedProfile,
+        /// Relative standard deviation of stride time.
+        #[arg(long, default_value_t = 0.015)]
+        stride_jitter: f64,
+        /// Sensor noise standard deviation, degrees.
+        #[arg(long, default_value_t = 0.2)]
+        noise_deg: f64,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Accuracy benchmark (SPEC section 8): every mode on every walk of a
+    /// directory and on speed-changing versions of it.
+    Evaluate {
+        /// Directory of walk CSVs (default: $RORAG_DATA_DIR, else ../shared/data).
+        #[arg(long)]
+        data_dir: Option<PathBuf>,
+        /// Also write the markdown table here.
+        #[arg(long)]
+        output: Option<PathBuf>,
+    },
+}
+
+fn parse_mode(s: &str) -> Result<SyncMode, String> {
+    SyncMode::from_name(s).ok_or_else(|| {
+        format!("unknown mode `{s}`; one of: {}", SyncMode::ALL.map(|m| m.name()).join(", "))
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("RORAG_LOG").unwrap_or_else(|_| "info".into()),
+        )
+        .init();
+    match run(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rorag: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn run(command: Command) -> Result<(), offline::OfflineError> {
+    match command {
+        Command::Calibrate { input, output, knee_from, from_s, until_s } => {
+            let cal = offline::calibrate_file(&input, &output, knee_from.as_deref(), from_s, until_s)?;
+            let g = &cal.gait;
+            eprintln!(
+                "calibrated {} strides ({} dropped): T = {:.3} s, T2 = {:.3} s, At = {:.1} deg, ht = {:.1} deg, \
+                 Ak1..3 = {:.1}/{:.1}/{:.1} deg, knee from {:?} -> {}",
+                cal.strides.len(),
+                cal.dropped_strides,
+                g.cycle_time_s,
+                g.stance_time_s,
+                g.thigh_amplitude_deg,
+                g.thigh_offset_deg,
+                g.knee_stance_flexion_deg,
+                g.knee_stance_extension_deg,
+                g.knee_swing_flexion_deg,
+                cal.knee_source,
+                output.display()
+            );
+            Ok(())
+        }
+        Command::Replay { config, input, output, mode } => {
+            let summary = offline::replay_file(&config, &input, &output, mode)?;
+            eprintln!(
+                "replayed {} rows -> {} ({} rejected samples, flagged in `status`)",
+                summary.rows,
+                output.display(),
+                summary.rejected
+            );
+            Ok(())
+        }
+        Command::Synth { output, duration_s, rate_hz, cycle_time_s, speed, stride_jitter, noise_deg, seed } => {
+            let settings =
+                SynthSettings { duration_s, rate_hz, cycle_time_s, profile: speed, stride_jitter, noise_deg, seed };
+            let rows = offline::synth_file(&output, &settings)?;
+            eprintln!("wrote {rows} rows -> {}", output.display());
+            Ok(())
+        }
+        Command::Evaluate { data_dir, output } => {
+            let dir = data_dir.unwrap_or_else(|| {
+                std::env::var_os("RORAG_DATA_DIR").map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
+            });
+            let results = rorag_daemon::evaluate::evaluate_dir(&dir, &SyncMode::ALL, |step| eprintln!("evaluating {step}"))?;
+            let table = rorag_daemon::evaluate::markdown(&results);
+            print!("{table}");
+            if let Some(path) = output {
+                std::fs::write(&path, &table)
+                    .map_err(|source| offline::OfflineError::Write { path: path.display().to_string(), source })?;
+            }
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,219 @@
+//! The RORAG configuration file: one TOML file written by `rorag calibrate`,
+//! read by `rorag replay`, `rorag run` and Python `rorag.load_config`.
+//!
+//! Tables `[gait]`, `[cpg]`, `[sync]`, `[filter]`, `[damper]` are the core's
+//! [`rorag_core::Config`]; the daemon-only tables (`[ipc]`, `[loop]`,
+//! `[recorder]`, `[realtime]`) are the daemon's and ignored offline.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use rorag_core::{Config, DamperModelKind};
+
+/// Why a config file was refused; displayed as one line naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigFileError {
+    /// The file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, or a key of the wrong type or unknown.
+    #[error("{}: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// Parser message with line and column.
+        message: String,
+    },
+    /// A value broke a rule (SPEC section 1-6).
+    #[error("{}: {source}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The rule.
+        source: rorag_core::ConfigError,
+    },
+}
+
+/// A whole config file.
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigFile {
+    /// SPEC section 1.
+    pub gait: rorag_core::GaitParams,
+    /// SPEC section 2.
+    #[serde(default)]
+    pub cpg: rorag_core::CpgConfig,
+    /// SPEC section 4.
+    #[serde(default)]
+    pub sync: rorag_core::SyncConfig,
+    /// SPEC section 5.
+    #[serde(default)]
+    pub filter: rorag_core::FilterConfig,
+    /// SPEC section 6.
+    #[serde(default)]
+    pub damper: rorag_core::DamperConfig,
+    /// Daemon: IPC service names.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub ipc: toml::Table,
+    /// Daemon: control loop.
+    #[serde(default, rename = "loop", skip_serializing_if = "toml::Table::is_empty")]
+    pub control_loop: toml::Table,
+    /// Daemon: MCAP recorder.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub recorder: toml::Table,
+    /// Daemon: real-time set-up.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub realtime: toml::Table,
+}
+
+impl ConfigFile {
+    /// The core part.
+    pub fn core(&self) -> Config {
+        Config {
+            gait: self.gait,
+            cpg: self.cpg,
+            sync: self.sync,
+            filter: self.filter,
+            damper: self.damper.clone(),
+        }
+    }
+
+    /// A file around a core config, daemon tables at their defaults.
+    pub fn from_core(cfg: &Config) -> Self {
+        Self {
+            gait: cfg.gait,
+            cpg: cfg.cpg,
+            sync: cfg.sync,
+            filter: cfg.filter,
+            damper: cfg.damper.clone(),
+            ..Self::default()
+        }
+    }
+
+    /// Parses and validates TOML text; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigFileError> {
+        let file: ConfigFile = toml::from_str(text).map_err(|e| ConfigFileError::Parse {
+            path: path.into(),
+            message: one_line(&e.to_string()),
+        })?;
+        file.core().validate().map_err(|source| ConfigFileError::Invalid { path: path.into(), source })?;
+        Ok(file)
+    }
+
+    /// Reads, parses and validates a file.
+    pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigFileError::Io { path: path.into(), source })?;
+        Self::parse(&text, path)
+    }
+}
+
+/// toml's messages span several lines (a source excerpt); keep the first,
+/// which carries line and column, plus the message.
+fn one_line(message: &str) -> String {
+    let lines: Vec<&str> = message.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    let location = lines.first().copied().unwrap_or("");
+    let what = lines.last().copied().unwrap_or("");
+    if location == what { what.to_string() } else { format!("{location}: {what}") }
+}
+
+/// A complete config file as commented TOML: every field, its unit and its
+/// paper symbol. Parses back to `cfg` exactly (numbers in shortest
+/// round-trip form).
+pub fn to_commented_toml(cfg: &Config, header: &str) -> String {
+    let mut s = String::new();
+    let g = &cfg.gait;
+    for line in header.lines() {
+        let _ = writeln!(s, "# {line}");
+    }
+    let _ = writeln!(
+        s,
+        "\n# SPEC section 1: gait parameters (paper Figure 4). Angles in degrees,\n# flexion positive; times in seconds.\n[gait]"
+    );
+    let f = |s: &mut String, key: &str, v: f64, doc: &str| {
+        let _ = writeln!(s, "{key} = {v:?}{}# {doc}", pad(key, v));
+    };
+    f(&mut s, "thigh_amplitude_deg", g.thigh_amplitude_deg, "At: thigh peak-to-peak swing");
+    f(&mut s, "thigh_offset_deg", g.thigh_offset_deg, "ht: thigh minimum is -ht");
+    f(&mut s, "knee_stance_flexion_deg", g.knee_stance_flexion_deg, "Ak1: knee flexion in stance");
+    f(&mut s, "knee_stance_extension_deg", g.knee_stance_extension_deg, "Ak2: knee extension in late stance");
+    f(&mut s, "knee_swing_flexion_deg", g.knee_swing_flexion_deg, "Ak3: knee flexion in swing");
+    let _ = writeln!(s, "# Ak4 = Ak3 + Ak1 - Ak2 = {:?} is derived (knee_swing_extension_deg may state it).", g.knee_swing_extension());
+    f(&mut s, "cycle_time_s", g.cycle_time_s, "T: gait cycle time, 0.3..5 s");
+    f(&mut s, "stance_time_s", g.stance_time_s, "T2: stance half (peak flexion -> peak extension), 0 < T2 < T");
+    f(&mut s, "knee_offset_deg", g.knee_offset_deg, "knee angle of the reference's zero (beyond the paper)");
+
+    let c = &cfg.cpg;
+    let _ = writeln!(s, "\n# SPEC section 2: coupled Rayleigh oscillators, RK4 integration.\n[cpg]");
+    f(&mut s, "damping_1", c.damping_1, "d1 (paper 0.1)");
+    f(&mut s, "damping_2", c.damping_2, "d2 (paper 0.1)");
+    f(&mut s, "coupling_1", c.coupling_1, "c1 (paper 0.0001)");
+    f(&mut s, "coupling_2", c.coupling_2, "c2 (paper 0.0001)");
+    f(&mut s, "max_step_s", c.max_step_s, "longest integration sub-step");
+
+    let y = &cfg.sync;
+    let _ = writeln!(s, "\n# SPEC section 4: frequency control unit.\n[sync]");
+    let _ = writeln!(
+        s,
+        "mode = \"{}\"{}# {}",
+        y.mode.name(),
+        pad_str("mode", y.mode.name()),
+        rorag_core::SyncMode::ALL.map(|m| m.name()).join(" | ")
+    );
+    f(&mut s, "tick_period_s", y.tick_period_s, "Ts: increment sampling of eq. 8 (paper 0.05)");
+    f(&mut s, "kp_per_deg", y.kp_per_deg, "KP of eq. 8, 1/deg");
+    f(&mut s, "kd_s_per_deg", y.kd_s_per_deg, "KD of eq. 8, s/deg");
+    f(&mut s, "kt_rad_per_s2", y.kt_rad_per_s2, "Kt of eq. 10, rad/s per s of dt");
+    f(&mut s, "hysteresis_deg", y.hysteresis_deg, "turning-point hysteresis of flag A");
+    f(&mut s, "max_frequency_ratio", y.max_frequency_ratio, "W1 kept within [w/r, w*r] of nominal");
+
+    let fl = &cfg.filter;
+    let _ = writeln!(s, "\n# SPEC section 5: first-order Butterworth low-pass, input rejection.\n[filter]");
+    f(&mut s, "thigh_cutoff_hz", fl.thigh_cutoff_hz, "thigh low-pass cutoff");
+    f(&mut s, "knee_cutoff_hz", fl.knee_cutoff_hz, "knee low-pass cutoff");
+    f(&mut s, "angle_limit_deg", fl.angle_limit_deg, "samples beyond +-this are rejected");
+    f(&mut s, "max_gap_s", fl.max_gap_s, "longest interval integrated as one; longer is a gap");
+    let _ = writeln!(
+        s,
+        "reject_burst_limit = {}{}# this many rejected samples in a row -> safe state",
+        fl.reject_burst_limit,
+        pad_str("reject_burst_limit", &fl.reject_burst_limit.to_string())
+    );
+
+    let d = &cfg.damper;
+    let _ = writeln!(s, "\n# SPEC section 6: knee tracking law and MR-damper model.\n[damper]");
+    f(&mut s, "kp_nm_per_deg", d.kp_nm_per_deg, "Kp of the tracking law, N m/deg");
+    f(&mut s, "kd_nm_s_per_deg", d.kd_nm_s_per_deg, "Kd of the tracking law, N m s/deg");
+    f(&mut s, "min_speed_deg_per_s", d.min_speed_deg_per_s, "eps: floor of |knee'| in b = |tau|/|knee'|");
+    f(&mut s, "i_min_a", d.i_min_a, "smallest coil current, A");
+    f(&mut s, "i_max_a", d.i_max_a, "largest coil current, A");
+    f(&mut s, "i_safe_a", d.i_safe_a, "safe-state current, A");
+    let model = match d.model {
+        DamperModelKind::Linear => "linear",
+        DamperModelKind::Table => "table",
+    };
+    let _ = writeln!(s, "model = \"{model}\"{}# linear: b = b0 + b1 i | table", pad_str("model", model));
+    f(&mut s, "linear_b0_nm_s_per_deg", d.linear_b0_nm_s_per_deg, "b0, N m s/deg");
+    f(&mut s, "linear_b1_nm_s_per_deg_a", d.linear_b1_nm_s_per_deg_a, "b1, N m s/(deg A)");
+    let list = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ");
+    let _ = writeln!(s, "table_current_a = [{}]  # table model: currents, A, increasing", list(&d.table_current_a));
+    let _ = writeln!(
+        s,
+        "table_damping_nm_s_per_deg = [{}]  # table model: damping at those currents",
+        list(&d.table_damping_nm_s_per_deg)
+    );
+    s
+}
+
+fn pad(key: &str, v: f64) -> String {
+    pad_str(key, &format!("{v:?}"))
+}
+
+fn pad_str(key: &str, v: &str) -> String {
+    let used = key.len() + 3 + v.len();
+    " ".repeat(46usize.saturating_sub(used).max(2))
+}

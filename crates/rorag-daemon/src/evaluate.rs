@@ -1,0 +1,161 @@
+//! Accuracy evaluation (SPEC section 8) of every synchronization mode on a
+//! set of walks and their time-warped (speed-changing) versions: what
+//! `rorag evaluate` prints and `BENCHMARKS.md` records.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use rorag_core::calibrate::calibrate;
+use rorag_core::metrics::{CycleMetrics, KneeMetrics, WARMUP_CYCLES, cycle_metrics, knee_metrics};
+use rorag_core::warp::{SpeedProfile, warp};
+use rorag_core::{Generator, SyncMode};
+
+use crate::offline::OfflineError;
+use crate::walk::{Walk, load_csv};
+
+/// Seconds of each walk used for calibration; metrics use the rest.
+pub const CALIBRATION_S: f64 = 15.0;
+/// Largest delay searched when removing the knee lag, seconds.
+pub const MAX_LAG_S: f64 = 0.3;
+
+/// One speed variant of a walk.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Variant {
+    /// Short name in tables.
+    pub name: &'static str,
+    /// The playback profile.
+    pub profile: SpeedProfile,
+}
+
+/// The variants every walk is evaluated on: as recorded, slowing down,
+/// speeding up, and a step. Changes start after the calibration window.
+pub fn variants() -> [Variant; 4] {
+    [
+        Variant { name: "constant", profile: SpeedProfile::Constant(1.0) },
+        Variant { name: "slow-down", profile: SpeedProfile::Ramp { from: 1.0, to: 0.8, start_s: 20.0, end_s: 40.0 } },
+        Variant { name: "speed-up", profile: SpeedProfile::Ramp { from: 1.0, to: 1.25, start_s: 20.0, end_s: 40.0 } },
+        Variant { name: "step", profile: SpeedProfile::Step { before: 1.0, after: 1.15, at_s: 25.0 } },
+    ]
+}
+
+/// Result of one mode on one walk variant.
+#[derive(Clone, Debug)]
+pub struct ModeResult {
+    /// The mode.
+    pub mode: SyncMode,
+    /// Cycle-time metrics.
+    pub cycles: CycleMetrics,
+    /// Knee metrics (None without a knee column).
+    pub knee: Option<KneeMetrics>,
+}
+
+/// Results on one walk variant.
+#[derive(Clone, Debug)]
+pub struct WalkResult {
+    /// Walk file stem.
+    pub walk: String,
+    /// Variant name.
+    pub variant: &'static str,
+    /// Per mode.
+    pub modes: Vec<ModeResult>,
+}
+
+/// Evaluates `modes` on a walk (already warped): calibrate on the first
+/// [`CALIBRATION_S`], run each mode over the whole walk, score the rest.
+pub fn evaluate_walk(walk: &Walk, modes: &[SyncMode]) -> Result<Vec<ModeResult>, rorag_core::calibrate::CalibrationError> {
+    let cal = calibrate(&walk.window(0.0, CALIBRATION_S).as_core(), None)?;
+    let base = cal.config();
+    let mut out = Vec::new();
+    for &mode in modes {
+        let mut cfg = base.clone();
+        cfg.sync.mode = mode;
+        let Ok(mut g) = Generator::new(&cfg) else { continue };
+        let outputs = rorag_core::replay::replay(&mut g, &walk.t_s, &walk.thigh_deg, walk.knee_deg.as_deref());
+        let thigh_ref: Vec<f64> = outputs.iter().map(|o| o.thigh_ref_deg).collect();
+        let knee_ref: Vec<f64> = outputs.iter().map(|o| o.knee_ref_deg).collect();
+        let cycles = cycle_metrics(&walk.t_s, &walk.thigh_deg, &thigh_ref, CALIBRATION_S, WARMUP_CYCLES);
+        let knee = walk.knee_deg.as_ref().and_then(|k| knee_metrics(&walk.t_s, k, &knee_ref, CALIBRATION_S, MAX_LAG_S));
+        out.push(ModeResult { mode, cycles, knee });
+    }
+    Ok(out)
+}
+
+/// Applies a speed variant, resampling at the walk's own median rate.
+pub fn apply_variant(walk: &Walk, v: &Variant) -> Walk {
+    if v.profile == SpeedProfile::Constant(1.0) {
+        return walk.clone();
+    }
+    let dts: Vec<f64> = walk.t_s.windows(2).map(|w| w[1] - w[0]).collect();
+    let dt = rorag_core::signal::median(&dts).unwrap_or(0.005);
+    let w = warp(&walk.t_s, &walk.thigh_deg, walk.knee_deg.as_deref().unwrap_or(&[]), &v.profile, 1.0 / dt);
+    Walk { t_s: w.t_s, thigh_deg: w.thigh_deg, knee_deg: walk.knee_deg.as_ref().map(|_| w.knee_deg) }
+}
+
+/// The walks of a data directory (`*_right.csv`, sorted).
+pub fn walk_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv") && !p.to_string_lossy().ends_with("_events.csv"))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// Evaluates every walk of `dir` in every variant; `progress` is told each step.
+pub fn evaluate_dir(dir: &Path, modes: &[SyncMode], mut progress: impl FnMut(&str)) -> Result<Vec<WalkResult>, OfflineError> {
+    let files = walk_files(dir).map_err(|source| OfflineError::Walk(crate::walk::WalkError::Io { path: dir.into(), source }))?;
+    if files.is_empty() {
+        return Err(OfflineError::Usage(format!("{}: no walk CSV files", dir.display())));
+    }
+    let mut results = Vec::new();
+    for f in &files {
+        let walk = load_csv(f)?;
+        let stem = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        for v in variants() {
+            progress(&format!("{stem} / {}", v.name));
+            let warped = apply_variant(&walk, &v);
+            let modes = evaluate_walk(&warped, modes)
+                .map_err(|source| OfflineError::Calibration { path: f.display().to_string(), source })?;
+            results.push(WalkResult { walk: stem.clone(), variant: v.name, modes });
+        }
+    }
+    Ok(results)
+}
+
+/// A markdown table of the results.
+pub fn markdown(results: &[WalkResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| walk | speed | mode | cycle RMSE s | cycle max s | cycle cum. s | baseline RMSE s | ratio | lost | knee RMSE deg | knee max deg | knee rel % | lag ms |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in results {
+        for m in &r.modes {
+            let c = &m.cycles;
+            let ratio = if c.baseline.rmse > 0.0 { c.reference.rmse / c.baseline.rmse } else { f64::NAN };
+            let (kr, km, kp, lag) = m.knee.map_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN), |k| {
+                (k.rmse_deg, k.max_abs_deg, k.max_relative_pct, 1e3 * k.lag_s)
+            });
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.4} | {:.3} | {:.3} | {:.4} | {:.2} | {}/{} | {:.2} | {:.2} | {:.1} | {:.0} |",
+                r.walk,
+                r.variant,
+                m.mode.name(),
+                c.reference.rmse,
+                c.reference.max_abs,
+                c.reference.cumulative,
+                c.baseline.rmse,
+                ratio,
+                c.lost_cycles,
+                c.wearer_cycles,
+                kr,
+                km,
+                kp,
+                lag
+            );
+        }
+    }
+    s
+}

@@ -1,0 +1,148 @@
+//! Offline commands: `calibrate`, `replay`, `synth`.
+
+use std::io::Write;
+use std::path::Path;
+
+use rorag_core::calibrate::{Calibration, KneeSource, calibrate};
+use rorag_core::{Generator, Output, SyncMode};
+
+use crate::config_file::{ConfigFile, ConfigFileError, to_commented_toml};
+use crate::walk::{Walk, WalkError, load_csv, write_csv};
+
+/// An offline command's failure; the exit code says which kind.
+#[derive(Debug, thiserror::Error)]
+pub enum OfflineError {
+    /// A bad config file or argument (exit code 2).
+    #[error(transparent)]
+    Config(#[from] ConfigFileError),
+    /// A bad argument value (exit code 2).
+    #[error("{0}")]
+    Usage(String),
+    /// A walk file that cannot be read (exit code 1).
+    #[error(transparent)]
+    Walk(#[from] WalkError),
+    /// Calibration failed (exit code 1).
+    #[error("{path}: {source}")]
+    Calibration {
+        /// The walk.
+        path: String,
+        /// Why.
+        source: rorag_core::calibrate::CalibrationError,
+    },
+    /// Writing the output failed (exit code 1).
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        /// The output file.
+        path: String,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+}
+
+impl OfflineError {
+    /// Process exit code: 2 for configuration and usage, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Self::Config(_) | Self::Usage(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// `rorag calibrate`: the walk (optionally only `[from_s, until_s)`) -> a
+/// complete commented config file. Returns the calibration for reporting.
+pub fn calibrate_file(
+    input: &Path,
+    output: &Path,
+    knee_from: Option<&Path>,
+    from_s: f64,
+    until_s: f64,
+) -> Result<Calibration, OfflineError> {
+    let walk = load_csv(input)?.window(from_s, until_s);
+    let other = knee_from.map(load_csv).transpose()?;
+    let cal = calibrate(&walk.as_core(), other.as_ref().map(Walk::as_core).as_ref())
+        .map_err(|source| OfflineError::Calibration { path: input.display().to_string(), source })?;
+    let knee_note = match cal.knee_source {
+        KneeSource::Walk => "knee shape from the walk's own knee column".to_string(),
+        KneeSource::OtherWalk => format!("knee shape from {}", knee_from.map(|p| p.display().to_string()).unwrap_or_default()),
+        KneeSource::Population => "knee shape from the population defaults (thigh-only walk)".to_string(),
+    };
+    let header = format!(
+        "RORAG configuration written by `rorag calibrate` {}\nfrom {} ({} good strides, {} dropped); {knee_note}.\nEvery table below is complete; `rorag replay --config` and `rorag run --config` accept it unchanged.",
+        env!("CARGO_PKG_VERSION"),
+        input.display(),
+        cal.strides.len(),
+        cal.dropped_strides
+    );
+    let text = to_commented_toml(&cal.config(), &header);
+    std::fs::write(output, text).map_err(|source| OfflineError::Write { path: output.display().to_string(), source })?;
+    Ok(cal)
+}
+
+/// The header of `rorag replay` output; the first five columns are a contract.
+pub const REPLAY_COLUMNS: &str =
+    "t_s,thigh_deg,thigh_ref_deg,knee_ref_deg,damper_current_a,omega_rad_s,thigh_filtered_deg,phase_a,phase_b,status";
+
+/// What a replay did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReplaySummary {
+    /// Rows written.
+    pub rows: usize,
+    /// Rows whose sample the core rejected (flagged in `status`).
+    pub rejected: usize,
+}
+
+/// Runs `cfg` (with `mode`, if given) over `walk`: one output per row.
+pub fn replay_walk(cfg: &ConfigFile, mode: Option<SyncMode>, walk: &Walk) -> Result<Vec<Output>, OfflineError> {
+    let mut core = cfg.core();
+    if let Some(m) = mode {
+        core.sync.mode = m;
+    }
+    let mut generator = Generator::new(&core).map_err(|e| OfflineError::Usage(e.to_string()))?;
+    Ok(rorag_core::replay::replay(&mut generator, &walk.t_s, &walk.thigh_deg, walk.knee_deg.as_deref()))
+}
+
+/// Writes replay rows: `t_s` and `thigh_deg` as read, then the outputs, every
+/// number in shortest round-trip form.
+pub fn write_replay_csv(path: &Path, t_s: &[f64], thigh_deg: &[f64], outputs: &[Output]) -> Result<ReplaySummary, OfflineError> {
+    let werr = |source| OfflineError::Write { path: path.display().to_string(), source };
+    let file = std::fs::File::create(path).map_err(werr)?;
+    let mut w = std::io::BufWriter::new(file);
+    let mut rejected = 0;
+    writeln!(w, "{REPLAY_COLUMNS}").map_err(werr)?;
+    for ((t, x), o) in t_s.iter().zip(thigh_deg).zip(outputs) {
+        if o.status.has(rorag_core::Status::REJECTED) {
+            rejected += 1;
+        }
+        writeln!(
+            w,
+            "{t:?},{x:?},{:?},{:?},{:?},{:?},{:?},{},{},{}",
+            o.thigh_ref_deg,
+            o.knee_ref_deg,
+            o.damper_current_a,
+            o.omega_rad_s,
+            o.thigh_filtered_deg,
+            u8::from(o.phase_a),
+            u8::from(o.phase_b),
+            o.status.0
+        )
+        .map_err(werr)?;
+    }
+    w.flush().map_err(werr)?;
+    Ok(ReplaySummary { rows: outputs.len(), rejected })
+}
+
+/// `rorag replay` on a CSV walk.
+pub fn replay_file(config: &Path, input: &Path, output: &Path, mode: Option<SyncMode>) -> Result<ReplaySummary, OfflineError> {
+    let cfg = ConfigFile::load(config)?;
+    let walk = load_csv(input)?;
+    let outputs = replay_walk(&cfg, mode, &walk)?;
+    write_replay_csv(output, &walk.t_s, &walk.thigh_deg, &outputs)
+}
+
+/// `rorag synth`.
+pub fn synth_file(output: &Path, settings: &crate::synth::SynthSettings) -> Result<usize, OfflineError> {
+    let walk = crate::synth::synthesize(settings).map_err(|e| OfflineError::Usage(e.to_string()))?;
+    write_csv(output, &walk).map_err(|source| OfflineError::Write { path: output.display().to_string(), source })?;
+    Ok(walk.len())
+}
