@@ -286,7 +286,10 @@ impl Config {
         name: &str,
         value: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let changed = self.with_changes(py, &[(name.to_owned(), to_value(value, name)?)])?;
+        let changed = self.with_changes(
+            py,
+            &[(name.to_owned(), to_value(value, &Self::resolve(name))?)],
+        )?;
         *self = changed;
         Ok(())
     }
@@ -299,7 +302,7 @@ impl Config {
         if let Some(d) = changes {
             for (k, v) in d.iter() {
                 let name: String = k.extract()?;
-                let value = to_value(&v, &name)?;
+                let value = to_value(&v, &Self::resolve(&name))?;
                 list.push((name, value));
             }
         }

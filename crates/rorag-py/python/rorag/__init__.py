@@ -89,6 +89,12 @@ def as_column(name: str, values: ArrayLike) -> FloatArray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
+def _scalar(name: str, value: Any) -> float:
+    if isinstance(value, (str, bytes, bool)) or not hasattr(value, "__float__"):
+        raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
+    return float(value)
+
+
 def _on_invalid(on_invalid: str) -> bool:
     if on_invalid not in ("raise", "flag"):
         raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
@@ -275,8 +281,8 @@ class Generator:
         dict of Python scalars with the keys of :data:`COLUMNS`. ``on_invalid``
         as for :meth:`process` (with "raise", a bad sample changes nothing)."""
         raise_invalid = _on_invalid(on_invalid)
-        knee = None if knee_deg is None else float(knee_deg)
-        return self._native.step(float(t_s), float(thigh_deg), knee, raise_invalid)
+        knee = None if knee_deg is None else _scalar("knee_deg", knee_deg)
+        return self._native.step(_scalar("t_s", t_s), _scalar("thigh_deg", thigh_deg), knee, raise_invalid)
 
     def reset(self) -> None:
         """Back to the state of a new generator (same configuration and mode)."""

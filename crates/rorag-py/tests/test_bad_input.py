@@ -1,0 +1,187 @@
+"""Bad input raises the documented exception, never crashes (issue 2):
+
+* arrays of different lengths, not 1-D          -> rorag.InputError (ValueError)
+* non-increasing t, NaN/inf, angle beyond limit  -> rorag.InputError with .index
+  (default on_invalid="raise"; "flag" processes them as the CLI does)
+* non-numeric dtype (str, object, complex, bool) -> TypeError
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict
+
+import numpy as np
+import pytest
+
+import rorag
+
+
+@pytest.fixture()
+def short(walk: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
+    return {k: v[:200].copy() for k, v in walk.items()}
+
+
+def process(cfg: rorag.Config, **kw: Any) -> Dict[str, np.ndarray]:
+    return rorag.Generator(cfg).process(**kw)
+
+
+def test_different_lengths(short: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    t, th, kn = short["t_s"], short["thigh_deg"], short["knee_deg"]
+    with pytest.raises(rorag.InputError, match="differ in length"):
+        process(walk_config, t=t, thigh=th[:-1])
+    with pytest.raises(rorag.InputError, match="knee has 199"):
+        process(walk_config, t=t, thigh=th, knee=kn[:-1])
+    with pytest.raises(rorag.InputError):
+        rorag.metrics.cycle_metrics(t, th, th[:-1])
+    with pytest.raises(rorag.InputError):
+        rorag.metrics.knee_metrics(t, kn[:-1], kn)
+    with pytest.raises(rorag.InputError):
+        rorag.calibrate(t, th[:-1])
+
+
+@pytest.mark.parametrize("shape", [(10, 2), (2, 10), (1, 1, 5)])
+def test_not_one_dimensional(walk_config: rorag.Config, shape: tuple) -> None:
+    bad = np.zeros(shape)
+    with pytest.raises(rorag.InputError, match="1-D"):
+        process(walk_config, t=bad, thigh=bad)
+    with pytest.raises(rorag.InputError, match="1-D"):
+        process(walk_config, t=np.arange(10.0), thigh=np.zeros(10), knee=np.zeros((10, 1)))
+    with pytest.raises(rorag.InputError):
+        rorag.calibrate(bad, bad)
+
+
+def test_scalar_is_not_an_array(walk_config: rorag.Config) -> None:
+    with pytest.raises(rorag.InputError, match="1-D"):
+        process(walk_config, t=1.0, thigh=2.0)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.array(["0.0", "0.1"]),
+        np.array([0.0, None], dtype=object),
+        np.array([1 + 2j, 3 + 0j]),
+        np.array([True, False]),
+        np.array([b"a", b"b"]),
+    ],
+    ids=["str", "object", "complex", "bool", "bytes"],
+)
+def test_wrong_dtype_is_type_error(walk_config: rorag.Config, bad: np.ndarray) -> None:
+    good = np.array([0.0, 0.01])
+    with pytest.raises(TypeError, match="dtype"):
+        process(walk_config, t=bad, thigh=good)
+    with pytest.raises(TypeError, match="dtype"):
+        process(walk_config, t=good, thigh=bad)
+    with pytest.raises(TypeError, match="dtype"):
+        process(walk_config, t=good, thigh=good, knee=bad)
+    with pytest.raises(TypeError):
+        rorag.metrics.cycle_events(good, bad)
+
+
+def test_numeric_dtypes_lists_and_strided_views_are_accepted(short: Dict[str, np.ndarray],
+                                                            walk_config: rorag.Config) -> None:
+    t, th = short["t_s"], short["thigh_deg"]
+    ref = process(walk_config, t=t, thigh=th)
+    assert np.array_equal(process(walk_config, t=list(t), thigh=list(th))["thigh_ref_deg"], ref["thigh_ref_deg"])
+    f32 = process(walk_config, t=t, thigh=th.astype(np.float32))
+    assert f32["thigh_deg"].dtype == np.float64
+    ints = process(walk_config, t=np.arange(200) * 5, thigh=np.zeros(200, dtype=np.int32))  # 5 s steps: gaps
+    assert ints["status"].shape == (200,)
+    both = np.stack([t, th], axis=1)  # columns of a 2-D array are strided views
+    strided = process(walk_config, t=both[:, 0], thigh=both[:, 1])
+    assert np.array_equal(strided["thigh_ref_deg"], ref["thigh_ref_deg"])
+    empty = process(walk_config, t=np.array([]), thigh=np.array([]))
+    assert all(len(v) == 0 for v in empty.values())
+
+
+@pytest.mark.parametrize(
+    "column, index, value, message",
+    [
+        ("t_s", 50, np.nan, "not a valid time"),
+        ("t_s", 50, -1.0, "not a valid time"),
+        ("t_s", 50, np.inf, "not a valid time"),
+        ("t_s", 50, "dup", "not after the previous sample"),
+        ("t_s", 50, "back", "not after the previous sample"),
+        ("thigh_deg", 70, np.nan, "not finite"),
+        ("thigh_deg", 70, -np.inf, "not finite"),
+        ("thigh_deg", 70, 181.0, "outside"),
+        ("knee_deg", 90, np.nan, "knee"),
+        ("knee_deg", 90, 400.0, "knee"),
+    ],
+)
+def test_invalid_rows_raise_with_index_and_change_nothing(short: Dict[str, np.ndarray], walk_config: rorag.Config,
+                                                         column: str, index: int, value: Any, message: str) -> None:
+    cols = {k: v.copy() for k, v in short.items()}
+    if value == "dup":
+        cols["t_s"][index] = cols["t_s"][index - 1]
+    elif value == "back":
+        cols["t_s"][index] = cols["t_s"][index - 1] - 0.001
+    else:
+        cols[column][index] = value
+    g = rorag.Generator(walk_config)
+    with pytest.raises(rorag.InputError, match=message) as e:
+        g.process(cols["t_s"], cols["thigh_deg"], cols["knee_deg"])
+    assert e.value.index == index
+    assert g.counters["accepted"] == 0  # nothing ran
+    flagged = g.process(cols["t_s"], cols["thigh_deg"], cols["knee_deg"], on_invalid="flag")
+    bit = rorag.STATUS_BITS["KNEE_MISSING" if column == "knee_deg" else "REJECTED"]
+    assert flagged["status"][index] & bit
+    assert g.counters["accepted"] + g.counters["rejected"] == 200
+
+
+def test_time_must_increase_across_calls(short: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    g = rorag.Generator(walk_config)
+    g.process(short["t_s"][:100], short["thigh_deg"][:100])
+    with pytest.raises(rorag.InputError, match="not after") as e:
+        g.process(short["t_s"][50:150], short["thigh_deg"][50:150])
+    assert e.value.index == 0
+    with pytest.raises(rorag.InputError):
+        g.step(short["t_s"][99], 1.0)
+    # times that differ as floats but not as integer nanoseconds are a repeat
+    with pytest.raises(rorag.InputError):
+        g.step(short["t_s"][99] + 1e-13, 1.0)
+    g.step(short["t_s"][100], short["thigh_deg"][100])
+
+
+def test_step_rejections(walk_config: rorag.Config) -> None:
+    g = rorag.Generator(walk_config)
+    with pytest.raises(rorag.InputError):
+        g.step(0.0, float("nan"))
+    with pytest.raises(rorag.InputError):
+        g.step(0.0, 1.0, float("nan"))
+    with pytest.raises(TypeError):
+        g.step("now", 1.0)  # type: ignore[arg-type]
+    row = g.step(0.0, float("nan"), on_invalid="flag")
+    assert row["status"] & rorag.STATUS_BITS["REJECTED"]
+    with pytest.raises(ValueError, match="on_invalid"):
+        g.step(0.1, 1.0, on_invalid="ignore")  # type: ignore[arg-type]
+
+
+def test_calibration_errors(short: Dict[str, np.ndarray], walk: Dict[str, np.ndarray]) -> None:
+    with pytest.raises(rorag.CalibrationError, match="strides"):
+        rorag.calibrate(short["t_s"], short["thigh_deg"], short["knee_deg"])
+    with pytest.raises(rorag.CalibrationError):
+        rorag.calibrate(walk["t_s"], np.zeros_like(walk["thigh_deg"]))
+    t = walk["t_s"].copy()
+    t[1234] = t[1233]
+    with pytest.raises(rorag.InputError) as e:
+        rorag.calibrate(t, walk["thigh_deg"], walk["knee_deg"])
+    assert e.value.index == 1234
+    with pytest.raises(TypeError):
+        rorag.calibrate(walk["t_s"], walk["thigh_deg"], knee_from=(walk["t_s"],))  # type: ignore[arg-type]
+
+
+def test_read_walk_errors(tmp_path: Any) -> None:
+    p = tmp_path / "w.csv"
+    p.write_text("t_s,knee_deg\n0,1\n")
+    with pytest.raises(rorag.InputError, match="thigh_deg"):
+        rorag.read_walk(p)
+    p.write_text("t_s,thigh_deg\n0,1\n0.1,abc\n")
+    with pytest.raises(rorag.InputError, match=":3: column 'thigh_deg'"):
+        rorag.read_walk(p)
+    p.write_text("")
+    with pytest.raises(rorag.InputError, match="empty"):
+        rorag.read_walk(p)
+    p.write_text("t_s,thigh_deg,knee_deg\n0,1,\n0.1,2,3\n")
+    w = rorag.read_walk(p)
+    assert np.isnan(w["knee_deg"][0]) and w["knee_deg"][1] == 3.0

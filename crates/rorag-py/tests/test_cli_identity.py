@@ -1,0 +1,155 @@
+"""``Generator.process`` is bit-identical to ``rorag replay`` (issue 2).
+
+For every real walk and every mode: the walk is replayed by the built
+``rorag`` binary and by Python on the same config file, and every column is
+compared bit for bit (float64 bit patterns; NaN only where both are NaN).
+Also with rows the core rejects (NaN, repeated time, out-of-range angle,
+missing knee cells) and on a thigh-only walk, with ``on_invalid="flag"``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import numpy as np
+import pytest
+
+import rorag
+
+
+def read_replay_csv(path: Path) -> Dict[str, np.ndarray]:
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = list(reader)
+    assert header[: len(rorag.COLUMNS)] == list(rorag.COLUMNS), header
+    out: Dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        cells = [r[j] for r in rows]
+        if name in ("phase_a", "phase_b"):
+            out[name] = np.array([c.strip().lower() in ("1", "true") for c in cells], dtype=bool)
+        elif name == "status":
+            out[name] = np.array([int(c) for c in cells], dtype=np.uint32)
+        else:
+            out[name] = np.array([float(c) for c in cells], dtype=np.float64)
+    return out
+
+
+def assert_bit_identical(py: Dict[str, np.ndarray], cli: Dict[str, np.ndarray], what: str) -> None:
+    for name in rorag.COLUMNS:
+        a, b = np.asarray(py[name]), cli[name]
+        assert a.shape == b.shape, f"{what}: {name}: {a.shape} vs {b.shape}"
+        if a.dtype == np.float64:
+            both_nan = np.isnan(a) & np.isnan(b)
+            differ = (a.view(np.uint64) != b.view(np.uint64)) & ~both_nan
+        else:
+            differ = a != b
+        if differ.any():
+            i = int(np.flatnonzero(differ)[0])
+            pytest.fail(f"{what}: column {name} differs at row {i} of {len(a)} "
+                        f"({int(differ.sum())} rows): python {a[i]!r} vs cli {b[i]!r}")
+
+
+def run(cmd: List[str]) -> subprocess.CompletedProcess:
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 0, f"{' '.join(cmd)} failed ({res.returncode}): {res.stderr}"
+    return res
+
+
+def cli_replay(exe: Path, config: Path, walk: Path, out: Path, mode: Optional[str]) -> Dict[str, np.ndarray]:
+    cmd = [str(exe), "replay", "--config", str(config), "--input", str(walk), "--output", str(out)]
+    if mode is not None:
+        cmd += ["--mode", mode]
+    run(cmd)
+    return read_replay_csv(out)
+
+
+def write_walk(path: Path, columns: Dict[str, np.ndarray]) -> None:
+    names = list(columns)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for i in range(len(columns[names[0]])):
+            w.writerow(["" if math.isnan(float(columns[n][i])) and n == "knee_deg" else repr(float(columns[n][i]))
+                        for n in names])
+
+
+@pytest.mark.parametrize("mode", rorag.MODES)
+def test_process_bit_identical_to_cli_replay(rorag_bin: Path, walk_paths: List[Path], tmp_path: Path, mode: str) -> None:
+    for walk_path in walk_paths:
+        w = rorag.read_walk(walk_path)
+        cfg = rorag.calibrate(w["t_s"], w["thigh_deg"], w["knee_deg"])
+        cfg_path = tmp_path / f"{walk_path.stem}.toml"
+        rorag.save_config(cfg, cfg_path)
+        cli = cli_replay(rorag_bin, cfg_path, walk_path, tmp_path / f"{walk_path.stem}_{mode}.csv", mode)
+        py = rorag.Generator(rorag.load_config(cfg_path), mode).process(w["t_s"], w["thigh_deg"], w["knee_deg"])
+        assert_bit_identical(py, cli, f"{walk_path.name} mode={mode}")
+
+
+def test_cli_calibrate_matches_python_calibrate(rorag_bin: Path, walk_paths: List[Path], tmp_path: Path) -> None:
+    for walk_path in walk_paths:
+        out = tmp_path / f"{walk_path.stem}.toml"
+        run([str(rorag_bin), "calibrate", "--input", str(walk_path), "--output", str(out)])
+        w = rorag.read_walk(walk_path)
+        py_cfg = rorag.calibrate(w["t_s"], w["thigh_deg"], w["knee_deg"])
+        cli_cfg = rorag.load_config(out)
+        assert cli_cfg.gait_params() == py_cfg.gait_params(), walk_path.name
+        # The CLI's file (with its daemon tables) drives Python exactly like the CLI.
+        for mode in rorag.MODES:
+            cli = cli_replay(rorag_bin, out, walk_path, tmp_path / f"{walk_path.stem}_{mode}.csv", mode)
+            py = rorag.Generator(cli_cfg, mode).process(w["t_s"], w["thigh_deg"], w["knee_deg"])
+            assert_bit_identical(py, cli, f"{walk_path.name} (CLI config) mode={mode}")
+
+
+def test_default_mode_is_the_configs(rorag_bin: Path, walk_paths: List[Path], walk_config: rorag.Config,
+                                     tmp_path: Path) -> None:
+    walk_path = walk_paths[0]
+    cfg = walk_config.copy()
+    cfg.mode = "previous-cycle"
+    cfg_path = tmp_path / "cfg.toml"
+    rorag.save_config(cfg, cfg_path)
+    w = rorag.read_walk(walk_path)
+    cli = cli_replay(rorag_bin, cfg_path, walk_path, tmp_path / "out.csv", None)
+    py = rorag.Generator(cfg).process(w["t_s"], w["thigh_deg"], w["knee_deg"])
+    assert_bit_identical(py, cli, "no --mode")
+
+
+@pytest.mark.parametrize("mode", rorag.MODES)
+def test_rejected_rows_flagged_like_cli(rorag_bin: Path, walk: Dict[str, np.ndarray], walk_config: rorag.Config,
+                                        tmp_path: Path, mode: str) -> None:
+    t, thigh, knee = walk["t_s"].copy(), walk["thigh_deg"].copy(), walk["knee_deg"].copy()
+    thigh[100] = np.nan           # non-finite angle
+    thigh[200:230] = np.inf        # a burst longer than reject_burst_limit -> safe state
+    thigh[300] = 500.0             # beyond the angle limit
+    t[400] = t[399]                # time not increasing
+    t[500] = t[498]                # time going back
+    knee[600:650] = np.nan         # knee missing (empty cells)
+    path = tmp_path / "bad_walk.csv"
+    write_walk(path, {"t_s": t, "thigh_deg": thigh, "knee_deg": knee})
+    cfg_path = tmp_path / "cfg.toml"
+    rorag.save_config(walk_config, cfg_path)
+    cli = cli_replay(rorag_bin, cfg_path, path, tmp_path / "out.csv", mode)
+    w = rorag.read_walk(path)
+    with pytest.raises(rorag.InputError):
+        rorag.Generator(walk_config, mode).process(w["t_s"], w["thigh_deg"], w["knee_deg"])
+    py = rorag.Generator(walk_config, mode).process(w["t_s"], w["thigh_deg"], w["knee_deg"], on_invalid="flag")
+    assert_bit_identical(py, cli, f"walk with bad rows, mode={mode}")
+    rejected = (py["status"] & rorag.STATUS_BITS["REJECTED"]) != 0
+    assert rejected[[100, 200, 229, 300, 400, 500]].all()
+    assert (py["status"][600:650] & rorag.STATUS_BITS["KNEE_MISSING"]).all()
+
+
+def test_thigh_only_walk_like_cli(rorag_bin: Path, walk: Dict[str, np.ndarray], walk_config: rorag.Config,
+                                  tmp_path: Path) -> None:
+    path = tmp_path / "thigh_only.csv"
+    write_walk(path, {"t_s": walk["t_s"], "thigh_deg": walk["thigh_deg"]})
+    cfg_path = tmp_path / "cfg.toml"
+    rorag.save_config(walk_config, cfg_path)
+    for mode in rorag.MODES:
+        cli = cli_replay(rorag_bin, cfg_path, path, tmp_path / f"out_{mode}.csv", mode)
+        py = rorag.Generator(walk_config, mode).process(walk["t_s"], walk["thigh_deg"])
+        assert_bit_identical(py, cli, f"thigh-only, mode={mode}")

@@ -1,0 +1,132 @@
+"""Generator: output layout, determinism, batch == step == chunked batches,
+GIL released during batch work."""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Dict
+
+import numpy as np
+import pytest
+
+import rorag
+
+
+def same_bits(a: Dict[str, np.ndarray], b: Dict[str, np.ndarray]) -> None:
+    for k in rorag.COLUMNS:
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        if x.dtype == np.float64:
+            assert np.array_equal(x.view(np.uint64), y.view(np.uint64)), k
+        else:
+            assert np.array_equal(x, y), k
+
+
+def test_output_columns_and_dtypes(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    out = rorag.Generator(walk_config).process(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
+    assert list(out) == list(rorag.COLUMNS) == [
+        "t_s", "thigh_deg", "thigh_ref_deg", "knee_ref_deg", "damper_current_a",
+        "omega_rad_s", "thigh_filtered_deg", "phase_a", "phase_b", "status",
+    ]
+    n = len(walk["t_s"])
+    for k, v in out.items():
+        assert v.shape == (n,), k
+    assert out["phase_a"].dtype == bool and out["phase_b"].dtype == bool
+    assert out["status"].dtype == np.uint32
+    assert out["t_s"] is not walk["t_s"] and np.array_equal(out["t_s"], walk["t_s"])
+    assert np.all(np.isfinite(out["thigh_ref_deg"])) and np.all(np.isfinite(out["knee_ref_deg"]))
+    cfg = walk_config
+    assert out["damper_current_a"].min() >= cfg.get("damper.i_min_a")
+    assert out["damper_current_a"].max() <= cfg.get("damper.i_max_a")
+
+
+@pytest.mark.parametrize("mode", rorag.MODES)
+def test_deterministic_and_batch_equals_steps_and_chunks(walk: Dict[str, np.ndarray], walk_config: rorag.Config,
+                                                         mode: str) -> None:
+    n = 3000
+    t, th, kn = walk["t_s"][:n], walk["thigh_deg"][:n], walk["knee_deg"][:n]
+    whole = rorag.Generator(walk_config, mode).process(t, th, kn)
+    same_bits(whole, rorag.Generator(walk_config, mode).process(t, th, kn))
+
+    g = rorag.Generator(walk_config, mode)
+    parts = [g.process(t[a:b], th[a:b], kn[a:b]) for a, b in ((0, 1), (1, 1000), (1000, 1001), (1001, n))]
+    same_bits(whole, {k: np.concatenate([p[k] for p in parts]) for k in rorag.COLUMNS})
+
+    g = rorag.Generator(walk_config, mode)
+    rows = [g.step(t[i], th[i], kn[i]) for i in range(n)]
+    stepped = {k: np.array([r[k] for r in rows], dtype=whole[k].dtype) for k in rorag.COLUMNS}
+    same_bits(whole, stepped)
+    assert g.counters == {"accepted": n, "rejected": 0, "consecutive_rejected": 0,
+                          "gaits": g.counters["gaits"]}
+    assert g.counters["gaits"] > 0
+
+    g.reset()
+    same_bits(whole, g.process(t, th, kn))
+
+
+def test_mode_argument_overrides_config(walk_config: rorag.Config) -> None:
+    cfg = walk_config.copy()
+    cfg.mode = "open-loop"
+    assert rorag.Generator(cfg).mode == "open-loop"
+    g = rorag.Generator(cfg, mode="paper")
+    assert g.mode == "paper" and g.config.mode == "paper"
+    g.mode = "previous-cycle"
+    assert g.mode == "previous-cycle"
+    with pytest.raises(ValueError, match="valid modes"):
+        rorag.Generator(cfg, mode="fast")
+    with pytest.raises(TypeError):
+        rorag.Generator({"gait": {}})  # type: ignore[arg-type]
+
+
+def test_modes_differ_and_open_loop_ignores_wearer(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    outs = rorag.run_modes(walk_config, walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
+    assert set(outs) == set(rorag.MODES)
+    assert not np.array_equal(outs["paper"]["thigh_ref_deg"], outs["open-loop"]["thigh_ref_deg"])
+    # open loop: same reference whatever the wearer does
+    shifted = rorag.Generator(walk_config, "open-loop").process(walk["t_s"], walk["thigh_deg"] * 0.5, walk["knee_deg"])
+    assert np.array_equal(outs["open-loop"]["thigh_ref_deg"], shifted["thigh_ref_deg"])
+
+
+def test_thigh_only_marks_knee_missing(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    out = rorag.Generator(walk_config).process(walk["t_s"][:500], walk["thigh_deg"][:500])
+    assert np.all(out["status"] & rorag.STATUS_BITS["KNEE_MISSING"])
+    assert np.all(out["damper_current_a"] == walk_config.get("damper.i_safe_a"))
+    assert rorag.status_names(int(out["status"][0])) == ["BEFORE_FIRST_GAIT", "KNEE_MISSING"]
+
+
+def test_sensor_timeout_safe_state(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    g = rorag.Generator(walk_config)
+    g.process(walk["t_s"][:100], walk["thigh_deg"][:100], walk["knee_deg"][:100])
+    row = g.sensor_timeout()
+    assert row["status"] & rorag.STATUS_BITS["SAFE_STATE"] and row["status"] & rorag.STATUS_BITS["SENSOR_STALE"]
+    assert row["damper_current_a"] == walk_config.get("damper.i_safe_a")
+
+
+def test_gil_is_released_during_process(walk_config: rorag.Config) -> None:
+    n = 1_000_000
+    t = np.arange(n) * 1e-3
+    thigh = 20.0 * np.cos(2 * np.pi * t / walk_config.cycle_time_s)
+    g = rorag.Generator(walk_config)
+    ticks = 0
+    running = True
+
+    def spin() -> None:
+        nonlocal ticks
+        while running:
+            ticks += 1
+            time.sleep(0)
+
+    th = threading.Thread(target=spin)
+    th.start()
+    try:
+        time.sleep(0.01)
+        before = ticks
+        t0 = time.perf_counter()
+        g.process(t, thigh)
+        elapsed = time.perf_counter() - t0
+        during = ticks - before
+    finally:
+        running = False
+        th.join()
+    # With the GIL held the spinning thread could not run at all during the call.
+    assert during > 100, (during, elapsed)
