@@ -1,1 +1,59 @@
-//! placeholder
+//! Shared helpers of the workspace's integration tests and benchmarks:
+//! where the real walks are, how to load them, and the `rorag` binary.
+//! Walk loading, time warping and the metrics themselves live in the
+//! product crates (`rorag_daemon::walk`, `rorag_core::warp`,
+//! `rorag_core::metrics`); this only locates things.
+
+use std::path::{Path, PathBuf};
+
+pub use rorag_daemon::walk::{Walk, load_csv};
+
+
+/// The real walks: `$RORAG_DATA_DIR`, else `../shared/data` beside the
+/// repository. Missing data is a failure under CI (`CI` set), and a loud
+/// skip (`None`) on a developer machine.
+pub fn data_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("RORAG_DATA_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo_root().join("../shared/data"));
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!("real walks not found at {} (set RORAG_DATA_DIR); CI requires them", dir.display());
+    }
+    eprintln!("SKIP: real walks not found at {} (set RORAG_DATA_DIR)", dir.display());
+    None
+}
+
+/// The walk files of the data directory, sorted (`*_right.csv`).
+pub fn real_walks() -> Vec<PathBuf> {
+    let Some(dir) = data_dir() else { return Vec::new() };
+    let files = rorag_daemon::evaluate::walk_files(&dir).expect("data dir readable");
+    assert!(!files.is_empty(), "no walks in {}", dir.display());
+    files
+}
+
+/// The repository root (this package's manifest directory).
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh temporary directory for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rorag-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// Path of the `rorag` binary built for these tests.
+pub fn rorag_bin() -> PathBuf {
+    // Integration tests of this package do not get CARGO_BIN_EXE_rorag (the
+    // binary belongs to rorag-daemon); it is built into the same target dir.
+    let exe = std::env::current_exe().expect("test exe");
+    let dir = exe.parent().and_then(Path::parent).expect("target profile dir");
+    let bin = dir.join(format!("rorag{}", std::env::consts::EXE_SUFFIX));
+    assert!(bin.exists(), "{} not built: run `cargo build -p rorag-daemon` first (`cargo test --workspace` does)", bin.display());
+    bin
+}

@@ -4,7 +4,8 @@
 //! # Method
 //! 1. Rows with a non-finite time or thigh are dropped; time must increase.
 //! 2. Thigh (and knee) are smoothed zero-phase (forward-backward first-order
-//!    Butterworth, 8 Hz thigh, 12 Hz knee).
+//!    Butterworth, 12 Hz thigh, 25 Hz knee: below 0.6 % loss on a stride's
+//!    fundamental and its stance bump, while medians handle the noise).
 //! 3. Thigh levels at 25 % and 75 % of its 5-95 percentile range. Each stride
 //!    is the sequence: down-cross 75 % (`d75`), down-cross 25 % (`d25`),
 //!    up-cross 25 % (`u25`), up-cross 75 % (`u75`), next `d75`. A return across
@@ -34,6 +35,11 @@ use crate::error::ConfigError;
 use crate::params::GaitParams;
 use crate::signal::{extreme, index_range, median, percentile, smooth_zero_phase};
 
+/// Cutoff of the zero-phase smoothing of the thigh, Hz.
+pub const THIGH_SMOOTHING_HZ: f64 = 12.0;
+/// Cutoff of the zero-phase smoothing of the knee, Hz.
+pub const KNEE_SMOOTHING_HZ: f64 = 25.0;
+
 /// Fewest good strides a calibration accepts.
 pub const MIN_STRIDES: usize = 5;
 /// Smallest stance flexion `Ak1` calibration writes, degrees: the model needs
@@ -45,10 +51,10 @@ pub const MIN_STANCE_FLEXION_DEG: f64 = 0.5;
 /// Fukuchi 2018 WBDS01), used when a thigh-only walk is calibrated with no
 /// `--knee-from` walk. `tests/calibration.rs` recomputes it from the walks.
 pub const POPULATION_KNEE: KneeShape = KneeShape {
-    stance_flexion_deg: 7.9,
-    stance_extension_deg: 6.1,
-    swing_flexion_deg: 56.2,
-    offset_deg: 3.6,
+    stance_flexion_deg: 7.2,
+    stance_extension_deg: 8.3,
+    swing_flexion_deg: 58.1,
+    offset_deg: 1.7,
 };
 
 /// The knee part of the gait parameters.
@@ -272,11 +278,11 @@ impl Clean {
                     *k = last;
                 }
             }
-            Some(smooth_zero_phase(&t, &knee, 12.0))
+            Some(smooth_zero_phase(&t, &knee, KNEE_SMOOTHING_HZ))
         } else {
             None
         };
-        let thigh = smooth_zero_phase(&t, &thigh, 8.0);
+        let thigh = smooth_zero_phase(&t, &thigh, THIGH_SMOOTHING_HZ);
         Ok(Self { t, thigh, knee })
     }
 
@@ -394,15 +400,11 @@ impl Clean {
             let Some((ip, p)) = extreme(knee, a, b, true) else {
                 continue;
             };
-            let (_, h) = index_range(&self.t, s.onset_s, s.onset_s + 0.5 * s.stance_s);
-            let Some((im1, m1)) = extreme(knee, a, h.max(a + 1).min(ip), false) else {
-                continue;
-            };
-            let Some((im2, m2)) = extreme(knee, im1, ip, false) else {
-                continue;
-            };
-            let (p1_idx, p1) = extreme(knee, im1, im2 + 1, true).unwrap_or((im1, m1));
-            let _ = p1_idx;
+            let (_, h1) = index_range(&self.t, s.onset_s, s.onset_s + 0.5 * s.stance_s);
+            let (_, h2) = index_range(&self.t, s.onset_s, s.onset_s + 0.65 * s.stance_s);
+            let Some((im1, m1)) = extreme(knee, a, h1.max(a + 1).min(ip), false) else { continue };
+            let (ip1, p1) = extreme(knee, im1, h2.max(im1 + 1).min(ip), true).unwrap_or((im1, m1));
+            let Some((_, m2)) = extreme(knee, ip1, ip, false) else { continue };
             ak1.push((p1 - m1).max(MIN_STANCE_FLEXION_DEG));
             ak2.push(p1 - m2);
             ak3.push(p - m2);
