@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 pub use rorag_daemon::walk::{Walk, load_csv};
 
+pub mod daemon;
 
 /// The real walks: `$RORAG_DATA_DIR`, else `../shared/data` beside the
 /// repository. Missing data is a failure under CI (`CI` set), and a loud

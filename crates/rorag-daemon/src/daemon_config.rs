@@ -14,7 +14,9 @@ pub struct IpcConfig {
     /// parallel tests use different prefixes.
     pub instance: String,
     /// Sensor samples the daemon's subscriber buffers; when it falls behind
-    /// the oldest are overwritten (and counted as lost sequence numbers).
+    /// (the thread was preempted) it works the backlog off in order, and
+    /// only beyond this many the oldest are overwritten (counted as lost
+    /// sequence numbers). 256 = a quarter second at 1 kHz.
     pub sensor_buffer_samples: usize,
     /// Command samples a command subscriber may buffer.
     pub command_buffer_samples: usize,
@@ -22,7 +24,11 @@ pub struct IpcConfig {
 
 impl Default for IpcConfig {
     fn default() -> Self {
-        Self { instance: DEFAULT_INSTANCE.to_string(), sensor_buffer_samples: 16, command_buffer_samples: 64 }
+        Self {
+            instance: DEFAULT_INSTANCE.to_string(),
+            sensor_buffer_samples: 256,
+            command_buffer_samples: 64,
+        }
     }
 }
 
@@ -51,7 +57,11 @@ pub struct LoopConfig {
 
 impl Default for LoopConfig {
     fn default() -> Self {
-        Self { deadline_ms: 20.0, wait: WaitMode::Event, status_interval_ms: 100.0 }
+        Self {
+            deadline_ms: 20.0,
+            wait: WaitMode::Event,
+            status_interval_ms: 100.0,
+        }
     }
 }
 
@@ -133,10 +143,19 @@ impl DaemonSections {
         }
         let l = &self.control_loop;
         if !(l.deadline_ms.is_finite() && l.deadline_ms >= 0.1 && l.deadline_ms <= 60_000.0) {
-            return Err(format!("loop.deadline_ms = {} must be within [0.1, 60000]", l.deadline_ms));
+            return Err(format!(
+                "loop.deadline_ms = {} must be within [0.1, 60000]",
+                l.deadline_ms
+            ));
         }
-        if !(l.status_interval_ms.is_finite() && l.status_interval_ms >= 1.0 && l.status_interval_ms <= 60_000.0) {
-            return Err(format!("loop.status_interval_ms = {} must be within [1, 60000]", l.status_interval_ms));
+        if !(l.status_interval_ms.is_finite()
+            && l.status_interval_ms >= 1.0
+            && l.status_interval_ms <= 60_000.0)
+        {
+            return Err(format!(
+                "loop.status_interval_ms = {} must be within [1, 60000]",
+                l.status_interval_ms
+            ));
         }
         let r = &self.recorder;
         if !(16..=1 << 24).contains(&r.queue_capacity_records) {
@@ -149,14 +168,20 @@ impl DaemonSections {
             return Err("recorder.rotate_size_bytes must be 0 (off) or >= 65536".into());
         }
         if !(r.rotate_duration_s.is_finite() && r.rotate_duration_s >= 0.0) {
-            return Err(format!("recorder.rotate_duration_s = {} must be >= 0", r.rotate_duration_s));
+            return Err(format!(
+                "recorder.rotate_duration_s = {} must be >= 0",
+                r.rotate_duration_s
+            ));
         }
         if r.path.is_empty() {
             return Err("recorder.path must not be empty".into());
         }
         let rt = &self.realtime;
         if !(0..=99).contains(&rt.fifo_priority) {
-            return Err(format!("realtime.fifo_priority = {} must be within [0, 99]", rt.fifo_priority));
+            return Err(format!(
+                "realtime.fifo_priority = {} must be within [0, 99]",
+                rt.fifo_priority
+            ));
         }
         if let Some(&c) = rt.cpu_affinity.iter().find(|&&c| c >= 1024) {
             return Err(format!("realtime.cpu_affinity: CPU {c} out of range"));
@@ -188,8 +213,12 @@ impl RunConfig {
                 daemon_table.insert(name.to_string(), v);
             }
         }
-        let daemon: DaemonSections = daemon_table.try_into().map_err(|e: toml::de::Error| e.to_string())?;
-        let core: rorag_core::Config = table.try_into().map_err(|e: toml::de::Error| e.to_string())?;
+        let daemon: DaemonSections = daemon_table
+            .try_into()
+            .map_err(|e: toml::de::Error| e.to_string())?;
+        let core: rorag_core::Config = table
+            .try_into()
+            .map_err(|e: toml::de::Error| e.to_string())?;
         core.validate().map_err(|e| e.to_string())?;
         daemon.validate()?;
         Ok(Self { core, daemon })
@@ -197,7 +226,8 @@ impl RunConfig {
 
     /// Reads, parses and validates a file.
     pub fn load(path: &std::path::Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         Self::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
 

@@ -8,6 +8,12 @@
 
 use core::time::Duration;
 
+/// The iceoryx2 crate this contract is built on (pinned 0.10), for clients
+/// and tests that need more than the helpers here.
+pub use ::iceoryx2;
+/// `libc`, re-exported for tests that signal processes.
+pub use ::libc;
+
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -16,7 +22,9 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
-use crate::protocol::{Command, DaemonStatus, ParamsAck, ParamsRequest, SensorSample, ServiceNames};
+use crate::protocol::{
+    Command, DaemonStatus, ParamsAck, ParamsRequest, SensorSample, ServiceNames,
+};
 
 /// Publishers a sensor service admits (the sensor, plus one restarting
 /// before the dead one is cleaned up).
@@ -63,7 +71,10 @@ pub fn create_node(name: &str) -> Result<(Node<Ipc>, u64), IpcError> {
         .map_err(ipc_err("cannot create iceoryx2 node"))?;
     let cleaned = node.try_cleanup_dead_nodes();
     if cleaned.failed_cleanups > 0 {
-        tracing::warn!(failed = cleaned.failed_cleanups, "some dead iceoryx2 nodes could not be cleaned up");
+        tracing::warn!(
+            failed = cleaned.failed_cleanups,
+            "some dead iceoryx2 nodes could not be cleaned up"
+        );
     }
     Ok((node, cleaned.cleanups))
 }
@@ -100,7 +111,11 @@ pub fn event(node: &Node<Ipc>, name: &str) -> Result<Event, IpcError> {
         .max_listeners(MAX_LISTENERS)
         .max_nodes(MAX_NODES)
         .open_or_create()
-        .map_err(|e| IpcError(format!("cannot open or create event service `{name}`: {e:?}")))
+        .map_err(|e| {
+            IpcError(format!(
+                "cannot open or create event service `{name}`: {e:?}"
+            ))
+        })
 }
 
 /// All services of one instance.
@@ -156,23 +171,36 @@ pub fn subscriber<T: core::fmt::Debug + ZeroCopySend + 'static>(
 pub fn publisher<T: core::fmt::Debug + ZeroCopySend + 'static>(
     service: &PubSub<T>,
 ) -> Result<Publisher<Ipc, T, ()>, IpcError> {
-    service.publisher_builder().max_loaned_samples(2).create().map_err(ipc_err("cannot create publisher"))
+    service
+        .publisher_builder()
+        .max_loaned_samples(2)
+        .create()
+        .map_err(ipc_err("cannot create publisher"))
 }
 
 /// Creates a notifier.
 pub fn notifier(service: &Event) -> Result<Notifier<Ipc>, IpcError> {
-    service.notifier_builder().create().map_err(ipc_err("cannot create notifier"))
+    service
+        .notifier_builder()
+        .create()
+        .map_err(ipc_err("cannot create notifier"))
 }
 
 /// Creates a listener.
 pub fn listener(service: &Event) -> Result<Listener<Ipc>, IpcError> {
-    service.listener_builder().create().map_err(ipc_err("cannot create listener"))
+    service
+        .listener_builder()
+        .create()
+        .map_err(ipc_err("cannot create listener"))
 }
 
 /// Sends `value`; `false` when no sample could be loaned or sent.
 /// Allocation-free: the payload is written into shared memory.
 #[inline]
-pub fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(publisher: &Publisher<Ipc, T, ()>, value: T) -> bool {
+pub fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(
+    publisher: &Publisher<Ipc, T, ()>,
+    value: T,
+) -> bool {
     match publisher.loan_uninit() {
         Ok(sample) => sample.write_payload(value).send().is_ok(),
         Err(_) => false,
@@ -200,18 +228,33 @@ pub fn wait(listener: &Listener<Ipc>, timeout: Duration) {
 /// `CLOCK_MONOTONIC` now, ns (the time base of every sample and record).
 #[inline]
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    (ts.tv_sec as u64).wrapping_mul(1_000_000_000).wrapping_add(ts.tv_nsec as u64)
+    (ts.tv_sec as u64)
+        .wrapping_mul(1_000_000_000)
+        .wrapping_add(ts.tv_nsec as u64)
 }
 
 /// Sleeps until `CLOCK_MONOTONIC` reaches `t_ns` (absolute; no drift).
 pub fn sleep_until_ns(t_ns: u64) {
-    let ts = libc::timespec { tv_sec: (t_ns / 1_000_000_000) as libc::time_t, tv_nsec: (t_ns % 1_000_000_000) as _ };
+    let ts = libc::timespec {
+        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (t_ns % 1_000_000_000) as _,
+    };
     loop {
         // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-        let rc = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, core::ptr::null_mut()) };
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                core::ptr::null_mut(),
+            )
+        };
         if rc != libc::EINTR {
             break;
         }

@@ -20,13 +20,20 @@ pub struct Histogram {
 
 impl Default for Histogram {
     fn default() -> Self {
-        Self { counts: [0; BUCKETS], total: 0, max: 0 }
+        Self {
+            counts: [0; BUCKETS],
+            total: 0,
+            max: 0,
+        }
     }
 }
 
 impl core::fmt::Debug for Histogram {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Histogram").field("total", &self.total).field("max", &self.max).finish()
+        f.debug_struct("Histogram")
+            .field("total", &self.total)
+            .field("max", &self.max)
+            .finish()
     }
 }
 
@@ -103,9 +110,16 @@ mod tests {
             let i = index(v);
             assert!(i >= last || v > 200_000, "index not monotonic at {v}");
             last = i;
-            assert!(upper(i) >= v || i == BUCKETS - 1, "value {v} above its bucket edge {}", upper(i));
+            assert!(
+                upper(i) >= v || i == BUCKETS - 1,
+                "value {v} above its bucket edge {}",
+                upper(i)
+            );
             if v >= 64 && i < BUCKETS - 1 {
-                assert!((upper(i) - v) as f64 <= v as f64 / 32.0, "bucket too wide at {v}");
+                assert!(
+                    (upper(i) - v) as f64 <= v as f64 / 32.0,
+                    "bucket too wide at {v}"
+                );
             }
         }
     }

@@ -83,6 +83,9 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// The daemon and its tools: run, sim, demo, recover, verify-recording.
+    #[command(flatten)]
+    Daemon(rorag_daemon::daemon_cli::DaemonCommand),
     /// Accuracy benchmark (SPEC section 8): every mode on every walk of a
     /// directory and on speed-changing versions of it.
     Evaluate {
@@ -110,7 +113,19 @@ fn main() -> ExitCode {
             tracing_subscriber::EnvFilter::try_from_env("RORAG_LOG").unwrap_or_else(|_| "info".into()),
         )
         .init();
-    match run(cli.command) {
+    let command = match cli.command {
+        Command::Daemon(c) => {
+            return match rorag_daemon::daemon_cli::dispatch(c) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("rorag: error: {e}");
+                    ExitCode::from(e.exit_code())
+                }
+            };
+        }
+        other => other,
+    };
+    match run(command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("rorag: error: {e}");
@@ -158,6 +173,7 @@ fn run(command: Command) -> Result<(), offline::OfflineError> {
             eprintln!("wrote {rows} rows -> {}", output.display());
             Ok(())
         }
+        Command::Daemon(_) => Err(offline::OfflineError::Usage("daemon subcommands are dispatched in main".into())),
         Command::Evaluate { data_dir, output } => {
             let dir = data_dir.unwrap_or_else(|| {
                 std::env::var_os("RORAG_DATA_DIR").map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)

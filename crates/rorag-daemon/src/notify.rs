@@ -19,15 +19,26 @@ impl Notifier {
     /// abstract socket). A socket that cannot be reached is logged and
     /// ignored: notifications are never fatal.
     pub fn from_env() -> Self {
-        let watchdog_usec = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok());
+        let watchdog_usec = std::env::var("WATCHDOG_USEC")
+            .ok()
+            .and_then(|v| v.parse().ok());
         let Some(path) = std::env::var_os("NOTIFY_SOCKET") else {
-            return Self { socket: None, watchdog_usec };
+            return Self {
+                socket: None,
+                watchdog_usec,
+            };
         };
         match Self::connect(&path) {
-            Ok(socket) => Self { socket: Some(socket), watchdog_usec },
+            Ok(socket) => Self {
+                socket: Some(socket),
+                watchdog_usec,
+            },
             Err(e) => {
                 tracing::warn!(socket = ?path, error = %e, "cannot reach NOTIFY_SOCKET; systemd notifications off");
-                Self { socket: None, watchdog_usec }
+                Self {
+                    socket: None,
+                    watchdog_usec,
+                }
             }
         }
     }
@@ -111,7 +122,10 @@ mod tests {
         let path = dir.join("notify.sock");
         let _ = std::fs::remove_file(&path);
         let server = UnixDatagram::bind(&path).unwrap();
-        let n = Notifier { socket: Some(Notifier::connect(path.as_os_str()).unwrap()), watchdog_usec: None };
+        let n = Notifier {
+            socket: Some(Notifier::connect(path.as_os_str()).unwrap()),
+            watchdog_usec: None,
+        };
         n.ready();
         n.status("running 3 samples");
         n.watchdog();
@@ -121,7 +135,10 @@ mod tests {
             let len = server.recv(&mut buf).unwrap();
             got.push(String::from_utf8_lossy(&buf[..len]).into_owned());
         }
-        assert_eq!(got, ["READY=1\n", "STATUS=running 3 samples\n", "WATCHDOG=1\n"]);
+        assert_eq!(
+            got,
+            ["READY=1\n", "STATUS=running 3 samples\n", "WATCHDOG=1\n"]
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -72,13 +72,28 @@ pub struct SensorSample {
 impl SensorSample {
     /// A sample of the current layout.
     pub fn new(sequence: u64, t_ns: u64, thigh_deg: f64, knee_deg: f64, flags: u32) -> Self {
-        Self { layout_version: LAYOUT_VERSION, flags, sequence, t_ns, thigh_deg, knee_deg }
+        Self {
+            layout_version: LAYOUT_VERSION,
+            flags,
+            sequence,
+            t_ns,
+            thigh_deg,
+            knee_deg,
+        }
     }
 
     /// The core's view of this sample (a flagged-absent knee becomes NaN).
     pub fn to_core(&self) -> rorag_core::Sample {
-        let knee_deg = if self.flags & SENSOR_FLAG_NO_KNEE != 0 { f64::NAN } else { self.knee_deg };
-        rorag_core::Sample { t_ns: self.t_ns, thigh_deg: self.thigh_deg, knee_deg }
+        let knee_deg = if self.flags & SENSOR_FLAG_NO_KNEE != 0 {
+            f64::NAN
+        } else {
+            self.knee_deg
+        };
+        rorag_core::Sample {
+            t_ns: self.t_ns,
+            thigh_deg: self.thigh_deg,
+            knee_deg,
+        }
     }
 }
 
@@ -125,7 +140,13 @@ pub struct Command {
 
 impl Command {
     /// Builds the command for a core output.
-    pub fn from_output(out: &Output, sequence: u64, step: u64, params_revision: u64, daemon_status: u32) -> Self {
+    pub fn from_output(
+        out: &Output,
+        sequence: u64,
+        step: u64,
+        params_revision: u64,
+        daemon_status: u32,
+    ) -> Self {
         Self {
             layout_version: LAYOUT_VERSION,
             status: out.status.0 | daemon_status,
@@ -273,7 +294,11 @@ pub struct ParamsAck {
 impl ParamsAck {
     /// The message as text (up to the first NUL).
     pub fn message_str(&self) -> &str {
-        let end = self.message.iter().position(|&b| b == 0).unwrap_or(ACK_MESSAGE_LEN);
+        let end = self
+            .message
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(ACK_MESSAGE_LEN);
         core::str::from_utf8(&self.message[..end]).unwrap_or("")
     }
 }
@@ -368,7 +393,9 @@ impl ServiceNames {
 pub fn validate_instance(instance: &str) -> Result<(), String> {
     let ok_char = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '/';
     if instance.is_empty() || instance.len() > 64 {
-        return Err(format!("instance prefix `{instance}` must be 1..=64 characters"));
+        return Err(format!(
+            "instance prefix `{instance}` must be 1..=64 characters"
+        ));
     }
     if !instance.chars().all(ok_char) || instance.starts_with('/') || instance.ends_with('/') {
         return Err(format!(

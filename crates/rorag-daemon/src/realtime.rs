@@ -38,7 +38,8 @@ pub fn apply(cfg: &RealtimeConfig) -> Applied {
             unsafe { libc::CPU_SET(cpu, &mut set) };
         }
         // SAFETY: pid 0 = the calling thread; `set` is a valid cpu_set_t.
-        let rc = unsafe { libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) };
+        let rc =
+            unsafe { libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) };
         if rc == 0 {
             applied.affinity_set = true;
             tracing::info!(cpus = ?cfg.cpu_affinity, "control thread pinned");
@@ -47,12 +48,18 @@ pub fn apply(cfg: &RealtimeConfig) -> Applied {
         }
     }
     if cfg.fifo_priority > 0 {
-        let param = libc::sched_param { sched_priority: cfg.fifo_priority };
+        let param = libc::sched_param {
+            sched_priority: cfg.fifo_priority,
+        };
         // SAFETY: valid thread handle of the caller and a valid sched_param.
-        let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+        let rc =
+            unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
         if rc == 0 {
             applied.fifo_priority = Some(cfg.fifo_priority);
-            tracing::info!(priority = cfg.fifo_priority, "control thread runs SCHED_FIFO");
+            tracing::info!(
+                priority = cfg.fifo_priority,
+                "control thread runs SCHED_FIFO"
+            );
         } else {
             tracing::warn!(priority = cfg.fifo_priority, error = %std::io::Error::from_raw_os_error(rc), "SCHED_FIFO refused; continuing with the default scheduler (needs CAP_SYS_NICE or LimitRTPRIO)");
         }
@@ -71,12 +78,18 @@ mod tests {
 
     #[test]
     fn impossible_cpu_warns_and_continues() {
-        let cfg = RealtimeConfig { cpu_affinity: vec![1000], ..Default::default() };
+        let cfg = RealtimeConfig {
+            cpu_affinity: vec![1000],
+            ..Default::default()
+        };
         // Either refused (no such CPU) or, on a huge machine, applied: never a panic.
         let a = apply(&cfg);
         if a.affinity_set {
             // restore: allow all CPUs again
-            let all = RealtimeConfig { cpu_affinity: (0..1024).collect(), ..Default::default() };
+            let all = RealtimeConfig {
+                cpu_affinity: (0..1024).collect(),
+                ..Default::default()
+            };
             apply(&all);
         }
     }

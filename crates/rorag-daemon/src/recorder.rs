@@ -38,8 +38,8 @@ use serde::{Deserialize, Deserializer, Serialize};
 use crate::daemon_config::RecorderConfig;
 use crate::notify::Notifier;
 use crate::protocol::{
-    ACK_APPLIED, Command, DaemonStatus, LAYOUT_VERSION, ParamsAck, ParamsRequest, STATUS_TIMEOUT_COMMAND,
-    SensorSample,
+    ACK_APPLIED, Command, DaemonStatus, LAYOUT_VERSION, ParamsAck, ParamsRequest,
+    STATUS_TIMEOUT_COMMAND, SensorSample,
 };
 
 /// One thing the control loop did.
@@ -168,7 +168,10 @@ pub struct RecorderSetup {
 
 /// Opens the first file (so a bad path fails at start-up) and starts the
 /// thread. Returns the loop's handle and the thread.
-pub fn spawn(setup: RecorderSetup, notifier: Notifier) -> Result<(RecorderHandle, RecorderThread), String> {
+pub fn spawn(
+    setup: RecorderSetup,
+    notifier: Notifier,
+) -> Result<(RecorderHandle, RecorderThread), String> {
     let (producer, consumer) = rtrb::RingBuffer::new(setup.config.queue_capacity_records);
     let writer = if setup.config.enabled {
         Some(Segments::open(&setup.config, &setup.info)?)
@@ -179,9 +182,20 @@ pub fn spawn(setup: RecorderSetup, notifier: Notifier) -> Result<(RecorderHandle
     let stop2 = stop.clone();
     let join = std::thread::Builder::new()
         .name("rorag-recorder".into())
-        .spawn(move || recorder_main(consumer, writer, notifier, stop2, setup.config.flush_interval_ms))
+        .spawn(move || {
+            recorder_main(
+                consumer,
+                writer,
+                notifier,
+                stop2,
+                setup.config.flush_interval_ms,
+            )
+        })
         .map_err(|e| format!("cannot start recorder thread: {e}"))?;
-    Ok((RecorderHandle { producer, drops: 0 }, RecorderThread { stop, join }))
+    Ok((
+        RecorderHandle { producer, drops: 0 },
+        RecorderThread { stop, join },
+    ))
 }
 
 fn recorder_main(
@@ -193,14 +207,16 @@ fn recorder_main(
 ) -> RecorderSummary {
     let mut summary = RecorderSummary::default();
     let mut last_flush = std::time::Instant::now();
-    let mut stale = false;
+    // `stale` starts true: the timeouts before the first sample are no news.
+    let mut stale = true;
+    let mut seen_sample = false;
     loop {
         let stopping = stop.load(Ordering::Acquire);
         let mut n = 0;
         while let Ok(record) = consumer.pop() {
             n += 1;
             summary.records += 1;
-            observe(&record, &mut stale, &notifier);
+            observe(&record, &mut stale, &mut seen_sample, &notifier);
             if let Some(w) = writer.as_mut() {
                 match w.write(&record) {
                     Ok(k) => summary.messages += k,
@@ -245,25 +261,46 @@ fn recorder_main(
 }
 
 /// Logs stale/recovered transitions and sends `STATUS=` lines (off the loop).
-fn observe(record: &Record, stale: &mut bool, notifier: &Notifier) {
+fn observe(record: &Record, stale: &mut bool, seen_sample: &mut bool, notifier: &Notifier) {
     match record {
         Record::Timeout { command, .. } => {
-            if !*stale {
+            if !*stale && *seen_sample {
                 *stale = true;
                 tracing::warn!(last_sequence = command.sequence, "sensor stale: safe state");
             }
         }
-        Record::Step { sample, .. } => {
-            if *stale {
+        Record::Step {
+            sample, command, ..
+        } => {
+            let accepted = command.status & rorag_core::Status::REJECTED == 0;
+            if !*seen_sample {
+                *seen_sample = true;
+                tracing::info!(sequence = sample.sequence, "first sensor sample");
+            } else if *stale && accepted {
+                tracing::info!(
+                    sequence = sample.sequence,
+                    "sensor back: leaving safe state"
+                );
+            }
+            if accepted {
                 *stale = false;
-                tracing::info!(sequence = sample.sequence, "sensor back: leaving safe state");
             }
         }
         Record::Params { request, ack, .. } => {
             if ack.result == ACK_APPLIED {
-                tracing::info!(request_id = request.request_id, revision = ack.params_revision, step = ack.step, "parameters applied");
+                tracing::info!(
+                    request_id = request.request_id,
+                    revision = ack.params_revision,
+                    step = ack.step,
+                    "parameters applied"
+                );
             } else {
-                tracing::warn!(request_id = request.request_id, result = ack.result, reason = ack.message_str(), "parameters refused");
+                tracing::warn!(
+                    request_id = request.request_id,
+                    result = ack.result,
+                    reason = ack.message_str(),
+                    "parameters refused"
+                );
             }
         }
         Record::Status(s) => {
@@ -359,7 +396,9 @@ impl CommandMsg {
             omega_rad_s: c.omega_rad_s,
             thigh_filtered_deg: c.thigh_filtered_deg,
             mode: c.mode,
-            mode_name: rorag_core::SyncMode::from_code(c.mode).map_or("?", |m| m.name()).to_string(),
+            mode_name: rorag_core::SyncMode::from_code(c.mode)
+                .map_or("?", |m| m.name())
+                .to_string(),
             phase_a: c.phase_a,
             phase_b: c.phase_b,
             status: c.status,
@@ -686,8 +725,14 @@ pub fn segment_path(base: &Path, index: usize) -> PathBuf {
     if index == 0 {
         return base.to_path_buf();
     }
-    let stem = base.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "rorag".into());
-    let ext = base.extension().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "mcap".into());
+    let stem = base
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "rorag".into());
+    let ext = base
+        .extension()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mcap".into());
     base.with_file_name(format!("{stem}.{index}.{ext}"))
 }
 
@@ -710,11 +755,17 @@ impl Segments {
         if let Some(dir) = path.parent()
             && !dir.as_os_str().is_empty()
         {
-            std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
         }
-        let file = File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let file =
+            File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         let size = Arc::new(AtomicU64::new(0));
-        let counting = Counting { inner: BufWriter::with_capacity(256 * 1024, file), pos: 0, size: size.clone() };
+        let counting = Counting {
+            inner: BufWriter::with_capacity(256 * 1024, file),
+            pos: 0,
+            size: size.clone(),
+        };
         let e = |e: mcap::McapError| format!("{}: {e}", path.display());
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -727,14 +778,28 @@ impl Segments {
         meta.insert("layout_version".to_string(), LAYOUT_VERSION.to_string());
         meta.insert("instance".to_string(), self.info.instance.clone());
         meta.insert("segment".to_string(), index.to_string());
-        writer.write_metadata(&mcap::records::Metadata { name: "rorag".into(), metadata: meta }).map_err(e)?;
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "rorag".into(),
+                metadata: meta,
+            })
+            .map_err(e)?;
         let mut cfg = BTreeMap::new();
         cfg.insert("core_toml".to_string(), self.info.core_toml.clone());
         cfg.insert("file_toml".to_string(), self.info.file_toml.clone());
-        writer.write_metadata(&mcap::records::Metadata { name: "config".into(), metadata: cfg }).map_err(e)?;
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "config".into(),
+                metadata: cfg,
+            })
+            .map_err(e)?;
         let mut add = |name: &str, title: &str, fields: &[(&str, &str)]| -> Result<u16, String> {
-            let sid = writer.add_schema(title, "jsonschema", &schema(title, fields)).map_err(e)?;
-            writer.add_channel(sid, name, "json", &BTreeMap::new()).map_err(e)
+            let sid = writer
+                .add_schema(title, "jsonschema", &schema(title, fields))
+                .map_err(e)?;
+            writer
+                .add_channel(sid, name, "json", &BTreeMap::new())
+                .map_err(e)
         };
         let channels = Channels {
             sensor: add(topic::SENSOR, "rorag.SensorSample", SENSOR_FIELDS)?,
@@ -745,16 +810,26 @@ impl Segments {
         };
         tracing::info!(file = %path.display(), "recording");
         self.files.push(path);
-        self.current = Some(Segment { writer, channels, sequence: 0, first_log_ns: None, size });
+        self.current = Some(Segment {
+            writer,
+            channels,
+            sequence: 0,
+            first_log_ns: None,
+            size,
+        });
         Ok(())
     }
 
     fn should_rotate(&self, log_ns: u64) -> bool {
-        let Some(seg) = &self.current else { return false };
+        let Some(seg) = &self.current else {
+            return false;
+        };
         let c = &self.config;
         let by_size = c.rotate_size_bytes > 0 && seg.writer_size() >= c.rotate_size_bytes;
         let by_time = c.rotate_duration_s > 0.0
-            && seg.first_log_ns.is_some_and(|t0| log_ns.saturating_sub(t0) as f64 * 1e-9 >= c.rotate_duration_s);
+            && seg
+                .first_log_ns
+                .is_some_and(|t0| log_ns.saturating_sub(t0) as f64 * 1e-9 >= c.rotate_duration_s);
         by_size || by_time
     }
 
@@ -775,26 +850,50 @@ impl Segments {
         if self.should_rotate(log_ns) {
             self.rotate()?;
         }
-        let Self { current, buf, files, .. } = self;
+        let Self {
+            current,
+            buf,
+            files,
+            ..
+        } = self;
         let seg = current.as_mut().ok_or("recorder has no open file")?;
         seg.first_log_ns.get_or_insert(log_ns);
-        let path = files.last().map(|p| p.display().to_string()).unwrap_or_default();
-        let mut put = |seg: &mut Segment, channel: u16, value: &dyn erased::Json| -> Result<(), String> {
-            buf.clear();
-            value.to_json(buf).map_err(|e| e.to_string())?;
-            let header = mcap::records::MessageHeader {
-                channel_id: channel,
-                sequence: seg.sequence,
-                log_time: log_ns,
-                publish_time: log_ns,
+        let path = files
+            .last()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        let mut put =
+            |seg: &mut Segment, channel: u16, value: &dyn erased::Json| -> Result<(), String> {
+                buf.clear();
+                value.to_json(buf).map_err(|e| e.to_string())?;
+                let header = mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: seg.sequence,
+                    log_time: log_ns,
+                    publish_time: log_ns,
+                };
+                seg.sequence = seg.sequence.wrapping_add(1);
+                seg.writer
+                    .write_to_known_channel(&header, buf)
+                    .map_err(|e| format!("{path}: {e}"))
             };
-            seg.sequence = seg.sequence.wrapping_add(1);
-            seg.writer.write_to_known_channel(&header, buf).map_err(|e| format!("{path}: {e}"))
+        let ch = |seg: &Segment| {
+            (
+                seg.channels.sensor,
+                seg.channels.command,
+                seg.channels.timing,
+                seg.channels.status,
+                seg.channels.params,
+            )
         };
-        let ch = |seg: &Segment| (seg.channels.sensor, seg.channels.command, seg.channels.timing, seg.channels.status, seg.channels.params);
         let (c_sensor, c_command, c_timing, c_status, c_params) = ch(seg);
         Ok(match record {
-            Record::Step { sample, command, recv_ns, sent_ns } => {
+            Record::Step {
+                sample,
+                command,
+                recv_ns,
+                sent_ns,
+            } => {
                 let s = SensorMsg {
                     step: command.step,
                     sequence: sample.sequence,
@@ -859,7 +958,10 @@ fn finish_segment(mut seg: Segment, path: Option<&PathBuf>) -> Result<(), String
     seg.writer.finish().map_err(|e| format!("{name}: {e}"))?;
     let mut sink = seg.writer.into_inner();
     sink.flush().map_err(|e| format!("{name}: {e}"))?;
-    sink.inner.get_ref().sync_data().map_err(|e| format!("{name}: {e}"))?;
+    sink.inner
+        .get_ref()
+        .sync_data()
+        .map_err(|e| format!("{name}: {e}"))?;
     Ok(())
 }
 

@@ -104,9 +104,10 @@ enum Input<'a> {
 /// Replays the recording; returns `(step, output)` for every sample and
 /// timeout step, in step order.
 pub fn replay(rec: &Recording) -> Result<Vec<(u64, Output)>, String> {
-    let core: rorag_core::Config =
-        toml::from_str(&rec.core_toml).map_err(|e| format!("recorded core config does not parse: {e}"))?;
-    let mut generator = Generator::new(&core).map_err(|e| format!("recorded core config is invalid: {e}"))?;
+    let core: rorag_core::Config = toml::from_str(&rec.core_toml)
+        .map_err(|e| format!("recorded core config does not parse: {e}"))?;
+    let mut generator =
+        Generator::new(&core).map_err(|e| format!("recorded core config is invalid: {e}"))?;
     let mut inputs: BTreeMap<u64, Input<'_>> = BTreeMap::new();
     for s in &rec.sensor {
         inputs.insert(s.step, Input::Sample(s));
@@ -121,7 +122,13 @@ pub fn replay(rec: &Recording) -> Result<Vec<(u64, Output)>, String> {
     for (&step, input) in &inputs {
         match input {
             Input::Sample(s) => {
-                let sample = crate::protocol::SensorSample::new(s.sequence, s.t_ns, s.thigh_deg, s.knee_deg, s.flags);
+                let sample = crate::protocol::SensorSample::new(
+                    s.sequence,
+                    s.t_ns,
+                    s.thigh_deg,
+                    s.knee_deg,
+                    s.flags,
+                );
                 out.push((step, generator.process(sample.to_core())));
             }
             Input::Timeout => out.push((step, generator.sensor_timeout())),
@@ -177,7 +184,10 @@ pub fn output_matches(o: &Output, c: &CommandMsg) -> bool {
 pub fn verify(rec: &Recording) -> Result<Verification, String> {
     let outputs = replay(rec)?;
     let by_step: BTreeMap<u64, &CommandMsg> = rec.command.iter().map(|c| (c.step, c)).collect();
-    let mut v = Verification { steps: outputs.len(), ..Default::default() };
+    let mut v = Verification {
+        steps: outputs.len(),
+        ..Default::default()
+    };
     for (step, o) in &outputs {
         match by_step.get(step) {
             Some(c) => {
@@ -206,9 +216,11 @@ pub struct Recovered {
 /// file into a new, finished one (summary, indexes), so that every MCAP
 /// reader opens it.
 pub fn recover(input: &Path, output: &Path) -> Result<Recovered, String> {
-    let bytes = std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
+    let bytes =
+        std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
     let opts = mcap::read::Options::IgnoreEndMagic.into();
-    let file = std::fs::File::create(output).map_err(|e| format!("cannot create {}: {e}", output.display()))?;
+    let file = std::fs::File::create(output)
+        .map_err(|e| format!("cannot create {}: {e}", output.display()))?;
     let werr = |e: mcap::McapError| format!("{}: {e}", output.display());
     let mut writer = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
@@ -218,7 +230,9 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, String> {
     if let Ok(reader) = mcap::read::LinearReader::new_with_options(&bytes, opts) {
         for record in reader {
             match record {
-                Ok(mcap::records::Record::Metadata(m)) => writer.write_metadata(&m).map_err(werr)?,
+                Ok(mcap::records::Record::Metadata(m)) => {
+                    writer.write_metadata(&m).map_err(werr)?
+                }
                 Ok(_) => {}
                 Err(_) => break,
             }

@@ -38,9 +38,9 @@ use crate::ipc::{self, IpcError, Services};
 use crate::latency::Histogram;
 use crate::notify::Notifier;
 use crate::protocol::{
-    ACK_APPLIED, ACK_BAD_MODE, ACK_INVALID, ACK_MALFORMED, ACK_MESSAGE_LEN, Command, DaemonStatus, EVENT_ACK,
-    EVENT_COMMAND, LAYOUT_VERSION, PARAMS_SET_GAIT, PARAMS_SET_MODE, ParamsAck, ParamsRequest,
-    STATUS_SEQUENCE_GAP, STATUS_TIMEOUT_COMMAND,
+    ACK_APPLIED, ACK_BAD_MODE, ACK_INVALID, ACK_MALFORMED, ACK_MESSAGE_LEN, Command, DaemonStatus,
+    EVENT_ACK, EVENT_COMMAND, LAYOUT_VERSION, PARAMS_SET_GAIT, PARAMS_SET_MODE, ParamsAck,
+    ParamsRequest, STATUS_SEQUENCE_GAP, STATUS_TIMEOUT_COMMAND,
 };
 use crate::recorder::{self, Record, RecorderSetup, RecorderSummary, RecordingInfo};
 
@@ -146,23 +146,39 @@ impl core::fmt::Write for FixedText<'_> {
 
 fn ack_message(text: core::fmt::Arguments<'_>) -> [u8; ACK_MESSAGE_LEN] {
     let mut buf = [0u8; ACK_MESSAGE_LEN];
-    let mut w = FixedText { buf: &mut buf, len: 0 };
+    let mut w = FixedText {
+        buf: &mut buf,
+        len: 0,
+    };
     let _ = core::fmt::write(&mut w, text);
     buf
 }
 
 /// Validates and applies one parameter request (all or nothing).
-pub fn apply_params(generator: &mut Generator, request: &ParamsRequest) -> (u32, [u8; ACK_MESSAGE_LEN]) {
+pub fn apply_params(
+    generator: &mut Generator,
+    request: &ParamsRequest,
+) -> (u32, [u8; ACK_MESSAGE_LEN]) {
     if request.layout_version != LAYOUT_VERSION
         || request.fields & (PARAMS_SET_GAIT | PARAMS_SET_MODE) == 0
         || request.fields & !(PARAMS_SET_GAIT | PARAMS_SET_MODE) != 0
     {
-        return (ACK_MALFORMED, ack_message(format_args!("wrong layout version or no known field selected")));
+        return (
+            ACK_MALFORMED,
+            ack_message(format_args!(
+                "wrong layout version or no known field selected"
+            )),
+        );
     }
     let mode = if request.fields & PARAMS_SET_MODE != 0 {
         match SyncMode::from_code(request.mode) {
             Some(m) => Some(m),
-            None => return (ACK_BAD_MODE, ack_message(format_args!("unknown mode code {}", request.mode))),
+            None => {
+                return (
+                    ACK_BAD_MODE,
+                    ack_message(format_args!("unknown mode code {}", request.mode)),
+                );
+            }
         }
     } else {
         None
@@ -181,7 +197,15 @@ pub fn apply_params(generator: &mut Generator, request: &ParamsRequest) -> (u32,
 
 /// Runs the daemon until `options.stop` is set (or a signal arrives).
 pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
-    let RunOptions { mut config, file_text, record, instance, stop, handle_signals, ready } = options;
+    let RunOptions {
+        mut config,
+        file_text,
+        record,
+        instance,
+        stop,
+        handle_signals,
+        ready,
+    } = options;
     if let Some(i) = instance {
         config.daemon.ipc.instance = i;
     }
@@ -190,11 +214,13 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
         config.daemon.recorder.path = p.to_string_lossy().into_owned();
     }
     config.daemon.validate().map_err(RunError::Config)?;
-    let mut generator = Generator::new(&config.core).map_err(|e| RunError::Config(e.to_string()))?;
+    let mut generator =
+        Generator::new(&config.core).map_err(|e| RunError::Config(e.to_string()))?;
     if handle_signals {
         for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-            signal_hook::flag::register(sig, stop.clone())
-                .map_err(|e| RunError::Ipc(IpcError(format!("cannot install signal handler: {e}"))))?;
+            signal_hook::flag::register(sig, stop.clone()).map_err(|e| {
+                RunError::Ipc(IpcError(format!("cannot install signal handler: {e}")))
+            })?;
         }
     }
     let d = &config.daemon;
@@ -203,7 +229,10 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
     // iceoryx2: node (after dead-node cleanup), services, ports.
     let (node, dead_nodes_cleaned) = ipc::create_node("rorag-daemon")?;
     if dead_nodes_cleaned > 0 {
-        tracing::info!(count = dead_nodes_cleaned, "removed stale resources of dead iceoryx2 nodes");
+        tracing::info!(
+            count = dead_nodes_cleaned,
+            "removed stale resources of dead iceoryx2 nodes"
+        );
     }
     let services = Services::open(&node, &instance)?;
     if services.command.dynamic_config().number_of_publishers() > 0 {
@@ -226,9 +255,14 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
     let core_toml = toml::to_string(&config.core).unwrap_or_default();
     let setup = RecorderSetup {
         config: d.recorder.clone(),
-        info: RecordingInfo { core_toml, file_toml: file_text, instance: instance.clone() },
+        info: RecordingInfo {
+            core_toml,
+            file_toml: file_text,
+            instance: instance.clone(),
+        },
     };
-    let (mut rec, recorder_thread) = recorder::spawn(setup, notifier.try_clone()).map_err(RunError::Recorder)?;
+    let (mut rec, recorder_thread) =
+        recorder::spawn(setup, notifier.try_clone()).map_err(RunError::Recorder)?;
     let applied = crate::realtime::apply(&d.realtime);
 
     tracing::info!(
@@ -246,7 +280,10 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
     if let Some(r) = &ready {
         r.store(true, Ordering::Release);
     }
-    notifier.status(&format!("running on `{instance}`, waiting for samples on `{}`", services.names.sensor));
+    notifier.status(&format!(
+        "running on `{instance}`, waiting for samples on `{}`",
+        services.names.sensor
+    ));
 
     let deadline_ns = (d.control_loop.deadline_ms * 1e6) as u64;
     let status_ns = (d.control_loop.status_interval_ms * 1e6) as u64;
@@ -314,7 +351,11 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
             };
             ipc::send(&ack_pub, ack);
             ipc::notify(&command_event, EVENT_ACK);
-            if !rec.push(Record::Params { request, ack, at_ns: ipc::monotonic_ns() }) {
+            if !rec.push(Record::Params {
+                request,
+                ack,
+                at_ns: ipc::monotonic_ns(),
+            }) {
                 // counted by the handle
             }
         }
@@ -348,7 +389,8 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
                 st.stale = false;
                 st.received_any = true;
             }
-            let command = Command::from_output(&out, s.sequence, st.step, st.params_revision, daemon_status);
+            let command =
+                Command::from_output(&out, s.sequence, st.step, st.params_revision, daemon_status);
             if ipc::send(&command_pub, command) {
                 st.counters.commands += 1;
             } else {
@@ -360,7 +402,12 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
             if sent_ns > s.t_ns {
                 st.e2e_hist.record(sent_ns - s.t_ns);
             }
-            rec.push(Record::Step { sample: s, command, recv_ns, sent_ns });
+            rec.push(Record::Step {
+                sample: s,
+                command,
+                recv_ns,
+                sent_ns,
+            });
         }
 
         let now = ipc::monotonic_ns();
@@ -384,7 +431,10 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
                 st.counters.deadline_misses += 1;
             }
             st.stale = true;
-            rec.push(Record::Timeout { command, at_ns: now });
+            rec.push(Record::Timeout {
+                command,
+                at_ns: now,
+            });
             next_deadline = now + deadline_ns;
         }
         if now >= next_status {
@@ -417,7 +467,11 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
         "rorag daemon stopped"
     );
     drop(node);
-    Ok(RunSummary { status, dead_nodes_cleaned, recorder })
+    Ok(RunSummary {
+        status,
+        dead_nodes_cleaned,
+        recorder,
+    })
 }
 
 struct LoopState {
@@ -476,13 +530,23 @@ mod tests {
         let before = g.config().clone();
         let mut gait = before.gait;
         gait.stance_time_s = 5.0; // > T: invalid
-        let (r, msg) = apply_params(&mut g, &ParamsRequest::new(1, Some(&gait), Some(SyncMode::OpenLoop)));
+        let (r, msg) = apply_params(
+            &mut g,
+            &ParamsRequest::new(1, Some(&gait), Some(SyncMode::OpenLoop)),
+        );
         assert_eq!(r, ACK_INVALID);
-        assert!(String::from_utf8_lossy(&msg).contains("stance_time_s"), "{}", String::from_utf8_lossy(&msg));
+        assert!(
+            String::from_utf8_lossy(&msg).contains("stance_time_s"),
+            "{}",
+            String::from_utf8_lossy(&msg)
+        );
         assert_eq!(*g.config(), before, "a refused request must change nothing");
 
         gait.stance_time_s = 0.6;
-        let (r, _) = apply_params(&mut g, &ParamsRequest::new(2, Some(&gait), Some(SyncMode::OpenLoop)));
+        let (r, _) = apply_params(
+            &mut g,
+            &ParamsRequest::new(2, Some(&gait), Some(SyncMode::OpenLoop)),
+        );
         assert_eq!(r, ACK_APPLIED);
         assert_eq!(g.config().gait.stance_time_s, 0.6);
         assert_eq!(g.config().sync.mode, SyncMode::OpenLoop);
@@ -490,7 +554,10 @@ mod tests {
         let mut bad_mode = ParamsRequest::new(3, None, Some(SyncMode::Paper));
         bad_mode.mode = 200;
         assert_eq!(apply_params(&mut g, &bad_mode).0, ACK_BAD_MODE);
-        assert_eq!(apply_params(&mut g, &ParamsRequest::new(4, None, None)).0, ACK_MALFORMED);
+        assert_eq!(
+            apply_params(&mut g, &ParamsRequest::new(4, None, None)).0,
+            ACK_MALFORMED
+        );
     }
 
     #[test]

@@ -1,0 +1,268 @@
+//! The daemon subcommands of `rorag` (`run`, `sim`, `demo`, `recover`,
+//! `verify-recording`), as a clap subcommand enum that `main.rs` flattens
+//! into its own, and their dispatch.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use clap::Subcommand;
+use rorag_core::warp::SpeedProfile;
+
+use crate::daemon_config::RunConfig;
+use crate::sim::{Fault, FaultKind, SimOptions};
+
+/// The daemon's subcommands.
+#[derive(Subcommand, Debug)]
+pub enum DaemonCommand {
+    /// The real-time daemon: sensor samples in over iceoryx2, commands out (systemd `Type=notify`).
+    Run {
+        /// Config TOML (core tables plus optional [ipc] [loop] [recorder] [realtime]).
+        #[arg(long)]
+        config: PathBuf,
+        /// Record to this MCAP file (overrides [recorder]).
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Service-name prefix (overrides ipc.instance).
+        #[arg(long)]
+        instance: Option<String>,
+    },
+    /// Publish a walk as sensor samples over iceoryx2 in real time.
+    Sim {
+        /// Walk CSV (`t_s,thigh_deg[,knee_deg]`); default: the built-in synthetic walker.
+        #[arg(long)]
+        input: Option<PathBuf>,
+        /// Service-name prefix.
+        #[arg(long, default_value = crate::protocol::DEFAULT_INSTANCE)]
+        instance: String,
+        /// Publication rate, Hz (the walk is resampled).
+        #[arg(long, default_value_t = 1000.0)]
+        rate_hz: f64,
+        /// Playback speed profile: `constant:R`, `ramp:FROM:TO:START_S:END_S`, `step:BEFORE:AFTER:AT_S`.
+        #[arg(long, default_value = "constant:1")]
+        speed: SpeedProfile,
+        /// Stop after this many seconds (default: the walk's end; the synthetic walker: 60 s).
+        #[arg(long)]
+        duration_s: Option<f64>,
+        /// Stride time of the synthetic walker, s.
+        #[arg(long, default_value_t = 1.1)]
+        cycle_time_s: f64,
+        /// White noise on both angles, standard deviation, degrees.
+        #[arg(long, default_value_t = 0.0)]
+        noise_deg: f64,
+        /// Probability of dropping any one sample.
+        #[arg(long, default_value_t = 0.0)]
+        drop_probability: f64,
+        /// A sensor silence `START_S:DURATION_S` (repeatable).
+        #[arg(long)]
+        silence: Vec<String>,
+        /// A NaN burst `START_S:DURATION_S` (repeatable).
+        #[arg(long)]
+        nan: Vec<String>,
+        /// Sequence number of the first sample.
+        #[arg(long, default_value_t = 0)]
+        first_sequence: u64,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Wait this long for the daemon to subscribe before publishing, s.
+        #[arg(long, default_value_t = 5.0)]
+        wait_for_daemon_s: f64,
+    },
+    /// Daemon + simulator over real iceoryx2 for ~20 s of walking with a speed change; records and reports.
+    Demo {
+        /// Recording to write.
+        #[arg(long, default_value = "demo.mcap")]
+        output: PathBuf,
+        /// Replay this real walk (CSV) instead of the synthetic walker.
+        #[arg(long)]
+        input: Option<PathBuf>,
+        /// Walking time, s.
+        #[arg(long, default_value_t = 20.0)]
+        duration_s: f64,
+        /// Speed profile (default: a ramp from 1.0 to 1.25 between 8 s and 12 s).
+        #[arg(long)]
+        speed: Option<SpeedProfile>,
+        /// Sample rate, Hz.
+        #[arg(long, default_value_t = 1000.0)]
+        rate_hz: f64,
+    },
+    /// Rewrite an MCAP recording that was not finished (crash, kill -9) into a complete file.
+    Recover {
+        /// The damaged recording.
+        #[arg(long)]
+        input: PathBuf,
+        /// The complete file to write.
+        #[arg(long)]
+        output: PathBuf,
+    },
+    /// Re-run the core on a recording's sensor stream and check every recorded command bit for bit.
+    VerifyRecording {
+        /// Recording segments, in order (one file unless rotated).
+        #[arg(long, required = true, num_args = 1..)]
+        input: Vec<PathBuf>,
+    },
+}
+
+/// A daemon subcommand's failure.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonCliError {
+    /// Bad configuration or arguments (exit code 2).
+    #[error("{0}")]
+    Usage(String),
+    /// Anything else (exit code 1).
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl DaemonCliError {
+    /// 2 for configuration/usage errors, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            DaemonCliError::Usage(_) => 2,
+            DaemonCliError::Failed(_) => 1,
+        }
+    }
+}
+
+/// Installs SIGTERM/SIGINT handlers setting `flag`.
+pub fn stop_on_signals(flag: &Arc<AtomicBool>) -> Result<(), DaemonCliError> {
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(sig, flag.clone())
+            .map_err(|e| DaemonCliError::Failed(format!("cannot install signal handler: {e}")))?;
+    }
+    Ok(())
+}
+
+/// Runs one daemon subcommand.
+pub fn dispatch(command: DaemonCommand) -> Result<(), DaemonCliError> {
+    match command {
+        DaemonCommand::Run {
+            config,
+            record,
+            instance,
+        } => {
+            let text = std::fs::read_to_string(&config).map_err(|e| {
+                DaemonCliError::Usage(format!("cannot read {}: {e}", config.display()))
+            })?;
+            let cfg = RunConfig::from_toml(&text)
+                .map_err(|e| DaemonCliError::Usage(format!("{}: {e}", config.display())))?;
+            let mut options = crate::run::RunOptions::new(cfg);
+            options.file_text = text;
+            options.record = record;
+            options.instance = instance;
+            match crate::run::run(options) {
+                Ok(summary) => {
+                    if let Some(e) = summary.recorder.error {
+                        return Err(DaemonCliError::Failed(format!("recording failed: {e}")));
+                    }
+                    Ok(())
+                }
+                Err(e) if e.exit_code() == 2 => Err(DaemonCliError::Usage(e.to_string())),
+                Err(e) => Err(DaemonCliError::Failed(e.to_string())),
+            }
+        }
+        DaemonCommand::Sim {
+            input,
+            instance,
+            rate_hz,
+            speed,
+            duration_s,
+            cycle_time_s,
+            noise_deg,
+            drop_probability,
+            silence,
+            nan,
+            first_sequence,
+            seed,
+            wait_for_daemon_s,
+        } => {
+            let mut faults = Vec::new();
+            for s in &silence {
+                faults.push(Fault::parse(FaultKind::Silence, s).map_err(DaemonCliError::Usage)?);
+            }
+            for s in &nan {
+                faults.push(Fault::parse(FaultKind::Nan, s).map_err(DaemonCliError::Usage)?);
+            }
+            let walk = match &input {
+                Some(path) => {
+                    crate::walk::load_csv(path).map_err(|e| DaemonCliError::Usage(e.to_string()))?
+                }
+                None => {
+                    let settings = crate::synth::SynthSettings {
+                        duration_s: duration_s.unwrap_or(60.0) + 1.0,
+                        rate_hz: 1000.0,
+                        cycle_time_s,
+                        noise_deg: 0.0,
+                        ..Default::default()
+                    };
+                    crate::synth::synthesize(&settings)
+                        .map_err(|e| DaemonCliError::Usage(e.to_string()))?
+                }
+            };
+            let mut options = SimOptions::new(&instance);
+            options.rate_hz = rate_hz;
+            options.profile = speed;
+            options.duration_s = duration_s;
+            options.noise_deg = noise_deg;
+            options.drop_probability = drop_probability;
+            options.faults = faults;
+            options.first_sequence = first_sequence;
+            options.seed = seed;
+            options.wait_for_subscriber_s = wait_for_daemon_s;
+            options.validate().map_err(DaemonCliError::Usage)?;
+            stop_on_signals(&options.stop)?;
+            let summary = crate::sim::run_sim(&walk, &options)
+                .map_err(|e| DaemonCliError::Failed(e.to_string()))?;
+            eprintln!(
+                "published {} samples ({} skipped, {} NaN), last sequence {}",
+                summary.published, summary.skipped, summary.nan, summary.last_sequence
+            );
+            Ok(())
+        }
+        DaemonCommand::Demo {
+            output,
+            input,
+            duration_s,
+            speed,
+            rate_hz,
+        } => {
+            let options = crate::demo::DemoOptions {
+                output,
+                input,
+                duration_s,
+                speed,
+                rate_hz,
+            };
+            crate::demo::demo(&options).map(|_| ())
+        }
+        DaemonCommand::Recover { input, output } => {
+            let r = crate::recording::recover(&input, &output).map_err(DaemonCliError::Failed)?;
+            eprintln!(
+                "recovered {} messages -> {}{}",
+                r.messages,
+                output.display(),
+                r.damage
+                    .map(|d| format!(" (the rest was lost: {d})"))
+                    .unwrap_or_default()
+            );
+            Ok(())
+        }
+        DaemonCommand::VerifyRecording { input } => {
+            let rec = crate::recording::read(&input).map_err(DaemonCliError::Failed)?;
+            let v = crate::recording::verify(&rec).map_err(DaemonCliError::Failed)?;
+            if v.mismatches == 0 && v.missing == 0 {
+                eprintln!(
+                    "replay of {} steps: all {} commands bit-identical",
+                    v.steps, v.compared
+                );
+                Ok(())
+            } else {
+                Err(DaemonCliError::Failed(format!(
+                    "replay of {} steps: {} of {} commands differ, {} missing; first difference at step {:?}",
+                    v.steps, v.mismatches, v.compared, v.missing, v.first_mismatch_step
+                )))
+            }
+        }
+    }
+}

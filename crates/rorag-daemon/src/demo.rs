@@ -1,0 +1,477 @@
+//! `rorag demo`: the daemon and the simulator as two threads of this
+//! process, each with its own iceoryx2 node, talking over real iceoryx2
+//! services under a private instance prefix (`rorag-demo-<pid>`); about 20 s
+//! of walking with a speed change, recorded to `demo.mcap`, then a report:
+//! synchronization metrics (SPEC 8) of the run against the previous-cycle
+//! baseline re-run on the same recorded input, knee RMSE, loop latency,
+//! rejected samples, recorder drops, and the bit-identical replay check.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use rorag_core::metrics::{CycleMetrics, KneeMetrics, WARMUP_CYCLES, cycle_metrics, knee_metrics};
+use rorag_core::warp::SpeedProfile;
+use rorag_core::{Generator, Status, SyncMode};
+
+use crate::daemon_cli::{DaemonCliError, stop_on_signals};
+use crate::daemon_config::{DaemonSections, RunConfig};
+use crate::recorder::CommandMsg;
+use crate::recording::{self, Recording};
+use crate::sim::SimOptions;
+use crate::walk::Walk;
+
+/// Seconds at the start used for calibration (constant speed there).
+pub const DEMO_CALIBRATION_S: f64 = 8.0;
+/// Largest knee delay searched, s.
+pub const DEMO_MAX_LAG_S: f64 = 0.3;
+
+/// `rorag demo` settings.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Recording to write.
+    pub output: PathBuf,
+    /// A real walk instead of the synthetic walker.
+    pub input: Option<PathBuf>,
+    /// Walking time, s.
+    pub duration_s: f64,
+    /// Speed profile (default ramp 1.0 -> 1.25 between 8 and 12 s).
+    pub speed: Option<SpeedProfile>,
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+}
+
+impl Default for DemoOptions {
+    fn default() -> Self {
+        Self {
+            output: "demo.mcap".into(),
+            input: None,
+            duration_s: 20.0,
+            speed: None,
+            rate_hz: 1000.0,
+        }
+    }
+}
+
+/// Default demo speed profile: constant, a ramp to 25 % faster, constant.
+pub const DEFAULT_SPEED: SpeedProfile = SpeedProfile::Ramp {
+    from: 1.0,
+    to: 1.25,
+    start_s: 8.0,
+    end_s: 12.0,
+};
+
+/// Latency statistics, ns.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Latency {
+    /// Median.
+    pub p50_ns: u64,
+    /// 99th percentile.
+    pub p99_ns: u64,
+    /// Maximum.
+    pub max_ns: u64,
+}
+
+impl Latency {
+    fn of(mut v: Vec<u64>) -> Self {
+        if v.is_empty() {
+            return Self::default();
+        }
+        v.sort_unstable();
+        let q = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        Self {
+            p50_ns: q(0.5),
+            p99_ns: q(0.99),
+            max_ns: v[v.len() - 1],
+        }
+    }
+}
+
+/// What the demo measured.
+#[derive(Debug, Clone)]
+pub struct DemoReport {
+    /// The run's synchronization mode.
+    pub mode: SyncMode,
+    /// Cycle metrics of the run.
+    pub run_cycles: CycleMetrics,
+    /// Cycle metrics of the previous-cycle baseline on the same input.
+    pub baseline_cycles: CycleMetrics,
+    /// Knee metrics of the run (None without knee).
+    pub knee: Option<KneeMetrics>,
+    /// Sample received -> command sent.
+    pub loop_latency: Latency,
+    /// Sensor timestamp -> command sent (includes the iceoryx2 hop).
+    pub e2e_latency: Latency,
+    /// Samples recorded.
+    pub samples: usize,
+    /// Samples the core rejected.
+    pub rejected: usize,
+    /// Sequence numbers missing in the recording.
+    pub sequence_lost: u64,
+    /// Recorder drops (daemon counter).
+    pub recorder_drops: u64,
+    /// Deadline misses (daemon counter).
+    pub deadline_misses: u64,
+    /// Replay check.
+    pub replay: recording::Verification,
+}
+
+fn failed(e: impl std::fmt::Display) -> DaemonCliError {
+    DaemonCliError::Failed(e.to_string())
+}
+
+/// Runs the demo and prints its report; `Ok` also when metrics are poor
+/// (they are reported, not judged).
+pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
+    if !(options.duration_s.is_finite() && (5.0..=3600.0).contains(&options.duration_s)) {
+        return Err(DaemonCliError::Usage(
+            "demo duration must be within [5, 3600] s".into(),
+        ));
+    }
+    let profile = options.speed.unwrap_or(DEFAULT_SPEED);
+    if !profile.is_valid() {
+        return Err(DaemonCliError::Usage(
+            "speed profile rates must be within [0.2, 5]".into(),
+        ));
+    }
+    let max_rate = [0.0, 1.0, 2.0, 5.0]
+        .iter()
+        .map(|f| profile.rate(f * options.duration_s / 5.0))
+        .fold(1.0f64, f64::max)
+        .max(profile.rate(options.duration_s));
+    let (walk, source) = match &options.input {
+        Some(p) => (
+            crate::walk::load_csv(p).map_err(|e| DaemonCliError::Usage(e.to_string()))?,
+            p.display().to_string(),
+        ),
+        None => {
+            let s = crate::synth::SynthSettings {
+                duration_s: options.duration_s * max_rate.max(1.0) * 1.3 + 2.0,
+                rate_hz: 1000.0,
+                cycle_time_s: 1.1,
+                noise_deg: 0.3,
+                ..Default::default()
+            };
+            (
+                crate::synth::synthesize(&s).map_err(failed)?,
+                "the synthetic walker".to_string(),
+            )
+        }
+    };
+    let cal_window = walk.window(0.0, DEMO_CALIBRATION_S.min(options.duration_s));
+    let cal = rorag_core::calibrate::calibrate(&cal_window.as_core(), None).map_err(|e| {
+        failed(format!(
+            "calibration on the first {DEMO_CALIBRATION_S} s failed: {e}"
+        ))
+    })?;
+    let core = cal.config();
+    let instance = format!("rorag-demo-{}", std::process::id());
+    let mut daemon = DaemonSections::default();
+    daemon.ipc.instance = instance.clone();
+    daemon.recorder.enabled = true;
+    daemon.recorder.path = options.output.to_string_lossy().into_owned();
+    let config = RunConfig {
+        core: core.clone(),
+        daemon,
+    };
+
+    println!(
+        "RORAG demo: {:.0} s of walking from {source} at {:.0} Hz, speed {}, over iceoryx2 (instance `{instance}`)",
+        options.duration_s,
+        options.rate_hz,
+        describe(&profile)
+    );
+    println!(
+        "calibrated on the first {:.0} s: T = {:.3} s, T2 = {:.3} s, At = {:.1} deg, mode {}",
+        DEMO_CALIBRATION_S.min(options.duration_s),
+        core.gait.cycle_time_s,
+        core.gait.stance_time_s,
+        core.gait.thigh_amplitude_deg,
+        core.sync.mode.name()
+    );
+
+    // Daemon thread.
+    let stop = Arc::new(AtomicBool::new(false));
+    let interrupted = Arc::new(AtomicBool::new(false));
+    stop_on_signals(&interrupted)?;
+    let ready = Arc::new(AtomicBool::new(false));
+    let mut run_options = crate::run::RunOptions::new(config.clone());
+    run_options.file_text = config.to_toml();
+    run_options.stop = stop.clone();
+    run_options.handle_signals = false;
+    run_options.ready = Some(ready.clone());
+    let daemon_thread = std::thread::Builder::new()
+        .name("rorag-daemon".into())
+        .spawn(move || crate::run::run(run_options))
+        .map_err(failed)?;
+    let started = Instant::now();
+    while !ready.load(Ordering::Acquire) {
+        if daemon_thread.is_finished() || started.elapsed() > Duration::from_secs(10) {
+            stop.store(true, Ordering::Release);
+            return match daemon_thread.join() {
+                Ok(Err(e)) => Err(failed(format!("daemon: {e}"))),
+                _ => Err(failed("daemon did not start")),
+            };
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+
+    // Simulator thread.
+    let mut sim = SimOptions::new(&instance);
+    sim.rate_hz = options.rate_hz;
+    sim.profile = profile;
+    sim.duration_s = Some(options.duration_s);
+    sim.stop = interrupted.clone();
+    let published = sim.published.clone();
+    let sim_walk: Walk = walk.clone();
+    let sim_thread = std::thread::Builder::new()
+        .name("rorag-sim".into())
+        .spawn(move || crate::sim::run_sim(&sim_walk, &sim))
+        .map_err(failed)?;
+
+    // Progress.
+    let t0 = Instant::now();
+    let mut next = 2.0;
+    while !sim_thread.is_finished() {
+        std::thread::sleep(Duration::from_millis(50));
+        let t = t0.elapsed().as_secs_f64();
+        if t >= next {
+            next += 2.0;
+            let n = published.load(Ordering::Relaxed);
+            let bar_len = ((t / options.duration_s).min(1.0) * 30.0) as usize;
+            print!(
+                "\r  [{:<30}] {:>5.1} s  {:>6} samples  speed x{:.2}",
+                "#".repeat(bar_len),
+                t,
+                n,
+                profile.rate(t)
+            );
+            let _ = std::io::stdout().flush();
+        }
+    }
+    println!();
+    let sim_summary = sim_thread
+        .join()
+        .map_err(|_| failed("simulator panicked"))?
+        .map_err(failed)?;
+    // Let the last commands and records through, then stop the daemon.
+    std::thread::sleep(Duration::from_millis(100));
+    stop.store(true, Ordering::Release);
+    let run_summary = daemon_thread
+        .join()
+        .map_err(|_| failed("daemon panicked"))?
+        .map_err(failed)?;
+    if let Some(e) = &run_summary.recorder.error {
+        return Err(failed(format!("recording failed: {e}")));
+    }
+    if interrupted.load(Ordering::Relaxed) {
+        println!("interrupted: reporting on what was recorded");
+    }
+
+    // Read the recording back and report.
+    let rec = recording::read(&run_summary.recorder.files).map_err(failed)?;
+    let report = analyse(
+        &rec,
+        &core,
+        run_summary.status.recorder_drops,
+        run_summary.status.deadline_misses,
+    )?;
+    let bytes: u64 = run_summary
+        .recorder
+        .files
+        .iter()
+        .filter_map(|f| std::fs::metadata(f).ok())
+        .map(|m| m.len())
+        .sum();
+    println!(
+        "recording: {} ({} messages, {:.1} MB); {} samples published by the simulator",
+        run_summary
+            .recorder
+            .files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        run_summary.recorder.messages,
+        bytes as f64 / 1e6,
+        sim_summary.published
+    );
+    print_report(&report);
+    Ok(report)
+}
+
+fn describe(p: &SpeedProfile) -> String {
+    match *p {
+        SpeedProfile::Constant(r) => format!("constant x{r}"),
+        SpeedProfile::Ramp {
+            from,
+            to,
+            start_s,
+            end_s,
+        } => {
+            format!("x{from} ramping to x{to} between {start_s} s and {end_s} s")
+        }
+        SpeedProfile::Step {
+            before,
+            after,
+            at_s,
+        } => format!("x{before} stepping to x{after} at {at_s} s"),
+    }
+}
+
+/// Computes the report of a recording made with `core`.
+pub fn analyse(
+    rec: &Recording,
+    core: &rorag_core::Config,
+    recorder_drops: u64,
+    deadline_misses: u64,
+) -> Result<DemoReport, DaemonCliError> {
+    let replay = recording::verify(rec).map_err(failed)?;
+    let by_step: std::collections::HashMap<u64, &CommandMsg> = rec
+        .command
+        .iter()
+        .filter(|c| !c.timeout)
+        .map(|c| (c.step, c))
+        .collect();
+    let t_first = rec.sensor.first().map_or(0, |s| s.t_ns);
+    let mut t_s = Vec::new();
+    let mut thigh = Vec::new();
+    let mut knee = Vec::new();
+    let mut thigh_ref = Vec::new();
+    let mut knee_ref = Vec::new();
+    let mut rejected = 0;
+    for s in &rec.sensor {
+        let Some(c) = by_step.get(&s.step) else {
+            continue;
+        };
+        if c.status & Status::REJECTED != 0 {
+            rejected += 1;
+            continue;
+        }
+        t_s.push((s.t_ns - t_first) as f64 * 1e-9);
+        thigh.push(s.thigh_deg);
+        knee.push(s.knee_deg);
+        thigh_ref.push(c.thigh_ref_deg);
+        knee_ref.push(c.knee_ref_deg);
+    }
+    let run_cycles = cycle_metrics(&t_s, &thigh, &thigh_ref, 0.0, WARMUP_CYCLES);
+    let knee_m = if knee.iter().any(|k| k.is_finite()) {
+        knee_metrics(&t_s, &knee, &knee_ref, 0.0, DEMO_MAX_LAG_S)
+    } else {
+        None
+    };
+    // Previous-cycle baseline on the same recorded samples (same timestamps).
+    let mut base_cfg = core.clone();
+    base_cfg.sync.mode = SyncMode::PreviousCycle;
+    let mut g = Generator::new(&base_cfg).map_err(failed)?;
+    let mut base_ref = Vec::with_capacity(t_s.len());
+    for s in &rec.sensor {
+        let sample = crate::protocol::SensorSample::new(
+            s.sequence,
+            s.t_ns,
+            s.thigh_deg,
+            s.knee_deg,
+            s.flags,
+        );
+        let o = g.process(sample.to_core());
+        if !o.status.has(Status::REJECTED) && by_step.contains_key(&s.step) {
+            base_ref.push(o.thigh_ref_deg);
+        }
+    }
+    base_ref.truncate(t_s.len());
+    let baseline_cycles = cycle_metrics(
+        &t_s[..base_ref.len()],
+        &thigh[..base_ref.len()],
+        &base_ref,
+        0.0,
+        WARMUP_CYCLES,
+    );
+    let mut lost = 0;
+    for w in rec.sensor.windows(2) {
+        if w[1].sequence > w[0].sequence + 1 {
+            lost += w[1].sequence - w[0].sequence - 1;
+        }
+    }
+    Ok(DemoReport {
+        mode: core.sync.mode,
+        run_cycles,
+        baseline_cycles,
+        knee: knee_m,
+        loop_latency: Latency::of(rec.timing.iter().map(|t| t.loop_ns).collect()),
+        e2e_latency: Latency::of(rec.timing.iter().map(|t| t.e2e_ns).collect()),
+        samples: rec.sensor.len(),
+        rejected,
+        sequence_lost: lost,
+        recorder_drops,
+        deadline_misses,
+        replay,
+    })
+}
+
+fn us(ns: u64) -> String {
+    format!("{:.1} us", ns as f64 / 1e3)
+}
+
+/// Prints the report.
+pub fn print_report(r: &DemoReport) {
+    println!();
+    println!(
+        "synchronization (SPEC 8: reference cycle time - wearer cycle time, after {WARMUP_CYCLES} warm-up cycles)"
+    );
+    println!(
+        "  {:<26} {:>8} {:>8} {:>12} {:>7} {:>6}",
+        "reference", "RMSE s", "max s", "cumulative s", "cycles", "lost"
+    );
+    let row = |name: String, m: &CycleMetrics| {
+        println!(
+            "  {:<26} {:>8.4} {:>8.4} {:>12.4} {:>7} {:>6}",
+            name,
+            m.reference.rmse,
+            m.reference.max_abs,
+            m.reference.cumulative,
+            m.wearer_cycles,
+            m.lost_cycles
+        );
+    };
+    row(format!("{} (this run)", r.mode.name()), &r.run_cycles);
+    row("previous-cycle (baseline)".into(), &r.baseline_cycles);
+    match &r.knee {
+        Some(k) => println!(
+            "knee shape: RMSE {:.2} deg, max {:.2} deg ({:.1} % of range), delay {:.0} ms removed",
+            k.rmse_deg,
+            k.max_abs_deg,
+            k.max_relative_pct,
+            k.lag_s * 1e3
+        ),
+        None => println!("knee shape: no knee angle in the input"),
+    }
+    println!(
+        "loop latency (sample received -> command sent): p50 {}, p99 {}, max {}",
+        us(r.loop_latency.p50_ns),
+        us(r.loop_latency.p99_ns),
+        us(r.loop_latency.max_ns)
+    );
+    println!(
+        "sensor stamp -> command sent (incl. iceoryx2 hop): p50 {}, p99 {}, max {}",
+        us(r.e2e_latency.p50_ns),
+        us(r.e2e_latency.p99_ns),
+        us(r.e2e_latency.max_ns)
+    );
+    println!(
+        "samples: {} recorded, {} rejected, {} lost in transit; deadline misses: {}; recorder drops: {}",
+        r.samples, r.rejected, r.sequence_lost, r.deadline_misses, r.recorder_drops
+    );
+    if r.replay.mismatches == 0 && r.replay.missing == 0 {
+        println!(
+            "replay of the recording: all {} commands bit-identical",
+            r.replay.compared
+        );
+    } else {
+        println!(
+            "replay of the recording: {} of {} commands DIFFER, {} missing (first at step {:?})",
+            r.replay.mismatches, r.replay.compared, r.replay.missing, r.replay.first_mismatch_step
+        );
+    }
+}

@@ -1,0 +1,304 @@
+//! Helpers of the daemon integration tests (`tests/daemon_*.rs`): real
+//! `rorag` processes, a real iceoryx2 client, one private instance prefix
+//! per test so tests run in parallel without meeting.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command as Process, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use rorag_daemon::ipc::iceoryx2::port::listener::Listener;
+use rorag_daemon::ipc::iceoryx2::port::notifier::Notifier;
+use rorag_daemon::ipc::iceoryx2::port::publisher::Publisher;
+use rorag_daemon::ipc::iceoryx2::port::subscriber::Subscriber;
+use rorag_daemon::ipc::iceoryx2::prelude::*;
+use rorag_daemon::ipc::libc;
+use rorag_daemon::ipc::{self, Ipc, Services};
+use rorag_daemon::protocol::{
+    Command, DaemonStatus, EVENT_PARAMS, EVENT_SAMPLE, ParamsAck, ParamsRequest, SensorSample,
+};
+
+/// The gait section every daemon test uses (a plausible wearer).
+pub const GAIT_TOML: &str = "[gait]\nthigh_amplitude_deg = 40.0\nthigh_offset_deg = 10.0\nknee_stance_flexion_deg = 10.5\nknee_stance_extension_deg = 2.5\nknee_swing_flexion_deg = 36.0\ncycle_time_s = 1.1\nstance_time_s = 0.62\n";
+
+/// A unique instance prefix for one test.
+pub fn instance(test: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    format!("t{}-{test}-{nanos:x}", std::process::id())
+}
+
+/// Writes a config with `extra` daemon sections (e.g. `[loop]\ndeadline_ms = 30.0\n`).
+pub fn write_config(dir: &Path, instance: &str, extra: &str) -> PathBuf {
+    let path = dir.join("rorag.toml");
+    let text = format!("{GAIT_TOML}\n[ipc]\ninstance = \"{instance}\"\n{extra}");
+    std::fs::write(&path, text).expect("write config");
+    path
+}
+
+/// A `rorag` child process whose stderr goes to a file.
+pub struct Proc {
+    /// The child.
+    pub child: Child,
+    /// Its stderr.
+    pub log: PathBuf,
+}
+
+impl Proc {
+    /// Starts `rorag ARGS` with `env`.
+    pub fn start(args: &[&str], env: &[(&str, &str)], log: PathBuf) -> Proc {
+        let err = std::fs::File::create(&log).expect("log file");
+        let mut cmd = Process::new(crate::rorag_bin());
+        cmd.args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(err)
+            .env("RORAG_LOG", "info");
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        let child = cmd.spawn().expect("spawn rorag");
+        Proc { child, log }
+    }
+
+    /// Sends `signal` (e.g. `libc::SIGTERM`).
+    pub fn signal(&self, signal: i32) {
+        // SAFETY: plain kill(2) of our own child.
+        unsafe { libc::kill(self.child.id() as i32, signal) };
+    }
+
+    /// Waits up to `timeout` for the exit; kills it after that and panics.
+    pub fn wait(&mut self, timeout: Duration) -> ExitStatus {
+        let until = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait().expect("try_wait") {
+                return status;
+            }
+            if Instant::now() > until {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!(
+                    "rorag did not exit within {timeout:?}; log:\n{}",
+                    self.log_text()
+                );
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// SIGTERM, then wait for a clean exit (status 0).
+    pub fn terminate(&mut self) {
+        self.signal(libc::SIGTERM);
+        let status = self.wait(Duration::from_secs(5));
+        assert!(
+            status.success(),
+            "rorag exited with {status} after SIGTERM; log:\n{}",
+            self.log_text()
+        );
+    }
+
+    /// `kill -9`, reaped.
+    pub fn kill9(&mut self) {
+        self.signal(libc::SIGKILL);
+        let _ = self.child.wait();
+    }
+
+    /// The stderr so far.
+    pub fn log_text(&self) -> String {
+        let mut s = String::new();
+        if let Ok(mut f) = std::fs::File::open(&self.log) {
+            let _ = f.read_to_string(&mut s);
+        }
+        s
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Starts `rorag run --config CONFIG EXTRA...` and waits until it publishes
+/// commands (its services exist).
+pub fn start_daemon(
+    config: &Path,
+    extra: &[&str],
+    env: &[(&str, &str)],
+    log: PathBuf,
+    instance: &str,
+) -> Proc {
+    let mut args = vec!["run", "--config", config.to_str().expect("utf-8 path")];
+    args.extend_from_slice(extra);
+    let mut p = Proc::start(&args, env, log);
+    let client = Client::new(instance);
+    let until = Instant::now() + Duration::from_secs(10);
+    while client
+        .services
+        .command
+        .dynamic_config()
+        .number_of_publishers()
+        == 0
+    {
+        if let Ok(Some(status)) = p.child.try_wait() {
+            panic!(
+                "rorag run exited early with {status}; log:\n{}",
+                p.log_text()
+            );
+        }
+        assert!(
+            Instant::now() < until,
+            "daemon not ready after 10 s; log:\n{}",
+            p.log_text()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    p
+}
+
+/// A client of one instance: plays the sensor, reads commands, changes parameters.
+pub struct Client {
+    /// The node (keep alive).
+    pub node: Node<Ipc>,
+    /// The services.
+    pub services: Services,
+    sensor: Option<(Publisher<Ipc, SensorSample, ()>, Notifier<Ipc>)>,
+    commands: Subscriber<Ipc, Command, ()>,
+    command_event: Listener<Ipc>,
+    params: Publisher<Ipc, ParamsRequest, ()>,
+    acks: Subscriber<Ipc, ParamsAck, ()>,
+    status: Subscriber<Ipc, DaemonStatus, ()>,
+}
+
+impl Client {
+    /// Opens every service of `instance` (creating them if the daemon is not up yet).
+    pub fn new(instance: &str) -> Client {
+        let (node, _) = ipc::create_node("rorag-test-client").expect("node");
+        let services = Services::open(&node, instance).expect("services");
+        let commands = ipc::subscriber(&services.command, 4096).expect("command subscriber");
+        let command_event = ipc::listener(&services.command_event).expect("listener");
+        let params = ipc::publisher(&services.params).expect("params publisher");
+        let acks = ipc::subscriber(&services.params_ack, 64).expect("ack subscriber");
+        let status = ipc::subscriber(&services.status, 16).expect("status subscriber");
+        Client {
+            node,
+            services,
+            sensor: None,
+            commands,
+            command_event,
+            params,
+            acks,
+            status,
+        }
+    }
+
+    /// Sends one sensor sample (creating the sensor publisher on first use).
+    pub fn send(&mut self, sample: SensorSample) {
+        if self.sensor.is_none() {
+            let p = ipc::publisher(&self.services.sensor).expect("sensor publisher");
+            let n = ipc::notifier(&self.services.wake).expect("wake notifier");
+            self.sensor = Some((p, n));
+        }
+        let (p, n) = self.sensor.as_ref().expect("sensor publisher");
+        assert!(ipc::send(p, sample), "sample not sent");
+        ipc::notify(n, EVENT_SAMPLE);
+    }
+
+    /// Sends a parameter request.
+    pub fn request(&self, request: ParamsRequest) {
+        assert!(ipc::send(&self.params, request), "request not sent");
+        let n = ipc::notifier(&self.services.wake).expect("wake notifier");
+        ipc::notify(&n, EVENT_PARAMS);
+    }
+
+    /// Every command received so far.
+    pub fn commands(&self) -> Vec<Command> {
+        let mut out = Vec::new();
+        ipc::drain(&self.command_event);
+        while let Ok(Some(s)) = self.commands.receive() {
+            out.push(*s.payload());
+        }
+        out
+    }
+
+    /// Collects commands until `done(all)` or `timeout`.
+    pub fn commands_until(
+        &self,
+        timeout: Duration,
+        mut done: impl FnMut(&[Command]) -> bool,
+    ) -> Vec<Command> {
+        let until = Instant::now() + timeout;
+        let mut all = Vec::new();
+        loop {
+            all.extend(self.commands());
+            if done(&all) || Instant::now() > until {
+                return all;
+            }
+            ipc::wait(&self.command_event, Duration::from_millis(5));
+        }
+    }
+
+    /// Waits for the ack of `request_id`.
+    pub fn ack(&self, request_id: u64, timeout: Duration) -> Option<ParamsAck> {
+        let until = Instant::now() + timeout;
+        while Instant::now() < until {
+            while let Ok(Some(s)) = self.acks.receive() {
+                if s.payload().request_id == request_id {
+                    return Some(*s.payload());
+                }
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        None
+    }
+
+    /// The newest status received within `timeout`.
+    pub fn status(&self, timeout: Duration) -> Option<DaemonStatus> {
+        let until = Instant::now() + timeout;
+        let mut last = None;
+        while Instant::now() < until {
+            while let Ok(Some(s)) = self.status.receive() {
+                last = Some(*s.payload());
+            }
+            if last.is_some() {
+                return last;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        last
+    }
+}
+
+/// Sends `n` samples of a slow sine walk starting at `first_sequence`, at
+/// about 1 kHz, stamped with `CLOCK_MONOTONIC`.
+pub fn send_walk(client: &mut Client, first_sequence: u64, n: u64) {
+    let t0 = ipc::monotonic_ns();
+    for k in 0..n {
+        ipc::sleep_until_ns(t0 + k * 1_000_000);
+        let t_s = (first_sequence + k) as f64 * 1e-3;
+        let phase = 2.0 * std::f64::consts::PI * t_s / 1.1;
+        let thigh = 10.0 + 20.0 * phase.cos();
+        let knee = 30.0 - 30.0 * phase.cos();
+        client.send(SensorSample::new(
+            first_sequence + k,
+            ipc::monotonic_ns(),
+            thigh,
+            knee,
+            0,
+        ));
+    }
+}
+
+/// Whether Python's `mcap` package is importable.
+pub fn python_mcap() -> bool {
+    Process::new("python3")
+        .args(["-c", "import mcap.reader"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
