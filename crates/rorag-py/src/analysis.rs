@@ -164,6 +164,10 @@ fn cycle_dict<'py>(py: Python<'py>, m: CycleMetrics) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
+// The Python signatures below spell the SPEC 8 warm-up as the literal 3 (a
+// constant expression would show as `...` in the text signature).
+const _: () = assert!(core_metrics::WARMUP_CYCLES == 3);
+
 /// Robust cycle events of a thigh-like signal (SPEC section 8), seconds.
 #[pyfunction]
 pub fn cycle_events<'py>(
@@ -180,7 +184,7 @@ pub fn cycle_events<'py>(
 
 /// Cycle-time metrics of `reference` against `wearer` (SPEC section 8).
 #[pyfunction]
-#[pyo3(signature = (t, wearer, reference, from_s = 0.0, warmup = core_metrics::WARMUP_CYCLES))]
+#[pyo3(signature = (t, wearer, reference, from_s = 0.0, warmup = 3))]
 pub fn cycle_metrics<'py>(
     py: Python<'py>,
     t: PyReadonlyArray1<'py, f64>,
@@ -204,7 +208,7 @@ pub fn cycle_metrics<'py>(
 
 /// Cycle-time metrics from already detected events (seconds, increasing).
 #[pyfunction]
-#[pyo3(signature = (wearer_events, reference_events, warmup = core_metrics::WARMUP_CYCLES))]
+#[pyo3(signature = (wearer_events, reference_events, warmup = 3))]
 pub fn cycle_metrics_from_events<'py>(
     py: Python<'py>,
     wearer_events: PyReadonlyArray1<'py, f64>,

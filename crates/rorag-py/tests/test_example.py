@@ -1,0 +1,33 @@
+"""examples/analyze_walk.py runs on a real walk: calibrates, prints the
+metrics table for every mode, writes the PNG."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from typing import List
+
+import pytest
+
+import rorag
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def test_analyze_walk_example(walk_paths: List[Path], tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    png = tmp_path / "walk.png"
+    cfg = tmp_path / "cfg.toml"
+    res = subprocess.run([sys.executable, str(REPO / "examples" / "analyze_walk.py"), str(walk_paths[0]),
+                          "--png", str(png), "--save-config", str(cfg)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    for mode in rorag.MODES:
+        assert f"\n{mode} " in res.stdout, res.stdout
+    assert "cycle RMSE" in res.stdout and "knee RMSE" in res.stdout
+    assert png.stat().st_size > 10_000
+    assert rorag.load_config(cfg) == rorag.calibrate(*(rorag.read_walk(walk_paths[0])[k] for k in
+                                                       ("t_s", "thigh_deg", "knee_deg")))
+    bad = subprocess.run([sys.executable, str(REPO / "examples" / "analyze_walk.py"), str(tmp_path / "none.csv")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "error" in bad.stderr
