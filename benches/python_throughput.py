@@ -13,8 +13,8 @@ hysteresis turning-point detector, the previous-cycle / open-loop frequency
 choice, the RK4 integration of the coupled Rayleigh oscillators in <= 1 ms
 sub-steps (with the core's time-scale rescaling and th2 re-anchoring), the
 amplitude module (eq. 7) and the linear MR-damper law. Its open-loop
-references are checked against the Rust core's (same model: they agree to
-rounding). The paper mode's eq. 8-10 frequency control is left out of the
+references are checked against the Rust core's: same model, same operation
+order, so they come out bit-identical. The paper mode's eq. 8-10 frequency control is left out of the
 reference (it only adds work to it), so the comparison favours numpy.
 
 Inputs: a real walk (default the NONAN middle-aged adult) resampled to
@@ -83,6 +83,7 @@ class NumpyRorag:
     def run(self, t: np.ndarray, thigh: np.ndarray, knee: np.ndarray, mode: str) -> Dict[str, np.ndarray]:
         n = len(t)
         dt = float(np.median(np.diff(t)))
+        t_ns = [int(round(v * 1e9)) for v in t]
         thigh_f = self.lowpass(thigh, dt, self.fc_thigh)
         knee_f = self.lowpass(knee, dt, self.fc_knee)
         knee_rate = np.concatenate([[0.0], np.diff(knee_f) / np.diff(t)])
@@ -115,7 +116,7 @@ class NumpyRorag:
                 stance, last_onset, extreme, extreme_t = True, onset, th, t[i]
             # CPG: RK4 in sub-steps of at most max_step
             if i > 0:
-                h_total = t[i] - t[i - 1]
+                h_total = (t_ns[i] - t_ns[i - 1]) * 1e-9  # the core's dt: integer ns
                 m = max(1, math.ceil(h_total / self.max_step))
                 h = h_total / m
                 for _ in range(m):
@@ -131,7 +132,8 @@ class NumpyRorag:
                     k4 = self.deriv(x + h * k3, w1)
                     x = x + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (h / 6.0)
                     if (x[1] <= 0.0) != in_stance:
-                        r2 = math.hypot(x[2], x[3] / (2.0 * w1))
+                        v2 = x[3] / (2.0 * w1)
+                        r2 = math.sqrt(x[2] * x[2] + v2 * v2)
                         x[2], x[3] = r2, 0.0
             # amplitude module (eq. 7)
             th1, v1, th2, v2 = x
@@ -196,7 +198,9 @@ def main() -> int:
     py = ref_impl.run(t, th, kn, "open-loop")
     core = rorag.Generator(cfg, "open-loop").process(t, th, kn)
     for col in ("thigh_ref_deg", "knee_ref_deg", "thigh_filtered_deg"):
-        print(f"check: open-loop {col}: max |numpy - core| = {np.max(np.abs(py[col] - core[col])):.2e} deg")
+        same = np.array_equal(py[col], core[col])
+        print(f"check: open-loop {col}: max |numpy - core| = {np.max(np.abs(py[col] - core[col])):.2e} deg"
+              f"{' (bit-identical)' if same else ''}")
 
     print(f"\n{'rate':>7} {'mode':<15} {'rust core (pyo3) samples/s':>27} {'numpy/scipy samples/s':>22} {'speed-up':>9}")
     for rate in (1000.0, 200.0):

@@ -37,7 +37,7 @@ CARGO_TARGET_DIR="${RORAG_PY_TARGET_DIR:-$root/target/py}" \
 
 if [ -z "${RORAG_BIN:-}" ]; then
     echo "== rorag-py: cargo build -p rorag-daemon (the CLI the identity tests compare with)"
-    (cd "$root" && cargo build --quiet -p rorag-daemon --bin rorag)
+    (cd "$root" && cargo build --quiet --locked -p rorag-daemon --bin rorag)
     target_dir="$(cd "$root" && cargo metadata --format-version 1 --no-deps \
         | "$vpy" -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')"
     export RORAG_BIN="$target_dir/debug/rorag"

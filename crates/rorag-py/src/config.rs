@@ -445,6 +445,15 @@ impl Config {
         self.core.gait.knee_swing_extension()
     }
 
+    /// Pickle support: rebuilt from `to_dict()` (so it validates again).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyAny>,))> {
+        let py = slf.py();
+        let data = slf.borrow().to_dict(py)?;
+        Ok((slf.get_type().into_any(), (data,)))
+    }
+
     fn __copy__(&self) -> Self {
         self.clone()
     }

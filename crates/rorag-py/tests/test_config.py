@@ -202,6 +202,16 @@ def test_unknown_names_and_bad_types() -> None:
         rorag.Config.from_dict({"gait": {"cycle_time_s": 1.0}})  # incomplete [gait]
 
 
+def test_pickle_round_trip(tmp_path: Path) -> None:
+    import pickle
+
+    p = tmp_path / "rorag.toml"
+    p.write_text(DAEMON_FILE)
+    cfg = rorag.load_config(p)
+    back = pickle.loads(pickle.dumps(cfg))
+    assert back == cfg and back.extra == cfg.extra
+
+
 def test_copies_are_independent() -> None:
     cfg = rorag.Config()
     for other in (cfg.copy(), copy.copy(cfg), copy.deepcopy(cfg)):
