@@ -1,0 +1,308 @@
+//! MCAP recording of a real `rorag run` fed by a real `rorag sim`: every
+//! sequence number is in the file, the file reads back in Rust and in
+//! Python `mcap`, replaying it gives bit-identical commands (also across
+//! silences, NaN bursts and a live parameter change), and a file cut short
+//! by `kill -9` is recovered.
+
+use std::path::Path;
+use std::time::Duration;
+
+use rorag_core::SyncMode;
+use rorag_daemon::ipc::libc;
+use rorag_daemon::protocol::{ACK_APPLIED, ParamsRequest};
+use rorag_daemon::recording;
+use rorag_suite::daemon::{
+    Client, GAIT_TOML, Proc, instance, python_mcap, send_walk, start_daemon, write_config,
+};
+use rorag_suite::temp_dir;
+
+/// Python check: reads FILE with `mcap` and prints `sensor_count first last status_count config_bytes`.
+const PY_READ: &str = r#"
+import json, sys
+from mcap.reader import make_reader
+seqs, status, cfg = [], 0, 0
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    for schema, channel, message in r.iter_messages():
+        if channel.topic == "/rorag/sensor":
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            m = json.loads(message.data)
+            assert message.log_time == m["t_ns"]
+            seqs.append(m["sequence"])
+        elif channel.topic == "/rorag/status":
+            status += 1
+    for md in r.iter_metadata():
+        if md.name == "config":
+            cfg = len(md.metadata["core_toml"])
+print(len(seqs), seqs[0], seqs[-1], status, cfg)
+"#;
+
+fn python_read(path: &Path) -> Option<Vec<u64>> {
+    if !python_mcap() {
+        if std::env::var_os("RORAG_REQUIRE_PYTHON_MCAP").is_some() {
+            panic!("Python `mcap` is required (RORAG_REQUIRE_PYTHON_MCAP) but not importable");
+        }
+        eprintln!(
+            "SKIP: Python `mcap` not installed (pip install mcap); Python read-back not checked"
+        );
+        return None;
+    }
+    let out = std::process::Command::new("python3")
+        .args(["-c", PY_READ, path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "python mcap failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(
+        String::from_utf8_lossy(&out.stdout)
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect(),
+    )
+}
+
+#[test]
+fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
+    let dir = temp_dir("daemon-record");
+    let inst = instance("record");
+    let file = dir.join("run.mcap");
+    let cfg = write_config(
+        &dir,
+        &inst,
+        "[loop]\ndeadline_ms = 40.0\nstatus_interval_ms = 50.0\n",
+    );
+    let mut daemon = start_daemon(
+        &cfg,
+        &["--record", file.to_str().unwrap()],
+        &[],
+        dir.join("daemon.log"),
+        &inst,
+    );
+    let client = Client::new(&inst);
+    let mut sim = Proc::start(
+        &[
+            "sim",
+            "--instance",
+            &inst,
+            "--duration-s",
+            "2.5",
+            "--silence",
+            "0.8:0.15",
+            "--nan",
+            "1.5:0.03",
+            "--noise-deg",
+            "0.2",
+        ],
+        &[],
+        dir.join("sim.log"),
+    );
+    // A live parameter change in the middle of the walk.
+    std::thread::sleep(Duration::from_millis(1200));
+    let mut gait = rorag_daemon::daemon_config::RunConfig::from_toml(GAIT_TOML)
+        .unwrap()
+        .core
+        .gait;
+    gait.cycle_time_s = 1.2;
+    client.request(ParamsRequest::new(
+        1,
+        Some(&gait),
+        Some(SyncMode::PreviousCycle),
+    ));
+    assert_eq!(
+        client.ack(1, Duration::from_secs(2)).expect("ack").result,
+        ACK_APPLIED
+    );
+    let status = sim.wait(Duration::from_secs(10));
+    assert!(status.success(), "sim failed: {}", sim.log_text());
+    std::thread::sleep(Duration::from_millis(100));
+    daemon.terminate();
+
+    let sim_log = sim.log_text();
+    let published: usize = sim_log
+        .split("published ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no summary in sim log:\n{sim_log}"));
+
+    let rec = recording::read(std::slice::from_ref(&file)).expect("read back");
+    assert!(
+        rec.damage.is_none(),
+        "a cleanly stopped file is complete: {:?}",
+        rec.damage
+    );
+    let seqs: Vec<u64> = rec.sensor.iter().map(|s| s.sequence).collect();
+    assert_eq!(seqs.len(), published, "every published sample is recorded");
+    assert!(
+        seqs.windows(2).all(|w| w[1] > w[0]),
+        "in order, no duplicates"
+    );
+    // Only the silence leaves a hole: every sequence outside it is present.
+    let holes: Vec<u64> = seqs
+        .windows(2)
+        .filter(|w| w[1] != w[0] + 1)
+        .flat_map(|w| w[0] + 1..w[1])
+        .collect();
+    assert!(
+        holes.len() >= 140 && holes.len() <= 160,
+        "the 150 ms silence at 1 kHz: {} missing",
+        holes.len()
+    );
+    assert!(
+        holes.iter().all(|&s| (790..=960).contains(&s)),
+        "holes only in the silence: {holes:?}"
+    );
+    assert_eq!(seqs[0], 0);
+    // The NaN burst was recorded as sent (null in JSON -> NaN) and rejected.
+    let nans = rec.sensor.iter().filter(|s| s.thigh_deg.is_nan()).count();
+    assert!((25..=35).contains(&nans), "{nans} NaN samples");
+    // Timeouts during the silence, one parameter change, statuses, timings.
+    assert!(
+        rec.command.iter().any(|c| c.timeout),
+        "the silence produced safe-state commands"
+    );
+    assert_eq!(rec.params.len(), 1);
+    assert_eq!(rec.timing.len(), published);
+    assert!(rec.status.len() >= 10);
+    assert!(rec.core_toml.contains("cycle_time_s"));
+
+    let v = recording::verify(&rec).expect("replay");
+    assert_eq!(
+        v.mismatches, 0,
+        "replay differs from the recorded commands: {v:?}"
+    );
+    assert_eq!(v.missing, 0);
+    assert_eq!(v.compared, rec.command.len());
+    assert!(v.compared > published, "samples and timeouts compared");
+
+    // The CLI check agrees.
+    let mut verify = Proc::start(
+        &["verify-recording", "--input", file.to_str().unwrap()],
+        &[],
+        dir.join("verify.log"),
+    );
+    assert!(
+        verify.wait(Duration::from_secs(30)).success(),
+        "{}",
+        verify.log_text()
+    );
+
+    if let Some(py) = python_read(&file) {
+        assert_eq!(py[0] as usize, published, "Python sees every sample");
+        assert_eq!((py[1], py[2]), (seqs[0], *seqs.last().unwrap()));
+        assert_eq!(py[3] as usize, rec.status.len());
+        assert!(py[4] > 0, "config metadata");
+    }
+}
+
+#[test]
+fn kill_9_while_recording_loses_at_most_the_open_chunk_and_recovers() {
+    let dir = temp_dir("daemon-crash");
+    let inst = instance("crash");
+    let file = dir.join("crash.mcap");
+    let cfg = write_config(
+        &dir,
+        &inst,
+        &format!(
+            "[loop]\ndeadline_ms = 500.0\n[recorder]\nenabled = true\npath = \"{}\"\nchunk_size_bytes = 16384\nflush_interval_ms = 100\n",
+            file.display()
+        ),
+    );
+    let mut daemon = start_daemon(&cfg, &[], &[], dir.join("daemon.log"), &inst);
+    let mut client = Client::new(&inst);
+    send_walk(&mut client, 0, 1500);
+    let _ = client.commands_until(Duration::from_secs(2), |c| {
+        c.iter().any(|c| c.sequence == 1499)
+    });
+    std::thread::sleep(Duration::from_millis(300)); // > flush interval
+    daemon.signal(libc::SIGKILL);
+    let _ = daemon.wait(Duration::from_secs(5));
+
+    let rec = recording::read(std::slice::from_ref(&file)).expect("an unfinished file still reads");
+    let seqs: Vec<u64> = rec.sensor.iter().map(|s| s.sequence).collect();
+    assert_eq!(
+        seqs,
+        (0..seqs.len() as u64).collect::<Vec<_>>(),
+        "a gap-free prefix"
+    );
+    assert_eq!(
+        seqs.len(),
+        1500,
+        "flushed within the flush interval before the kill"
+    );
+    let v = recording::verify(&rec).unwrap();
+    assert_eq!((v.mismatches, v.missing), (0, 0));
+
+    let fixed = dir.join("fixed.mcap");
+    let mut recover = Proc::start(
+        &[
+            "recover",
+            "--input",
+            file.to_str().unwrap(),
+            "--output",
+            fixed.to_str().unwrap(),
+        ],
+        &[],
+        dir.join("recover.log"),
+    );
+    assert!(
+        recover.wait(Duration::from_secs(30)).success(),
+        "{}",
+        recover.log_text()
+    );
+    let again = recording::read(std::slice::from_ref(&fixed)).unwrap();
+    assert!(again.damage.is_none(), "the recovered file is complete");
+    assert_eq!(again.sensor.len(), rec.sensor.len());
+    assert_eq!(again.command.len(), rec.command.len());
+    assert_eq!(again.core_toml, rec.core_toml, "metadata carried over");
+    assert_eq!(recording::verify(&again).unwrap().mismatches, 0);
+    if let Some(py) = python_read(&fixed) {
+        assert_eq!(py[0], 1500, "Python reads the recovered file");
+    }
+}
+
+#[test]
+fn rotation_by_size_splits_the_recording_into_segments_that_replay_together() {
+    let dir = temp_dir("daemon-rotate");
+    let inst = instance("rotate");
+    let file = dir.join("rot.mcap");
+    let cfg = write_config(
+        &dir,
+        &inst,
+        &format!(
+            "[loop]\ndeadline_ms = 500.0\n[recorder]\nenabled = true\npath = \"{}\"\nchunk_size_bytes = 8192\nrotate_size_bytes = 65536\n",
+            file.display()
+        ),
+    );
+    let mut daemon = start_daemon(&cfg, &[], &[], dir.join("daemon.log"), &inst);
+    let mut client = Client::new(&inst);
+    send_walk(&mut client, 0, 2000);
+    let _ = client.commands_until(Duration::from_secs(2), |c| {
+        c.iter().any(|c| c.sequence == 1999)
+    });
+    std::thread::sleep(Duration::from_millis(100));
+    daemon.terminate();
+    let segments: Vec<_> = (0..100)
+        .map(|i| rorag_daemon::recorder::segment_path(&file, i))
+        .take_while(|p| p.exists())
+        .collect();
+    assert!(segments.len() >= 2, "rotated: {segments:?}");
+    for s in &segments {
+        assert!(
+            std::fs::metadata(s).unwrap().len() < 65536 + 40_000,
+            "{} too large",
+            s.display()
+        );
+    }
+    let rec = recording::read(&segments).unwrap();
+    assert_eq!(rec.sensor.len(), 2000);
+    let v = recording::verify(&rec).unwrap();
+    assert_eq!(
+        (v.mismatches, v.missing),
+        (0, 0),
+        "segments in order replay as one run"
+    );
+}
