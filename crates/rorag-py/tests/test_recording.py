@@ -4,6 +4,7 @@ an unfinished file gives what precedes the damage."""
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -74,3 +75,25 @@ def test_missing_mcap_package_is_a_clear_import_error(tmp_path: Path, monkeypatc
     monkeypatch.setitem(sys.modules, "mcap.stream_reader", None)
     with pytest.raises(ImportError, match="pip install mcap"):
         rorag.read_mcap(p)
+
+
+def test_read_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
+    """A real `rorag demo` recording (daemon + simulator over iceoryx2) reads
+    back with every sequence number, and its recorded config loads."""
+    probe = subprocess.run([str(rorag_bin), "demo", "--help"], capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip("this rorag has no `demo`")
+    out = tmp_path / "demo.mcap"
+    res = subprocess.run([str(rorag_bin), "demo", "--output", str(out), "--duration-s", "12"],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rec = rorag.read_mcap(out)
+    sensor = rec["/rorag/sensor"]
+    assert np.array_equal(np.sort(sensor["sequence"]), np.arange(len(sensor["sequence"])))
+    assert len(sensor["sequence"]) >= 11000
+    command = rec["/rorag/command"]
+    assert set(sensor["sequence"]) <= set(command["sequence"])
+    assert np.all(np.isfinite(command["thigh_ref_deg"]))
+    info = rorag.recording.read_mcap_info(out)
+    cfg = rorag.Config.from_toml(info["metadata"]["config"]["core_toml"])
+    assert cfg.cycle_time_s > 0
