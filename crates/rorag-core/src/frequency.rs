@@ -49,6 +49,25 @@
 //!
 //! # Open-loop
 //! Nominal `T, T2` from the gait parameters; no synchronization.
+//!
+//! # Phase-lock (beyond the paper; the default)
+//! Keeps the paper's CPG and amplitude module and replaces eqs. 8-10 by a
+//! continuous phase-locked loop. The wearer's phase `phi_a` comes from the
+//! filtered thigh's phase portrait, the reference's `phi_r` from the
+//! oscillator's ([`crate::phase`]); both are 0 at peak flexion and advance by
+//! `pi` per half. With the wrapped error `e = phi_a - phi_r` (positive: the
+//! wearer is ahead) a type-2 loop sets both halves' frequencies:
+//!
+//! ```text
+//! s'  = ki e                      (frequency factor, integral)
+//! W1  = w_half (s + kp e)
+//! ki  = wn^2 / w,  kp = 2 zeta wn / w,  w = 2 pi / T,  wn = 2 pi lock_bandwidth_hz
+//! ```
+//!
+//! so the phase error obeys `e'' + 2 zeta wn e' + wn^2 e = phi_a''`: a speed
+//! ramp leaves no steady frequency error, a speed step none either after
+//! about `1 / (zeta wn)`. Frequency changes keep the oscillators' amplitude
+//! and phase (the time-scale rule in [`crate::oscillator`]).
 
 use crate::error::{ConfigError, Reason, positive, within};
 use crate::oscillator::HalfFrequencies;
@@ -63,8 +82,11 @@ pub const MAX_TICKS: usize = 1024;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum SyncMode {
-    /// The paper's frequency control unit, eqs. 8-10 (SPEC section 4).
+    /// Continuous phase lock to the wearer's thigh (beyond the paper; the
+    /// default): see the module documentation.
     #[default]
+    PhaseLock,
+    /// The paper's frequency control unit, eqs. 8-10 (SPEC section 4).
     Paper,
     /// Last measured gait's `T, T2` (the paper's baseline).
     PreviousCycle,
@@ -74,11 +96,17 @@ pub enum SyncMode {
 
 impl SyncMode {
     /// All modes, in the order reports list them.
-    pub const ALL: [SyncMode; 3] = [SyncMode::Paper, SyncMode::PreviousCycle, SyncMode::OpenLoop];
+    pub const ALL: [SyncMode; 4] = [
+        SyncMode::PhaseLock,
+        SyncMode::Paper,
+        SyncMode::PreviousCycle,
+        SyncMode::OpenLoop,
+    ];
 
     /// The kebab-case name used in config files and on the command line.
     pub const fn name(self) -> &'static str {
         match self {
+            SyncMode::PhaseLock => "phase-lock",
             SyncMode::Paper => "paper",
             SyncMode::PreviousCycle => "previous-cycle",
             SyncMode::OpenLoop => "open-loop",
@@ -96,6 +124,7 @@ impl SyncMode {
             SyncMode::Paper => 0,
             SyncMode::PreviousCycle => 1,
             SyncMode::OpenLoop => 2,
+            SyncMode::PhaseLock => 3,
         }
     }
 
@@ -124,6 +153,10 @@ pub struct SyncConfig {
     pub hysteresis_deg: f64,
     /// Safe band of `W1` around nominal: `[w / r, w r]`, dimensionless (> 1).
     pub max_frequency_ratio: f64,
+    /// Phase-lock mode: natural frequency of the lock loop, Hz.
+    pub lock_bandwidth_hz: f64,
+    /// Phase-lock mode: damping ratio of the lock loop.
+    pub lock_damping: f64,
 }
 
 impl Default for SyncConfig {
@@ -136,6 +169,8 @@ impl Default for SyncConfig {
             kt_rad_per_s2: 2.0,
             hysteresis_deg: 4.0,
             max_frequency_ratio: 1.6,
+            lock_bandwidth_hz: 0.25,
+            lock_damping: 0.8,
         }
     }
 }
@@ -178,7 +213,14 @@ pub struct SyncInput {
     /// Wearer turning point confirmed by this sample, if any.
     pub event: Option<ThighEvent>,
     /// Figure-6 `dt` completed by this sample, seconds, if any.
-    pub dt_s: Option<f64>,
+    pub time_difference_s: Option<f64>,
+    /// Interval since the previous accepted sample, seconds (0 for the first).
+    pub interval_s: f64,
+    /// Wearer's thigh phase from its phase portrait, rad (0 = peak flexion),
+    /// see [`crate::phase::thigh_phase_rad`].
+    pub wearer_phase_rad: f64,
+    /// Reference's phase, rad (0 = peak of `th1`), see [`crate::phase::oscillator_phase_rad`].
+    pub reference_phase_rad: f64,
 }
 
 /// The unit's decision for the next integration interval.
@@ -236,6 +278,8 @@ struct PreviousCycleState {
 /// change starts from what the unit has already learned.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrequencyControl {
+    lock_scale: f64,
+    lock_proportional: f64,
     gait_start_ns: Option<u64>,
     gaits_seen: u32,
     correction_rad_s: f64,
@@ -253,6 +297,8 @@ impl FrequencyControl {
     /// A unit that has seen no gait.
     pub fn new() -> Self {
         Self {
+            lock_scale: 1.0,
+            lock_proportional: 0.0,
             gait_start_ns: None,
             gaits_seen: 0,
             correction_rad_s: 0.0,
@@ -290,8 +336,11 @@ impl FrequencyControl {
             Some(ThighEvent::SwingOnset { t_ns }) => self.previous.swing_onset_ns = Some(t_ns),
             None => {}
         }
-        if let Some(dt_s) = input.dt_s {
+        if let Some(dt_s) = input.time_difference_s {
             self.correction_rad_s = cfg.kt_rad_per_s2 * dt_s;
+        }
+        if cfg.mode == SyncMode::PhaseLock {
+            self.phase_lock_step(cfg, nominal, input);
         }
         if self.gait_start_ns.is_some() {
             self.paper_tick(cfg, input);
@@ -299,6 +348,13 @@ impl FrequencyControl {
         let before_first_gait = self.gaits_seen < 2;
         let (wanted, mut clamped) = match cfg.mode {
             SyncMode::OpenLoop => (*nominal, false),
+            SyncMode::PhaseLock => {
+                let f = self.lock_scale + self.lock_proportional;
+                (
+                    nominal.scaled(f),
+                    self.lock_scale <= 1.0 / r || self.lock_scale >= r,
+                )
+            }
             SyncMode::PreviousCycle => (self.previous.frequencies.unwrap_or(*nominal), false),
             SyncMode::Paper => {
                 let s = self.paper.scale;
@@ -329,6 +385,25 @@ impl FrequencyControl {
             clamped,
             before_first_gait,
         }
+    }
+
+    /// Phase-lock loop, one sample: PI on the wrapped phase error.
+    fn phase_lock_step(&mut self, cfg: &SyncConfig, nominal: &HalfFrequencies, input: &SyncInput) {
+        let e = wrap_pi(input.wearer_phase_rad - input.reference_phase_rad);
+        let w_mean = mean_frequency(nominal);
+        let wn = 2.0 * core::f64::consts::PI * cfg.lock_bandwidth_hz;
+        let ki = wn * wn / w_mean;
+        let kp = 2.0 * cfg.lock_damping * wn / w_mean;
+        let r = cfg.max_frequency_ratio;
+        if e.is_finite() && input.interval_s.is_finite() {
+            self.lock_scale = clamp(self.lock_scale + ki * e * input.interval_s, 1.0 / r, r).0;
+            self.lock_proportional = kp * e;
+        }
+    }
+
+    /// Current phase-lock frequency factor (1 = nominal).
+    pub fn lock_scale(&self) -> f64 {
+        self.lock_scale
     }
 
     fn on_stance_onset(
@@ -423,6 +498,23 @@ impl FrequencyControl {
         p.e_prev = e;
         p.ticks = k + 1;
         p.scale = s;
+    }
+}
+
+/// Cycle-mean angular frequency of the two halves: `2 pi / T`.
+fn mean_frequency(w: &HalfFrequencies) -> f64 {
+    let t = core::f64::consts::PI / w.stance_rad_s + core::f64::consts::PI / w.swing_rad_s;
+    2.0 * core::f64::consts::PI / t
+}
+
+/// Wraps an angle into `(-pi, pi]`.
+pub fn wrap_pi(x: f64) -> f64 {
+    let tau = 2.0 * core::f64::consts::PI;
+    let y = x - tau * libm::floor((x + core::f64::consts::PI) / tau);
+    if y <= -core::f64::consts::PI {
+        y + tau
+    } else {
+        y
     }
 }
 

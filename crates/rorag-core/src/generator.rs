@@ -23,7 +23,9 @@ use crate::filter::LowPass;
 use crate::frequency::{FrequencyControl, SyncInput, SyncMode};
 use crate::oscillator::{CpgState, HalfFrequencies};
 use crate::params::GaitParams;
-use crate::phase::{Figure6Timer, PhaseDetector, ThighEvent};
+use crate::phase::{
+    Figure6Timer, PhaseDetector, ThighEvent, oscillator_phase_rad, thigh_phase_rad,
+};
 
 /// One sensor sample. The timestamp is the sensor's, never a clock read here.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,6 +108,7 @@ pub struct Counters {
 pub struct Generator {
     cfg: Config,
     nominal: HalfFrequencies,
+    frequencies: HalfFrequencies,
     cpg: CpgState,
     thigh: LowPass,
     knee: LowPass,
@@ -141,6 +144,7 @@ impl Generator {
         Ok(Self {
             cfg: cfg.clone(),
             nominal,
+            frequencies: nominal,
             cpg,
             thigh: LowPass::default(),
             knee: LowPass::default(),
@@ -259,14 +263,29 @@ impl Generator {
             self.counters.gaits += 1;
             dt_sync = self.timer.wearer_stance_onset(t_ns, half_cycle_ns);
         }
+        let w = &self.frequencies;
+        let mean_w = 2.0 * core::f64::consts::PI
+            / (core::f64::consts::PI / w.stance_rad_s + core::f64::consts::PI / w.swing_rad_s);
+        let filter_lag =
+            libm::atan(mean_w / (2.0 * core::f64::consts::PI * cfg.filter.thigh_cutoff_hz));
         let input = SyncInput {
             t_ns: s.t_ns,
             thigh_deg: thigh,
             a: self.detector.a(),
             event,
-            dt_s: dt_sync,
+            time_difference_s: dt_sync,
+            interval_s: dt_s,
+            wearer_phase_rad: thigh_phase_rad(
+                thigh,
+                self.thigh.derivative_per_s(),
+                &cfg.gait,
+                &self.frequencies,
+                filter_lag,
+            ),
+            reference_phase_rad: oscillator_phase_rad(&self.cpg, &self.frequencies),
         };
         let command = self.frequency.update(&cfg.sync, &self.nominal, &input);
+        self.frequencies = command.frequencies;
 
         // SPEC 2: integrate the CPG over the interval.
         let was_stance = self.cpg.in_stance();
@@ -279,7 +298,8 @@ impl Generator {
                 // Completed by the reference: applies from the next step on.
                 let late = SyncInput {
                     event: None,
-                    dt_s: Some(dt),
+                    time_difference_s: Some(dt),
+                    interval_s: 0.0,
                     ..input
                 };
                 self.frequency.update(&cfg.sync, &self.nominal, &late);

@@ -179,3 +179,36 @@ fn signed_s(t_b_ns: u64, t_a_ns: u64) -> f64 {
         -((t_a_ns - t_b_ns) as f64 * 1e-9)
     }
 }
+
+/// Phase of the wearer's thigh from its phase portrait, rad in `(-pi, pi]`
+/// (phase-lock mode; beyond the paper).
+///
+/// The thigh is read as the model's `th1 = cos(phi)`: `x = (th - c) / h` with
+/// the gait's centre `c = At/2 - ht` and half swing `h = At/2`, and
+/// `sin(phi) = -th' / (h W)` with `W` the frequency of the half the thigh is
+/// in (`th' <= 0`: stance). So `phi = atan2(-th' / (h W), x)`: 0 at peak
+/// flexion, `pi` at peak extension, advancing `pi` per half like `th1`.
+/// `lag_rad` (the low-pass filter's phase lag at the gait frequency) is added
+/// back.
+pub fn thigh_phase_rad(
+    thigh_deg: f64,
+    rate_deg_per_s: f64,
+    gait: &crate::params::GaitParams,
+    w: &crate::oscillator::HalfFrequencies,
+    lag_rad: f64,
+) -> f64 {
+    let h = 0.5 * gait.thigh_amplitude_deg;
+    let c = h - gait.thigh_offset_deg;
+    let w_half = w.for_half(rate_deg_per_s <= 0.0);
+    let phi = libm::atan2(-rate_deg_per_s / (h * w_half), (thigh_deg - c) / h);
+    crate::frequency::wrap_pi(phi + lag_rad)
+}
+
+/// Phase of the oscillator, rad in `(-pi, pi]`: `atan2(-th1' / W1, th1)`.
+pub fn oscillator_phase_rad(
+    state: &crate::oscillator::CpgState,
+    w: &crate::oscillator::HalfFrequencies,
+) -> f64 {
+    let w1 = w.for_half(state.in_stance());
+    libm::atan2(-state.th1_dot() / w1, state.th1())
+}
