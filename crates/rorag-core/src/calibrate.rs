@@ -402,9 +402,13 @@ impl Clean {
             };
             let (_, h1) = index_range(&self.t, s.onset_s, s.onset_s + 0.5 * s.stance_s);
             let (_, h2) = index_range(&self.t, s.onset_s, s.onset_s + 0.65 * s.stance_s);
-            let Some((im1, m1)) = extreme(knee, a, h1.max(a + 1).min(ip), false) else { continue };
+            let Some((im1, m1)) = extreme(knee, a, h1.max(a + 1).min(ip), false) else {
+                continue;
+            };
             let (ip1, p1) = extreme(knee, im1, h2.max(im1 + 1).min(ip), true).unwrap_or((im1, m1));
-            let Some((_, m2)) = extreme(knee, ip1, ip, false) else { continue };
+            let Some((_, m2)) = extreme(knee, ip1, ip, false) else {
+                continue;
+            };
             ak1.push((p1 - m1).max(MIN_STANCE_FLEXION_DEG));
             ak2.push(p1 - m2);
             ak3.push(p - m2);

@@ -170,10 +170,23 @@ impl core::str::FromStr for SpeedProfile {
         }
         let profile = match (kind, count) {
             ("constant", 1) => SpeedProfile::Constant(nums[0]),
-            ("ramp", 4) => SpeedProfile::Ramp { from: nums[0], to: nums[1], start_s: nums[2], end_s: nums[3] },
-            ("step", 3) => SpeedProfile::Step { before: nums[0], after: nums[1], at_s: nums[2] },
+            ("ramp", 4) => SpeedProfile::Ramp {
+                from: nums[0],
+                to: nums[1],
+                start_s: nums[2],
+                end_s: nums[3],
+            },
+            ("step", 3) => SpeedProfile::Step {
+                before: nums[0],
+                after: nums[1],
+                at_s: nums[2],
+            },
             _ => return Err(ProfileParseError),
         };
-        if profile.is_valid() { Ok(profile) } else { Err(ProfileParseError) }
+        if profile.is_valid() {
+            Ok(profile)
+        } else {
+            Err(ProfileParseError)
+        }
     }
 }

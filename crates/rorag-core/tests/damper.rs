@@ -5,9 +5,16 @@ use proptest::prelude::*;
 use rorag_core::{DamperConfig, DamperModelKind};
 
 fn table_damper() -> DamperConfig {
-    let mut d = DamperConfig { model: DamperModelKind::Table, ..DamperConfig::default() };
-    d.table_current_a.extend_from_slice(&[0.0, 0.5, 1.0, 2.0]).unwrap();
-    d.table_damping_nm_s_per_deg.extend_from_slice(&[0.002, 0.01, 0.02, 0.03]).unwrap();
+    let mut d = DamperConfig {
+        model: DamperModelKind::Table,
+        ..DamperConfig::default()
+    };
+    d.table_current_a
+        .extend_from_slice(&[0.0, 0.5, 1.0, 2.0])
+        .unwrap();
+    d.table_damping_nm_s_per_deg
+        .extend_from_slice(&[0.002, 0.01, 0.02, 0.03])
+        .unwrap();
     d.validate().unwrap();
     d
 }

@@ -42,18 +42,61 @@ fn figure6_table() {
     // (case, A onset ms, A stance ms, B onset ms, B stance ms, expected dt s)
     let table = [
         ("a: wearer ahead, equal stance", 100, 600, 180, 600, 0.080),
-        ("b: wearer ahead, reference stance shorter", 100, 600, 180, 450, 0.080),
-        ("c: wearer ahead, reference stance longer", 100, 600, 180, 750, 0.080),
-        ("d: reference ahead, equal stance", 180, 600, 100, 600, -0.080),
-        ("e: reference ahead, reference stance shorter", 180, 600, 100, 450, -0.080),
-        ("f: reference ahead, reference stance longer", 180, 600, 100, 750, -0.080),
+        (
+            "b: wearer ahead, reference stance shorter",
+            100,
+            600,
+            180,
+            450,
+            0.080,
+        ),
+        (
+            "c: wearer ahead, reference stance longer",
+            100,
+            600,
+            180,
+            750,
+            0.080,
+        ),
+        (
+            "d: reference ahead, equal stance",
+            180,
+            600,
+            100,
+            600,
+            -0.080,
+        ),
+        (
+            "e: reference ahead, reference stance shorter",
+            180,
+            600,
+            100,
+            450,
+            -0.080,
+        ),
+        (
+            "f: reference ahead, reference stance longer",
+            180,
+            600,
+            100,
+            750,
+            -0.080,
+        ),
     ];
     for (case, a_on, a_len, b_on, b_len, expected) in table {
         let (dt, seq) = stride(a_on, a_len, b_on, b_len);
         let dt = dt.unwrap_or_else(|| panic!("{case}: no dt"));
         assert!((dt - expected).abs() < 1e-12, "{case}: dt = {dt}");
-        let start = if expected > 0.0 { (true, false) } else { (false, true) };
-        assert_eq!(&seq[..3], &[(false, false), start, (true, true)], "{case}: C sequence");
+        let start = if expected > 0.0 {
+            (true, false)
+        } else {
+            (false, true)
+        };
+        assert_eq!(
+            &seq[..3],
+            &[(false, false), start, (true, true)],
+            "{case}: C sequence"
+        );
     }
 }
 
@@ -80,5 +123,8 @@ fn a_late_reported_wearer_onset_dated_earlier_still_counts_as_first() {
     let mut t = Figure6Timer::default();
     assert_eq!(t.reference_stance_onset(150 * MS, PAIR), None);
     let dt = t.wearer_stance_onset(120 * MS, PAIR).unwrap();
-    assert!((dt - 0.030).abs() < 1e-12, "wearer was first by 30 ms: {dt}");
+    assert!(
+        (dt - 0.030).abs() < 1e-12,
+        "wearer was first by 30 ms: {dt}"
+    );
 }

@@ -39,28 +39,50 @@ fn open_loop_acceptance_over_10_000_cycles() {
             }
             onset = t;
             cycles += 1;
-            assert!((amp1 - 1.0).abs() <= 0.01, "cycle {cycles}: th1 amplitude {amp1}");
-            assert!((amp2 - 1.0).abs() <= 0.01, "cycle {cycles}: th2 amplitude {amp2}");
+            assert!(
+                (amp1 - 1.0).abs() <= 0.01,
+                "cycle {cycles}: th1 amplitude {amp1}"
+            );
+            assert!(
+                (amp2 - 1.0).abs() <= 0.01,
+                "cycle {cycles}: th2 amplitude {amp2}"
+            );
             amp1 = 0.0;
             amp2 = 0.0;
         }
         was_stance = stance;
     }
     let mean = periods_sum / f64::from(cycles - 1);
-    assert!((mean - t_cycle).abs() / t_cycle < 1e-3, "mean period {mean}");
-    assert!(worst_period <= 1e-3 * t_cycle + 1.5 * h, "worst period error {worst_period}");
-    assert!(worst_stance / t_stance <= 5e-3, "worst stance error {worst_stance}");
+    assert!(
+        (mean - t_cycle).abs() / t_cycle < 1e-3,
+        "mean period {mean}"
+    );
+    assert!(
+        worst_period <= 1e-3 * t_cycle + 1.5 * h,
+        "worst period error {worst_period}"
+    );
+    assert!(
+        worst_stance / t_stance <= 5e-3,
+        "worst stance error {worst_stance}"
+    );
 }
 
 /// A generator run in open loop (thigh input irrelevant), references at 1 kHz.
 fn open_loop_run(gait: GaitParams, seconds: f64) -> (Vec<f64>, Vec<f64>) {
-    let mut cfg = Config { gait, ..Config::default() };
+    let mut cfg = Config {
+        gait,
+        ..Config::default()
+    };
     cfg.sync.mode = SyncMode::OpenLoop;
     let mut g = Generator::new(&cfg).unwrap();
     let n = (seconds * 1000.0) as u64;
     let (mut thigh, mut knee) = (Vec::new(), Vec::new());
     for k in 0..n {
-        let o = g.process(Sample { t_ns: k * 1_000_000, thigh_deg: 0.0, knee_deg: 0.0 });
+        let o = g.process(Sample {
+            t_ns: k * 1_000_000,
+            thigh_deg: 0.0,
+            knee_deg: 0.0,
+        });
         thigh.push(o.thigh_ref_deg);
         knee.push(o.knee_ref_deg);
     }
@@ -73,11 +95,19 @@ fn open_loop_run(gait: GaitParams, seconds: f64) -> (Vec<f64>, Vec<f64>) {
 fn knee_reference_is_continuous_and_reaches_its_extremes() {
     let gait = GaitParams::default();
     let (thigh, knee) = open_loop_run(gait, 30.0);
-    let max_jump = knee.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+    let max_jump = knee
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max);
     // The steepest piece is Ak4 (1 - cos(2 w t)) / 2 with w = pi / (T - T2):
     // its slope bounds every step; a discontinuity would add to it.
-    let slope_bound = std::f64::consts::PI * gait.knee_swing_extension() / (gait.cycle_time_s - gait.stance_time_s) * 1e-3;
-    assert!(max_jump < slope_bound + 1e-3, "step {max_jump} > slope {slope_bound}");
+    let slope_bound = std::f64::consts::PI * gait.knee_swing_extension()
+        / (gait.cycle_time_s - gait.stance_time_s)
+        * 1e-3;
+    assert!(
+        max_jump < slope_bound + 1e-3,
+        "step {max_jump} > slope {slope_bound}"
+    );
     // A jump shows as a step that differs from both neighbours' mean.
     let worst_jump = knee
         .windows(4)
@@ -88,30 +118,62 @@ fn knee_reference_is_continuous_and_reaches_its_extremes() {
     // Check the pieces meet exactly: evaluate both sides of every boundary.
     let p = &gait;
     let at = |piece, th2| knee_ref_deg(p, piece, th2);
-    assert!((at(KneePiece::StanceFlexion, -1.0) - at(KneePiece::StanceExtension, -1.0)).abs() < 1e-12);
+    assert!(
+        (at(KneePiece::StanceFlexion, -1.0) - at(KneePiece::StanceExtension, -1.0)).abs() < 1e-12
+    );
     assert!((at(KneePiece::StanceExtension, 1.0) - at(KneePiece::SwingFlexion, 1.0)).abs() < 1e-12);
-    assert!((at(KneePiece::SwingFlexion, -1.0) - at(KneePiece::SwingExtension, -1.0)).abs() < 1e-12);
+    assert!(
+        (at(KneePiece::SwingFlexion, -1.0) - at(KneePiece::SwingExtension, -1.0)).abs() < 1e-12
+    );
     assert!((at(KneePiece::SwingExtension, 1.0) - at(KneePiece::StanceFlexion, 1.0)).abs() < 1e-12);
 
     let steady = &knee[5000..];
     let has_near = |target: f64| steady.iter().any(|k| (k - target).abs() < 0.05);
-    let (ak1, ak2, ak4) = (p.knee_stance_flexion_deg, p.knee_stance_extension_deg, p.knee_swing_extension());
+    let (ak1, ak2, ak4) = (
+        p.knee_stance_flexion_deg,
+        p.knee_stance_extension_deg,
+        p.knee_swing_extension(),
+    );
     let max = steady.iter().copied().fold(f64::MIN, f64::max);
     let min = steady.iter().copied().fold(f64::MAX, f64::min);
-    assert!((max - ak4).abs() < 0.05 && min.abs() < 0.05, "range [{min}, {max}]");
-    assert!(has_near(ak1) && has_near(ak1 - ak2), "stance extremes missing");
+    assert!(
+        (max - ak4).abs() < 0.05 && min.abs() < 0.05,
+        "range [{min}, {max}]"
+    );
+    assert!(
+        has_near(ak1) && has_near(ak1 - ak2),
+        "stance extremes missing"
+    );
     // Stance peak Ak1 is a local maximum, Ak1 - Ak2 a local minimum.
-    let local = |pred: &dyn Fn(f64, f64, f64) -> bool| steady.windows(3).filter(|w| pred(w[0], w[1], w[2])).map(|w| w[1]).collect::<Vec<_>>();
+    let local = |pred: &dyn Fn(f64, f64, f64) -> bool| {
+        steady
+            .windows(3)
+            .filter(|w| pred(w[0], w[1], w[2]))
+            .map(|w| w[1])
+            .collect::<Vec<_>>()
+    };
     let maxima = local(&|a, b, c| b > a && b >= c);
     let minima = local(&|a, b, c| b < a && b <= c);
-    assert!(maxima.iter().any(|m| (m - ak1).abs() < 0.05), "maxima {maxima:?}");
-    assert!(minima.iter().any(|m| (m - (ak1 - ak2)).abs() < 0.05), "minima {minima:?}");
+    assert!(
+        maxima.iter().any(|m| (m - ak1).abs() < 0.05),
+        "maxima {maxima:?}"
+    );
+    assert!(
+        minima.iter().any(|m| (m - (ak1 - ak2)).abs() < 0.05),
+        "minima {minima:?}"
+    );
 
     let tmax = thigh[5000..].iter().copied().fold(f64::MIN, f64::max);
     let tmin = thigh[5000..].iter().copied().fold(f64::MAX, f64::min);
-    assert!((tmax - (p.thigh_amplitude_deg - p.thigh_offset_deg)).abs() < 0.05, "thigh max {tmax}");
+    assert!(
+        (tmax - (p.thigh_amplitude_deg - p.thigh_offset_deg)).abs() < 0.05,
+        "thigh max {tmax}"
+    );
     assert!((tmin + p.thigh_offset_deg).abs() < 0.05, "thigh min {tmin}");
-    assert_eq!(thigh_ref_deg(p, 1.0), p.thigh_amplitude_deg - p.thigh_offset_deg);
+    assert_eq!(
+        thigh_ref_deg(p, 1.0),
+        p.thigh_amplitude_deg - p.thigh_offset_deg
+    );
 }
 
 /// SPEC 5: gain 1 at DC and 1/sqrt(2) (-3 dB) at the cutoff, at several rates.
@@ -142,7 +204,10 @@ fn low_pass_gain_at_dc_and_cutoff() {
         let gain = peak;
         let expected = std::f64::consts::FRAC_1_SQRT_2;
         let sampling = 1.0 - (std::f64::consts::PI * fc * dt).cos();
-        assert!(gain <= expected + 1e-6 && gain >= expected * (1.0 - sampling) - 1e-6, "gain {gain} at {rate_hz} Hz");
+        assert!(
+            gain <= expected + 1e-6 && gain >= expected * (1.0 - sampling) - 1e-6,
+            "gain {gain} at {rate_hz} Hz"
+        );
     }
 }
 
@@ -159,7 +224,12 @@ fn same_input_gives_bit_identical_output() {
                     thigh_deg: 20.0 * (6.0 * t).cos() + 5.0,
                     knee_deg: 30.0 * (6.0 * t).sin().abs(),
                 });
-                (o.thigh_ref_deg.to_bits(), o.knee_ref_deg.to_bits(), o.damper_current_a.to_bits(), o.status)
+                (
+                    o.thigh_ref_deg.to_bits(),
+                    o.knee_ref_deg.to_bits(),
+                    o.damper_current_a.to_bits(),
+                    o.status,
+                )
             })
             .collect::<Vec<_>>()
     };

@@ -63,14 +63,27 @@ proptest! {
 fn rejections_are_counted_and_bursts_enter_the_safe_state() {
     let cfg = Config::default();
     let mut g = Generator::new(&cfg).unwrap();
-    let ok = |k: u64| Sample { t_ns: k * 1_000_000, thigh_deg: 10.0, knee_deg: 5.0 };
+    let ok = |k: u64| Sample {
+        t_ns: k * 1_000_000,
+        thigh_deg: 10.0,
+        knee_deg: 5.0,
+    };
     g.process(ok(1));
     let before = *g.cpg_state();
     // NaN, out of range, timestamp not after the last one.
     for s in [
-        Sample { thigh_deg: f64::NAN, ..ok(2) },
-        Sample { thigh_deg: 181.0, ..ok(3) },
-        Sample { thigh_deg: f64::INFINITY, ..ok(4) },
+        Sample {
+            thigh_deg: f64::NAN,
+            ..ok(2)
+        },
+        Sample {
+            thigh_deg: 181.0,
+            ..ok(3)
+        },
+        Sample {
+            thigh_deg: f64::INFINITY,
+            ..ok(4)
+        },
         ok(1),
         ok(0),
     ] {
@@ -79,17 +92,30 @@ fn rejections_are_counted_and_bursts_enter_the_safe_state() {
         assert!(!o.status.has(Status::SAFE_STATE));
     }
     assert_eq!(g.counters().rejected, 5);
-    assert_eq!(*g.cpg_state(), before, "rejected samples never reach the model");
+    assert_eq!(
+        *g.cpg_state(),
+        before,
+        "rejected samples never reach the model"
+    );
     for k in 0..cfg.filter.reject_burst_limit {
-        let o = g.process(Sample { thigh_deg: f64::NAN, ..ok(10 + u64::from(k)) });
+        let o = g.process(Sample {
+            thigh_deg: f64::NAN,
+            ..ok(10 + u64::from(k))
+        });
         if g.counters().consecutive_rejected >= cfg.filter.reject_burst_limit {
             assert!(o.status.has(Status::SAFE_STATE));
             assert_eq!(o.damper_current_a, cfg.damper.i_safe_a);
         }
     }
     let o = g.process(ok(100));
-    assert!(!o.status.has(Status::REJECTED) && !o.status.has(Status::SAFE_STATE), "recovers");
-    assert!(!o.status.has(Status::GAP), "99 ms since the last accepted sample is within max_gap");
+    assert!(
+        !o.status.has(Status::REJECTED) && !o.status.has(Status::SAFE_STATE),
+        "recovers"
+    );
+    assert!(
+        !o.status.has(Status::GAP),
+        "99 ms since the last accepted sample is within max_gap"
+    );
     let o = g.process(ok(300));
     assert!(o.status.has(Status::GAP), "200 ms is a gap");
 }
@@ -98,11 +124,19 @@ fn rejections_are_counted_and_bursts_enter_the_safe_state() {
 fn sensor_timeout_enters_the_safe_state_until_the_next_sample() {
     let cfg = Config::default();
     let mut g = Generator::new(&cfg).unwrap();
-    g.process(Sample { t_ns: 1_000_000, thigh_deg: 10.0, knee_deg: 5.0 });
+    g.process(Sample {
+        t_ns: 1_000_000,
+        thigh_deg: 10.0,
+        knee_deg: 5.0,
+    });
     let o = g.sensor_timeout();
     assert!(o.status.has(Status::SAFE_STATE | Status::SENSOR_STALE));
     assert_eq!(o.damper_current_a, cfg.damper.i_safe_a);
-    let o = g.process(Sample { t_ns: 2_000_000, thigh_deg: 10.0, knee_deg: 5.0 });
+    let o = g.process(Sample {
+        t_ns: 2_000_000,
+        thigh_deg: 10.0,
+        knee_deg: 5.0,
+    });
     assert!(!o.status.has(Status::SAFE_STATE));
 }
 
@@ -110,7 +144,11 @@ fn sensor_timeout_enters_the_safe_state_until_the_next_sample() {
 fn missing_knee_gives_the_safe_current_and_a_flag() {
     let cfg = Config::default();
     let mut g = Generator::new(&cfg).unwrap();
-    let o = g.process(Sample { t_ns: 1, thigh_deg: 10.0, knee_deg: f64::NAN });
+    let o = g.process(Sample {
+        t_ns: 1,
+        thigh_deg: 10.0,
+        knee_deg: f64::NAN,
+    });
     assert!(o.status.has(Status::KNEE_MISSING) && !o.status.has(Status::REJECTED));
     assert_eq!(o.damper_current_a, cfg.damper.i_safe_a);
 }

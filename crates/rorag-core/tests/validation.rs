@@ -7,7 +7,10 @@ fn refused(mutate: impl Fn(&mut Config), field: &str) {
     mutate(&mut cfg);
     let err = Generator::new(&cfg).expect_err(field);
     assert_eq!(err.field, field, "{err}");
-    assert!(err.to_string().contains(field), "message names the field: {err}");
+    assert!(
+        err.to_string().contains(field),
+        "message names the field: {err}"
+    );
 }
 
 #[test]
@@ -17,17 +20,50 @@ fn defaults_are_valid() {
 
 #[test]
 fn gait_rules() {
-    refused(|c| c.gait.thigh_amplitude_deg = f64::NAN, "gait.thigh_amplitude_deg");
-    refused(|c| c.gait.thigh_amplitude_deg = 0.0, "gait.thigh_amplitude_deg");
-    refused(|c| c.gait.thigh_amplitude_deg = 181.0, "gait.thigh_amplitude_deg");
-    refused(|c| c.gait.thigh_offset_deg = f64::INFINITY, "gait.thigh_offset_deg");
-    refused(|c| c.gait.thigh_offset_deg = -200.0, "gait.thigh_offset_deg");
-    refused(|c| c.gait.knee_stance_flexion_deg = -1.0, "gait.knee_stance_flexion_deg");
-    refused(|c| c.gait.knee_swing_flexion_deg = 0.0, "gait.knee_swing_flexion_deg");
-    refused(|c| c.gait.knee_stance_extension_deg = -0.1, "gait.knee_stance_extension_deg");
-    refused(|c| c.gait.knee_stance_extension_deg = 50.0, "gait.knee_stance_extension_deg");
-    refused(|c| c.gait.knee_swing_extension_deg = Some(45.0), "gait.knee_swing_extension_deg");
-    refused(|c| c.gait.knee_swing_extension_deg = Some(f64::NAN), "gait.knee_swing_extension_deg");
+    refused(
+        |c| c.gait.thigh_amplitude_deg = f64::NAN,
+        "gait.thigh_amplitude_deg",
+    );
+    refused(
+        |c| c.gait.thigh_amplitude_deg = 0.0,
+        "gait.thigh_amplitude_deg",
+    );
+    refused(
+        |c| c.gait.thigh_amplitude_deg = 181.0,
+        "gait.thigh_amplitude_deg",
+    );
+    refused(
+        |c| c.gait.thigh_offset_deg = f64::INFINITY,
+        "gait.thigh_offset_deg",
+    );
+    refused(
+        |c| c.gait.thigh_offset_deg = -200.0,
+        "gait.thigh_offset_deg",
+    );
+    refused(
+        |c| c.gait.knee_stance_flexion_deg = -1.0,
+        "gait.knee_stance_flexion_deg",
+    );
+    refused(
+        |c| c.gait.knee_swing_flexion_deg = 0.0,
+        "gait.knee_swing_flexion_deg",
+    );
+    refused(
+        |c| c.gait.knee_stance_extension_deg = -0.1,
+        "gait.knee_stance_extension_deg",
+    );
+    refused(
+        |c| c.gait.knee_stance_extension_deg = 50.0,
+        "gait.knee_stance_extension_deg",
+    );
+    refused(
+        |c| c.gait.knee_swing_extension_deg = Some(45.0),
+        "gait.knee_swing_extension_deg",
+    );
+    refused(
+        |c| c.gait.knee_swing_extension_deg = Some(f64::NAN),
+        "gait.knee_swing_extension_deg",
+    );
     refused(|c| c.gait.cycle_time_s = 0.29, "gait.cycle_time_s");
     refused(|c| c.gait.cycle_time_s = 5.01, "gait.cycle_time_s");
     refused(|c| c.gait.stance_time_s = 0.0, "gait.stance_time_s");
@@ -46,7 +82,10 @@ fn gait_rules() {
     cfg.gait.knee_swing_extension_deg = Some(44.0);
     cfg.validate().unwrap();
     cfg.gait.knee_swing_extension_deg = Some(44.0 + 2e-6);
-    assert!(matches!(cfg.validate().unwrap_err().reason, Reason::Ak4Mismatch { .. }));
+    assert!(matches!(
+        cfg.validate().unwrap_err().reason,
+        Reason::Ak4Mismatch { .. }
+    ));
 }
 
 #[test]
@@ -61,38 +100,77 @@ fn cpg_sync_filter_rules() {
     refused(|c| c.sync.kd_s_per_deg = f64::NAN, "sync.kd_s_per_deg");
     refused(|c| c.sync.kt_rad_per_s2 = -0.5, "sync.kt_rad_per_s2");
     refused(|c| c.sync.hysteresis_deg = 0.0, "sync.hysteresis_deg");
-    refused(|c| c.sync.max_frequency_ratio = 1.0, "sync.max_frequency_ratio");
+    refused(
+        |c| c.sync.max_frequency_ratio = 1.0,
+        "sync.max_frequency_ratio",
+    );
     refused(|c| c.filter.thigh_cutoff_hz = 0.0, "filter.thigh_cutoff_hz");
-    refused(|c| c.filter.knee_cutoff_hz = 1000.0, "filter.knee_cutoff_hz");
-    refused(|c| c.filter.angle_limit_deg = 200.0, "filter.angle_limit_deg");
+    refused(
+        |c| c.filter.knee_cutoff_hz = 1000.0,
+        "filter.knee_cutoff_hz",
+    );
+    refused(
+        |c| c.filter.angle_limit_deg = 200.0,
+        "filter.angle_limit_deg",
+    );
     refused(|c| c.filter.max_gap_s = 0.0, "filter.max_gap_s");
-    refused(|c| c.filter.reject_burst_limit = 0, "filter.reject_burst_limit");
+    refused(
+        |c| c.filter.reject_burst_limit = 0,
+        "filter.reject_burst_limit",
+    );
 }
 
 #[test]
 fn damper_rules() {
     refused(|c| c.damper.kp_nm_per_deg = -1.0, "damper.kp_nm_per_deg");
-    refused(|c| c.damper.kd_nm_s_per_deg = f64::NAN, "damper.kd_nm_s_per_deg");
-    refused(|c| c.damper.min_speed_deg_per_s = 0.0, "damper.min_speed_deg_per_s");
+    refused(
+        |c| c.damper.kd_nm_s_per_deg = f64::NAN,
+        "damper.kd_nm_s_per_deg",
+    );
+    refused(
+        |c| c.damper.min_speed_deg_per_s = 0.0,
+        "damper.min_speed_deg_per_s",
+    );
     refused(|c| c.damper.i_min_a = -0.1, "damper.i_min_a");
     refused(|c| c.damper.i_max_a = 0.0, "damper.i_max_a");
     refused(|c| c.damper.i_safe_a = 3.0, "damper.i_safe_a");
-    refused(|c| c.damper.linear_b1_nm_s_per_deg_a = 0.0, "damper.linear_b1_nm_s_per_deg_a");
-    refused(|c| c.damper.linear_b0_nm_s_per_deg = -1.0, "damper.linear_b0_nm_s_per_deg");
-    refused(|c| c.damper.model = DamperModelKind::Table, "damper.table_current_a");
+    refused(
+        |c| c.damper.linear_b1_nm_s_per_deg_a = 0.0,
+        "damper.linear_b1_nm_s_per_deg_a",
+    );
+    refused(
+        |c| c.damper.linear_b0_nm_s_per_deg = -1.0,
+        "damper.linear_b0_nm_s_per_deg",
+    );
+    refused(
+        |c| c.damper.model = DamperModelKind::Table,
+        "damper.table_current_a",
+    );
     refused(
         |c| {
             c.damper.model = DamperModelKind::Table;
-            c.damper.table_current_a.extend_from_slice(&[0.0, 1.0]).unwrap();
-            c.damper.table_damping_nm_s_per_deg.extend_from_slice(&[0.1, -0.2]).unwrap();
+            c.damper
+                .table_current_a
+                .extend_from_slice(&[0.0, 1.0])
+                .unwrap();
+            c.damper
+                .table_damping_nm_s_per_deg
+                .extend_from_slice(&[0.1, -0.2])
+                .unwrap();
         },
         "damper.table_damping_nm_s_per_deg",
     );
     refused(
         |c| {
             c.damper.model = DamperModelKind::Table;
-            c.damper.table_current_a.extend_from_slice(&[1.0, 0.5]).unwrap();
-            c.damper.table_damping_nm_s_per_deg.extend_from_slice(&[0.1, 0.2]).unwrap();
+            c.damper
+                .table_current_a
+                .extend_from_slice(&[1.0, 0.5])
+                .unwrap();
+            c.damper
+                .table_damping_nm_s_per_deg
+                .extend_from_slice(&[0.1, 0.2])
+                .unwrap();
         },
         "damper.table_current_a",
     );
