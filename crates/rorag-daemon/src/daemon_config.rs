@@ -93,7 +93,7 @@ impl Default for RecorderConfig {
         Self {
             enabled: false,
             path: "rorag.mcap".to_string(),
-            queue_capacity_records: 65536,
+            queue_capacity_records: 16384,
             chunk_size_bytes: 256 * 1024,
             flush_interval_ms: 1000,
             rotate_size_bytes: 0,

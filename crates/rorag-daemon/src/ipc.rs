@@ -63,6 +63,7 @@ pub type Event = EventFactory<Ipc>;
 /// stale resources of dead nodes (left behind by `kill -9`). Returns the
 /// node and the number of dead nodes cleaned.
 pub fn create_node(name: &str) -> Result<(Node<Ipc>, u64), IpcError> {
+    quiet_iceoryx2();
     let node_name = NodeName::new(name).map_err(ipc_err("invalid node name"))?;
     let node = NodeBuilder::new()
         .name(&node_name)
@@ -77,6 +78,22 @@ pub fn create_node(name: &str) -> Result<(Node<Ipc>, u64), IpcError> {
         );
     }
     Ok((node, cleaned.cleanups))
+}
+
+/// iceoryx2 logs (through `tracing`) at warning level about routine
+/// things: no config file found (its defaults are what we want), a
+/// connection to a just-killed peer. Only its errors are shown, unless
+/// `RORAG_IOX_LOG` names a level (`trace`, `debug`, `info`, `warn`, `error`).
+fn quiet_iceoryx2() {
+    use iceoryx2::prelude::{LogLevel, set_log_level};
+    let level = match std::env::var("RORAG_IOX_LOG").unwrap_or_default().as_str() {
+        "trace" => LogLevel::Trace,
+        "debug" => LogLevel::Debug,
+        "info" => LogLevel::Info,
+        "warn" => LogLevel::Warn,
+        _ => LogLevel::Error,
+    };
+    set_log_level(level);
 }
 
 fn service_name(name: &str) -> Result<ServiceName, IpcError> {
