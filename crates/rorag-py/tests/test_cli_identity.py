@@ -153,3 +153,25 @@ def test_thigh_only_walk_like_cli(rorag_bin: Path, walk: Dict[str, np.ndarray], 
         cli = cli_replay(rorag_bin, cfg_path, path, tmp_path / f"out_{mode}.csv", mode)
         py = rorag.Generator(walk_config, mode).process(walk["t_s"], walk["thigh_deg"])
         assert_bit_identical(py, cli, f"thigh-only, mode={mode}")
+
+
+def test_thigh_only_calibration_like_cli(rorag_bin: Path, walk_paths: List[Path], tmp_path: Path) -> None:
+    """A thigh-only walk: knee shape from the population defaults, or from
+    another walk (`--knee-from` / `knee_from=`), the same as the CLI."""
+    src, other = walk_paths[0], walk_paths[-1]
+    w, o = rorag.read_walk(src), rorag.read_walk(other)
+    thigh_only = tmp_path / "thigh_only.csv"
+    write_walk(thigh_only, {"t_s": w["t_s"], "thigh_deg": w["thigh_deg"]})
+
+    out = tmp_path / "population.toml"
+    run([str(rorag_bin), "calibrate", "--input", str(thigh_only), "--output", str(out)])
+    cfg, info = rorag.calibrate(w["t_s"], w["thigh_deg"], return_info=True)
+    assert info["knee_source"] == "population"
+    assert rorag.load_config(out).gait_params() == cfg.gait_params()
+
+    out = tmp_path / "other.toml"
+    run([str(rorag_bin), "calibrate", "--input", str(thigh_only), "--output", str(out), "--knee-from", str(other)])
+    cfg, info = rorag.calibrate(w["t_s"], w["thigh_deg"], knee_from=(o["t_s"], o["thigh_deg"], o["knee_deg"]),
+                                return_info=True)
+    assert info["knee_source"] == "other-walk"
+    assert rorag.load_config(out).gait_params() == cfg.gait_params()
