@@ -211,17 +211,36 @@ pub fn listener(service: &Event) -> Result<Listener<Ipc>, IpcError> {
         .map_err(ipc_err("cannot create listener"))
 }
 
-/// Sends `value`; `false` when no sample could be loaned or sent.
-/// Allocation-free: the payload is written into shared memory.
+thread_local! {
+    static IN_ICEORYX2_SEND: core::cell::Cell<bool> = const { core::cell::Cell::new(false) };
+}
+
+/// Whether the calling thread is inside [`send`] (iceoryx2's loan and
+/// send). The allocation test uses it to tell iceoryx2's one allocation
+/// per loan (an `Rc` of the loan's shared state, iceoryx2 0.10
+/// `ChunkMutSharedState::new`) from allocations of our own.
+#[inline]
+pub fn in_iceoryx2_send() -> bool {
+    IN_ICEORYX2_SEND
+        .try_with(core::cell::Cell::get)
+        .unwrap_or(false)
+}
+
+/// Sends `value`; `false` when no sample could be loaned or sent. The
+/// payload is written straight into shared memory; iceoryx2 0.10 itself
+/// allocates one small `Rc` per loan (freed by the send), nothing else.
 #[inline]
 pub fn send<T: core::fmt::Debug + ZeroCopySend + 'static>(
     publisher: &Publisher<Ipc, T, ()>,
     value: T,
 ) -> bool {
-    match publisher.loan_uninit() {
+    let _ = IN_ICEORYX2_SEND.try_with(|f| f.set(true));
+    let ok = match publisher.loan_uninit() {
         Ok(sample) => sample.write_payload(value).send().is_ok(),
         Err(_) => false,
-    }
+    };
+    let _ = IN_ICEORYX2_SEND.try_with(|f| f.set(false));
+    ok
 }
 
 /// Notifies with event id `id`; errors (no listener) are ignored.
