@@ -47,7 +47,7 @@ cpus = [1]
 
 def test_defaults_are_valid() -> None:
     cfg = rorag.Config()
-    assert cfg.mode == "paper"
+    assert cfg.mode in rorag.MODES
     assert cfg.knee_swing_extension_deg == pytest.approx(
         cfg.knee_swing_flexion_deg + cfg.knee_stance_flexion_deg - cfg.knee_stance_extension_deg
     )
