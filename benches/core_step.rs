@@ -6,10 +6,20 @@ use rorag_core::{Config, Generator, Sample, SyncMode};
 use rorag_daemon::synth::{SynthSettings, synthesize};
 
 fn bench(c: &mut Criterion) {
-    let walk = synthesize(&SynthSettings { duration_s: 30.0, rate_hz: 1000.0, ..SynthSettings::default() })
-        .expect("synthetic walk");
+    let walk = synthesize(&SynthSettings {
+        duration_s: 30.0,
+        rate_hz: 1000.0,
+        ..SynthSettings::default()
+    })
+    .expect("synthetic walk");
     let samples: Vec<Sample> = (0..walk.len())
-        .map(|i| rorag_core::replay::row_sample(walk.t_s[i], walk.thigh_deg[i], walk.knee_deg.as_ref().map_or(f64::NAN, |k| k[i])))
+        .map(|i| {
+            rorag_core::replay::row_sample(
+                walk.t_s[i],
+                walk.thigh_deg[i],
+                walk.knee_deg.as_ref().map_or(f64::NAN, |k| k[i]),
+            )
+        })
         .collect();
     let mut group = c.benchmark_group("process_1khz");
     group.throughput(Throughput::Elements(1));
@@ -24,7 +34,10 @@ fn bench(c: &mut Criterion) {
             let (mut i, mut lap) = (0usize, 0u64);
             b.iter(|| {
                 let s = samples[i];
-                let out = g.process(Sample { t_ns: s.t_ns + lap * lap_ns, ..s });
+                let out = g.process(Sample {
+                    t_ns: s.t_ns + lap * lap_ns,
+                    ..s
+                });
                 i += 1;
                 if i == samples.len() {
                     i = 0;

@@ -42,13 +42,26 @@ fn process_never_allocates() {
         let mut sum = 0.0;
         for k in 0..100_000u64 {
             let t = k as f64 * 1e-3;
-            let thigh = if k % 997 == 0 { f64::NAN } else { 20.0 * (5.7 * t).cos() + 5.0 };
-            let o = g.process(Sample { t_ns: k * 1_000_000, thigh_deg: thigh, knee_deg: 30.0 * (5.7 * t).sin().abs() });
+            let thigh = if k % 997 == 0 {
+                f64::NAN
+            } else {
+                20.0 * (5.7 * t).cos() + 5.0
+            };
+            let o = g.process(Sample {
+                t_ns: k * 1_000_000,
+                thigh_deg: thigh,
+                knee_deg: 30.0 * (5.7 * t).sin().abs(),
+            });
             sum += o.knee_ref_deg;
         }
         let _ = g.sensor_timeout();
         let after = ALLOCATIONS.load(Ordering::Relaxed);
-        assert_eq!(after - before, 0, "{mode:?}: {} allocations", after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "{mode:?}: {} allocations",
+            after - before
+        );
         assert!(sum.is_finite());
     }
 }

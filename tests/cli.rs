@@ -9,7 +9,10 @@ use rorag_daemon::offline::REPLAY_COLUMNS;
 use rorag_suite::{load_csv, real_walks, rorag_bin, temp_dir};
 
 fn rorag(args: &[&str]) -> Output {
-    Command::new(rorag_bin()).args(args).output().expect("run rorag")
+    Command::new(rorag_bin())
+        .args(args)
+        .output()
+        .expect("run rorag")
 }
 
 fn stderr(o: &Output) -> String {
@@ -30,27 +33,61 @@ fn calibrate_then_replay_every_mode_bit_identical_to_the_library() {
     let cfg = dir.join("params.toml").display().to_string();
     let o = rorag(&["calibrate", "--input", &walk, "--output", &cfg]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("strides"), "reports what it found: {}", stderr(&o));
+    assert!(
+        stderr(&o).contains("strides"),
+        "reports what it found: {}",
+        stderr(&o)
+    );
     let file = ConfigFile::load(Path::new(&cfg)).expect("calibrate writes a valid complete config");
     let text = std::fs::read_to_string(&cfg).unwrap();
-    assert!(text.contains("[damper]") && text.contains("# At: thigh"), "complete and commented");
+    assert!(
+        text.contains("[damper]") && text.contains("# At: thigh"),
+        "complete and commented"
+    );
 
     let input = load_csv(Path::new(&walk)).unwrap();
     for mode in rorag_core::SyncMode::ALL {
-        let out = dir.join(format!("out-{}.csv", mode.name())).display().to_string();
-        let o = rorag(&["replay", "--config", &cfg, "--input", &walk, "--output", &out, "--mode", mode.name()]);
+        let out = dir
+            .join(format!("out-{}.csv", mode.name()))
+            .display()
+            .to_string();
+        let o = rorag(&[
+            "replay",
+            "--config",
+            &cfg,
+            "--input",
+            &walk,
+            "--output",
+            &out,
+            "--mode",
+            mode.name(),
+        ]);
         assert!(o.status.success(), "{}", stderr(&o));
         let text = std::fs::read_to_string(&out).unwrap();
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some(REPLAY_COLUMNS));
-        let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+            .collect();
         assert_eq!(rows.len(), input.len(), "one output row per input row");
         let expected = rorag_daemon::offline::replay_walk(&file, Some(mode), &input).unwrap();
         for (i, (row, e)) in rows.iter().zip(&expected).enumerate() {
             assert_eq!(row[0].to_bits(), input.t_s[i].to_bits());
-            assert_eq!(row[2].to_bits(), e.thigh_ref_deg.to_bits(), "row {i} thigh_ref");
-            assert_eq!(row[3].to_bits(), e.knee_ref_deg.to_bits(), "row {i} knee_ref");
-            assert_eq!(row[4].to_bits(), e.damper_current_a.to_bits(), "row {i} current");
+            assert_eq!(
+                row[2].to_bits(),
+                e.thigh_ref_deg.to_bits(),
+                "row {i} thigh_ref"
+            );
+            assert_eq!(
+                row[3].to_bits(),
+                e.knee_ref_deg.to_bits(),
+                "row {i} knee_ref"
+            );
+            assert_eq!(
+                row[4].to_bits(),
+                e.damper_current_a.to_bits(),
+                "row {i} current"
+            );
             assert_eq!(row[5].to_bits(), e.omega_rad_s.to_bits(), "row {i} omega");
         }
     }
@@ -62,36 +99,82 @@ fn rejected_rows_are_written_flagged_and_counted() {
     let walk = dir.join("walk.csv");
     std::fs::write(&walk, "t_s,thigh_deg,knee_deg\n0.0,10,5\n0.001,NaN,5\n0.002,11,5\n0.002,11,5\n0.003,400,5\n0.004,12,\n").unwrap();
     let cfg = dir.join("c.toml");
-    std::fs::write(&cfg, rorag_daemon::config_file::to_commented_toml(&rorag_core::Config::default(), "test")).unwrap();
+    std::fs::write(
+        &cfg,
+        rorag_daemon::config_file::to_commented_toml(&rorag_core::Config::default(), "test"),
+    )
+    .unwrap();
     let out = dir.join("o.csv");
-    let o = rorag(&["replay", "--config", cfg.to_str().unwrap(), "--input", walk.to_str().unwrap(), "--output", out.to_str().unwrap()]);
+    let o = rorag(&[
+        "replay",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--input",
+        walk.to_str().unwrap(),
+        "--output",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("3 rejected"), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
-    let status: Vec<u32> = text.lines().skip(1).map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
-    let rejected: Vec<bool> = status.iter().map(|s| s & rorag_core::Status::REJECTED != 0).collect();
+    let status: Vec<u32> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    let rejected: Vec<bool> = status
+        .iter()
+        .map(|s| s & rorag_core::Status::REJECTED != 0)
+        .collect();
     assert_eq!(rejected, [false, true, false, true, true, false]);
-    assert!(status[5] & rorag_core::Status::KNEE_MISSING != 0, "empty knee cell = no knee");
+    assert!(
+        status[5] & rorag_core::Status::KNEE_MISSING != 0,
+        "empty knee cell = no knee"
+    );
 }
 
 #[test]
 fn broken_files_give_one_line_errors_with_file_line_and_column() {
     let dir = temp_dir("cli-errors");
     let cfg = dir.join("c.toml");
-    std::fs::write(&cfg, rorag_daemon::config_file::to_commented_toml(&rorag_core::Config::default(), "test")).unwrap();
+    std::fs::write(
+        &cfg,
+        rorag_daemon::config_file::to_commented_toml(&rorag_core::Config::default(), "test"),
+    )
+    .unwrap();
     let cfg = cfg.to_str().unwrap().to_string();
     let out = dir.join("o.csv").display().to_string();
     let cases: &[(&str, &str, &[&str])] = &[
-        ("missing.csv", "t_s,knee_deg\n0,1\n", &["missing.csv:1", "thigh_deg"]),
-        ("cell.csv", "t_s,thigh_deg\n0,1\n0.01,abc\n", &["cell.csv:3", "thigh_deg", "abc"]),
+        (
+            "missing.csv",
+            "t_s,knee_deg\n0,1\n",
+            &["missing.csv:1", "thigh_deg"],
+        ),
+        (
+            "cell.csv",
+            "t_s,thigh_deg\n0,1\n0.01,abc\n",
+            &["cell.csv:3", "thigh_deg", "abc"],
+        ),
         ("empty.csv", "", &["empty.csv", "no data rows"]),
-        ("header-only.csv", "t_s,thigh_deg\n", &["header-only.csv", "no data rows"]),
+        (
+            "header-only.csv",
+            "t_s,thigh_deg\n",
+            &["header-only.csv", "no data rows"],
+        ),
         ("short.csv", "t_s,thigh_deg\n0\n", &["short.csv:2"]),
     ];
     for (name, content, needles) in cases {
         let path = dir.join(name);
         std::fs::write(&path, content).unwrap();
-        let o = rorag(&["replay", "--config", &cfg, "--input", path.to_str().unwrap(), "--output", &out]);
+        let o = rorag(&[
+            "replay",
+            "--config",
+            &cfg,
+            "--input",
+            path.to_str().unwrap(),
+            "--output",
+            &out,
+        ]);
         assert_eq!(o.status.code(), Some(1), "{name}");
         let e = stderr(&o);
         assert_eq!(e.trim().lines().count(), 1, "{name}: one line: {e}");
@@ -99,14 +182,29 @@ fn broken_files_give_one_line_errors_with_file_line_and_column() {
             assert!(e.contains(n), "{name}: `{n}` in {e}");
         }
     }
-    let o = rorag(&["replay", "--config", &cfg, "--input", "/nonexistent/walk.csv", "--output", &out]);
+    let o = rorag(&[
+        "replay",
+        "--config",
+        &cfg,
+        "--input",
+        "/nonexistent/walk.csv",
+        "--output",
+        &out,
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("/nonexistent/walk.csv: cannot read"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("/nonexistent/walk.csv: cannot read"),
+        "{}",
+        stderr(&o)
+    );
 
     // Bad config: parse error with line/column, and a rule naming the field; exit 2.
     let walk = dir.join("cell.csv").display().to_string();
     for (content, needles) in [
-        ("[gait]\nthigh_amplitude_deg = \n", vec!["bad.toml", "line 2"]),
+        (
+            "[gait]\nthigh_amplitude_deg = \n",
+            vec!["bad.toml", "line 2"],
+        ),
         ("[gait]\nbogus = 1\n", vec!["bad.toml", "bogus"]),
         (
             "[gait]\nthigh_amplitude_deg = 40\nthigh_offset_deg = 15\nknee_stance_flexion_deg = 10\nknee_stance_extension_deg = 2\nknee_swing_flexion_deg = 36\ncycle_time_s = 1.0\nstance_time_s = 1.5\n",
@@ -115,7 +213,15 @@ fn broken_files_give_one_line_errors_with_file_line_and_column() {
     ] {
         let bad = dir.join("bad.toml");
         std::fs::write(&bad, content).unwrap();
-        let o = rorag(&["replay", "--config", bad.to_str().unwrap(), "--input", &walk, "--output", &out]);
+        let o = rorag(&[
+            "replay",
+            "--config",
+            bad.to_str().unwrap(),
+            "--input",
+            &walk,
+            "--output",
+            &out,
+        ]);
         assert_eq!(o.status.code(), Some(2), "{content}");
         let e = stderr(&o);
         assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
@@ -127,17 +233,44 @@ fn broken_files_give_one_line_errors_with_file_line_and_column() {
 
 #[test]
 fn calibrate_a_thigh_only_walk_says_where_the_knee_came_from() {
-    let Some(walk) = real_walks().into_iter().next() else { return };
+    let Some(walk) = real_walks().into_iter().next() else {
+        return;
+    };
     let dir = temp_dir("cli-thigh-only");
     let w = load_csv(&walk).unwrap();
     let thigh_only = dir.join("thigh.csv");
-    rorag_daemon::walk::write_csv(&thigh_only, &rorag_suite::Walk { knee_deg: None, ..w }).unwrap();
+    rorag_daemon::walk::write_csv(
+        &thigh_only,
+        &rorag_suite::Walk {
+            knee_deg: None,
+            ..w
+        },
+    )
+    .unwrap();
     let cfg = dir.join("p.toml").display().to_string();
-    let o = rorag(&["calibrate", "--input", thigh_only.to_str().unwrap(), "--output", &cfg]);
+    let o = rorag(&[
+        "calibrate",
+        "--input",
+        thigh_only.to_str().unwrap(),
+        "--output",
+        &cfg,
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("Population"), "{}", stderr(&o));
-    let o = rorag(&["calibrate", "--input", thigh_only.to_str().unwrap(), "--output", &cfg, "--knee-from", walk.to_str().unwrap()]);
+    let o = rorag(&[
+        "calibrate",
+        "--input",
+        thigh_only.to_str().unwrap(),
+        "--output",
+        &cfg,
+        "--knee-from",
+        walk.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("OtherWalk"), "{}", stderr(&o));
-    assert!(std::fs::read_to_string(&cfg).unwrap().contains("knee shape from"));
+    assert!(
+        std::fs::read_to_string(&cfg)
+            .unwrap()
+            .contains("knee shape from")
+    );
 }

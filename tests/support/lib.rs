@@ -21,15 +21,23 @@ pub fn data_dir() -> Option<PathBuf> {
         return Some(dir);
     }
     if std::env::var_os("CI").is_some() {
-        panic!("real walks not found at {} (set RORAG_DATA_DIR); CI requires them", dir.display());
+        panic!(
+            "real walks not found at {} (set RORAG_DATA_DIR); CI requires them",
+            dir.display()
+        );
     }
-    eprintln!("SKIP: real walks not found at {} (set RORAG_DATA_DIR)", dir.display());
+    eprintln!(
+        "SKIP: real walks not found at {} (set RORAG_DATA_DIR)",
+        dir.display()
+    );
     None
 }
 
 /// The walk files of the data directory, sorted (`*_right.csv`).
 pub fn real_walks() -> Vec<PathBuf> {
-    let Some(dir) = data_dir() else { return Vec::new() };
+    let Some(dir) = data_dir() else {
+        return Vec::new();
+    };
     let files = rorag_daemon::evaluate::walk_files(&dir).expect("data dir readable");
     assert!(!files.is_empty(), "no walks in {}", dir.display());
     files
@@ -53,8 +61,15 @@ pub fn rorag_bin() -> PathBuf {
     // Integration tests of this package do not get CARGO_BIN_EXE_rorag (the
     // binary belongs to rorag-daemon); it is built into the same target dir.
     let exe = std::env::current_exe().expect("test exe");
-    let dir = exe.parent().and_then(Path::parent).expect("target profile dir");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target profile dir");
     let bin = dir.join(format!("rorag{}", std::env::consts::EXE_SUFFIX));
-    assert!(bin.exists(), "{} not built: run `cargo build -p rorag-daemon` first (`cargo test --workspace` does)", bin.display());
+    assert!(
+        bin.exists(),
+        "{} not built: run `cargo build -p rorag-daemon` first (`cargo test --workspace` does)",
+        bin.display()
+    );
     bin
 }

@@ -240,13 +240,13 @@ impl Clean {
                 other: walk.thigh_deg.len(),
             });
         }
-        if let Some(k) = walk.knee_deg {
-            if k.len() != n {
-                return Err(CalibrationError::LengthMismatch {
-                    t: n,
-                    other: k.len(),
-                });
-            }
+        if let Some(k) = walk.knee_deg
+            && k.len() != n
+        {
+            return Err(CalibrationError::LengthMismatch {
+                t: n,
+                other: k.len(),
+            });
         }
         let (mut t, mut thigh, mut knee) = (
             Vec::with_capacity(n),
@@ -258,10 +258,10 @@ impl Clean {
             if !(ti.is_finite() && xi.is_finite()) {
                 continue;
             }
-            if let Some(&last) = t.last() {
-                if ti <= last {
-                    return Err(CalibrationError::TimeNotIncreasing { row: i });
-                }
+            if let Some(&last) = t.last()
+                && ti <= last
+            {
+                return Err(CalibrationError::TimeNotIncreasing { row: i });
             }
             t.push(ti);
             thigh.push(xi);

@@ -415,18 +415,19 @@ impl FrequencyControl {
     ) {
         // Previous-cycle baseline: the gait that just ended.
         let prev = &mut self.previous;
-        if let (Some(start), Some(swing)) = (prev.last_onset_ns, prev.swing_onset_ns) {
-            if swing > start && t_ns > swing {
-                let cycle_s = (t_ns - start) as f64 * 1e-9;
-                let stance_s = (swing - start) as f64 * 1e-9;
-                let w = HalfFrequencies::from_times(cycle_s, stance_s);
-                let r = cfg.max_frequency_ratio;
-                let plausible = (CYCLE_TIME_MIN_S..=CYCLE_TIME_MAX_S).contains(&cycle_s)
-                    && in_band(w.stance_rad_s, nominal.stance_rad_s, r)
-                    && in_band(w.swing_rad_s, nominal.swing_rad_s, r);
-                if plausible {
-                    prev.frequencies = Some(w);
-                }
+        if let (Some(start), Some(swing)) = (prev.last_onset_ns, prev.swing_onset_ns)
+            && swing > start
+            && t_ns > swing
+        {
+            let cycle_s = (t_ns - start) as f64 * 1e-9;
+            let stance_s = (swing - start) as f64 * 1e-9;
+            let w = HalfFrequencies::from_times(cycle_s, stance_s);
+            let r = cfg.max_frequency_ratio;
+            let plausible = (CYCLE_TIME_MIN_S..=CYCLE_TIME_MAX_S).contains(&cycle_s)
+                && in_band(w.stance_rad_s, nominal.stance_rad_s, r)
+                && in_band(w.swing_rad_s, nominal.swing_rad_s, r);
+            if plausible {
+                prev.frequencies = Some(w);
             }
         }
         prev.last_onset_ns = Some(t_ns);

@@ -293,17 +293,17 @@ impl Generator {
             self.cpg.advance(&cfg.cpg, &command.frequencies, dt_s);
         }
         let b = self.cpg.in_stance();
-        if b && !was_stance {
-            if let Some(dt) = self.timer.reference_stance_onset(s.t_ns, half_cycle_ns) {
-                // Completed by the reference: applies from the next step on.
-                let late = SyncInput {
-                    event: None,
-                    time_difference_s: Some(dt),
-                    interval_s: 0.0,
-                    ..input
-                };
-                self.frequency.update(&cfg.sync, &self.nominal, &late);
-            }
+        if b && !was_stance
+            && let Some(dt) = self.timer.reference_stance_onset(s.t_ns, half_cycle_ns)
+        {
+            // Completed by the reference: applies from the next step on.
+            let late = SyncInput {
+                event: None,
+                time_difference_s: Some(dt),
+                interval_s: 0.0,
+                ..input
+            };
+            self.frequency.update(&cfg.sync, &self.nominal, &late);
         }
 
         // SPEC 3: references.

@@ -32,11 +32,13 @@ pub fn cycle_events(t_s: &[f64], x: &[f64]) -> Vec<f64> {
         if v >= rearm {
             armed = true;
         }
-        if let Some((t0, v0)) = prev {
-            if armed && v0 >= level && v < level {
-                events.push(t0 + (v0 - level) / (v0 - v) * (t - t0));
-                armed = false;
-            }
+        if let Some((t0, v0)) = prev
+            && armed
+            && v0 >= level
+            && v < level
+        {
+            events.push(t0 + (v0 - level) / (v0 - v) * (t - t0));
+            armed = false;
         }
         prev = Some((t, v));
     }

@@ -11,7 +11,7 @@ pub const NS_PER_S: f64 = 1e9;
 /// conversion, so they feed the core identical timestamps.
 pub fn seconds_to_ns(t_s: f64) -> Option<u64> {
     let ns = libm::round(t_s * NS_PER_S);
-    if ns.is_finite() && ns >= 0.0 && ns < 1.8e19 {
+    if ns.is_finite() && (0.0..1.8e19).contains(&ns) {
         Some(ns as u64)
     } else {
         None

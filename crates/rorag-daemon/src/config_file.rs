@@ -61,7 +61,11 @@ pub struct ConfigFile {
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub ipc: toml::Table,
     /// Daemon: control loop.
-    #[serde(default, rename = "loop", skip_serializing_if = "toml::Table::is_empty")]
+    #[serde(
+        default,
+        rename = "loop",
+        skip_serializing_if = "toml::Table::is_empty"
+    )]
     pub control_loop: toml::Table,
     /// Daemon: MCAP recorder.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
@@ -101,13 +105,21 @@ impl ConfigFile {
             path: path.into(),
             message: one_line(&e.to_string()),
         })?;
-        file.core().validate().map_err(|source| ConfigFileError::Invalid { path: path.into(), source })?;
+        file.core()
+            .validate()
+            .map_err(|source| ConfigFileError::Invalid {
+                path: path.into(),
+                source,
+            })?;
         Ok(file)
     }
 
     /// Reads, parses and validates a file.
     pub fn load(path: &Path) -> Result<Self, ConfigFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigFileError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigFileError::Io {
+            path: path.into(),
+            source,
+        })?;
         Self::parse(&text, path)
     }
 }
@@ -115,10 +127,18 @@ impl ConfigFile {
 /// toml's messages span several lines (a source excerpt); keep the first,
 /// which carries line and column, plus the message.
 fn one_line(message: &str) -> String {
-    let lines: Vec<&str> = message.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    let lines: Vec<&str> = message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
     let location = lines.first().copied().unwrap_or("");
     let what = lines.last().copied().unwrap_or("");
-    if location == what { what.to_string() } else { format!("{location}: {what}") }
+    if location == what {
+        what.to_string()
+    } else {
+        format!("{location}: {what}")
+    }
 }
 
 /// A complete config file as commented TOML: every field, its unit and its
@@ -137,23 +157,75 @@ pub fn to_commented_toml(cfg: &Config, header: &str) -> String {
     let f = |s: &mut String, key: &str, v: f64, doc: &str| {
         let _ = writeln!(s, "{key} = {v:?}{}# {doc}", pad(key, v));
     };
-    f(&mut s, "thigh_amplitude_deg", g.thigh_amplitude_deg, "At: thigh peak-to-peak swing");
-    f(&mut s, "thigh_offset_deg", g.thigh_offset_deg, "ht: thigh minimum is -ht");
-    f(&mut s, "knee_stance_flexion_deg", g.knee_stance_flexion_deg, "Ak1: knee flexion in stance");
-    f(&mut s, "knee_stance_extension_deg", g.knee_stance_extension_deg, "Ak2: knee extension in late stance");
-    f(&mut s, "knee_swing_flexion_deg", g.knee_swing_flexion_deg, "Ak3: knee flexion in swing");
-    let _ = writeln!(s, "# Ak4 = Ak3 + Ak1 - Ak2 = {:?} is derived (knee_swing_extension_deg may state it).", g.knee_swing_extension());
-    f(&mut s, "cycle_time_s", g.cycle_time_s, "T: gait cycle time, 0.3..5 s");
-    f(&mut s, "stance_time_s", g.stance_time_s, "T2: stance half (peak flexion -> peak extension), 0 < T2 < T");
-    f(&mut s, "knee_offset_deg", g.knee_offset_deg, "knee angle of the reference's zero (beyond the paper)");
+    f(
+        &mut s,
+        "thigh_amplitude_deg",
+        g.thigh_amplitude_deg,
+        "At: thigh peak-to-peak swing",
+    );
+    f(
+        &mut s,
+        "thigh_offset_deg",
+        g.thigh_offset_deg,
+        "ht: thigh minimum is -ht",
+    );
+    f(
+        &mut s,
+        "knee_stance_flexion_deg",
+        g.knee_stance_flexion_deg,
+        "Ak1: knee flexion in stance",
+    );
+    f(
+        &mut s,
+        "knee_stance_extension_deg",
+        g.knee_stance_extension_deg,
+        "Ak2: knee extension in late stance",
+    );
+    f(
+        &mut s,
+        "knee_swing_flexion_deg",
+        g.knee_swing_flexion_deg,
+        "Ak3: knee flexion in swing",
+    );
+    let _ = writeln!(
+        s,
+        "# Ak4 = Ak3 + Ak1 - Ak2 = {:?} is derived (knee_swing_extension_deg may state it).",
+        g.knee_swing_extension()
+    );
+    f(
+        &mut s,
+        "cycle_time_s",
+        g.cycle_time_s,
+        "T: gait cycle time, 0.3..5 s",
+    );
+    f(
+        &mut s,
+        "stance_time_s",
+        g.stance_time_s,
+        "T2: stance half (peak flexion -> peak extension), 0 < T2 < T",
+    );
+    f(
+        &mut s,
+        "knee_offset_deg",
+        g.knee_offset_deg,
+        "knee angle of the reference's zero (beyond the paper)",
+    );
 
     let c = &cfg.cpg;
-    let _ = writeln!(s, "\n# SPEC section 2: coupled Rayleigh oscillators, RK4 integration.\n[cpg]");
+    let _ = writeln!(
+        s,
+        "\n# SPEC section 2: coupled Rayleigh oscillators, RK4 integration.\n[cpg]"
+    );
     f(&mut s, "damping_1", c.damping_1, "d1 (paper 0.1)");
     f(&mut s, "damping_2", c.damping_2, "d2 (paper 0.1)");
     f(&mut s, "coupling_1", c.coupling_1, "c1 (paper 0.0001)");
     f(&mut s, "coupling_2", c.coupling_2, "c2 (paper 0.0001)");
-    f(&mut s, "max_step_s", c.max_step_s, "longest integration sub-step");
+    f(
+        &mut s,
+        "max_step_s",
+        c.max_step_s,
+        "longest integration sub-step",
+    );
 
     let y = &cfg.sync;
     let _ = writeln!(s, "\n# SPEC section 4: frequency control unit.\n[sync]");
@@ -164,19 +236,62 @@ pub fn to_commented_toml(cfg: &Config, header: &str) -> String {
         pad_str("mode", y.mode.name()),
         rorag_core::SyncMode::ALL.map(|m| m.name()).join(" | ")
     );
-    f(&mut s, "tick_period_s", y.tick_period_s, "Ts: increment sampling of eq. 8 (paper 0.05)");
+    f(
+        &mut s,
+        "tick_period_s",
+        y.tick_period_s,
+        "Ts: increment sampling of eq. 8 (paper 0.05)",
+    );
     f(&mut s, "kp_per_deg", y.kp_per_deg, "KP of eq. 8, 1/deg");
     f(&mut s, "kd_s_per_deg", y.kd_s_per_deg, "KD of eq. 8, s/deg");
-    f(&mut s, "kt_rad_per_s2", y.kt_rad_per_s2, "Kt of eq. 10, rad/s per s of dt");
-    f(&mut s, "hysteresis_deg", y.hysteresis_deg, "turning-point hysteresis of flag A");
-    f(&mut s, "max_frequency_ratio", y.max_frequency_ratio, "W1 kept within [w/r, w*r] of nominal");
+    f(
+        &mut s,
+        "kt_rad_per_s2",
+        y.kt_rad_per_s2,
+        "Kt of eq. 10, rad/s per s of dt",
+    );
+    f(
+        &mut s,
+        "hysteresis_deg",
+        y.hysteresis_deg,
+        "turning-point hysteresis of flag A",
+    );
+    f(
+        &mut s,
+        "max_frequency_ratio",
+        y.max_frequency_ratio,
+        "W1 kept within [w/r, w*r] of nominal",
+    );
 
     let fl = &cfg.filter;
-    let _ = writeln!(s, "\n# SPEC section 5: first-order Butterworth low-pass, input rejection.\n[filter]");
-    f(&mut s, "thigh_cutoff_hz", fl.thigh_cutoff_hz, "thigh low-pass cutoff");
-    f(&mut s, "knee_cutoff_hz", fl.knee_cutoff_hz, "knee low-pass cutoff");
-    f(&mut s, "angle_limit_deg", fl.angle_limit_deg, "samples beyond +-this are rejected");
-    f(&mut s, "max_gap_s", fl.max_gap_s, "longest interval integrated as one; longer is a gap");
+    let _ = writeln!(
+        s,
+        "\n# SPEC section 5: first-order Butterworth low-pass, input rejection.\n[filter]"
+    );
+    f(
+        &mut s,
+        "thigh_cutoff_hz",
+        fl.thigh_cutoff_hz,
+        "thigh low-pass cutoff",
+    );
+    f(
+        &mut s,
+        "knee_cutoff_hz",
+        fl.knee_cutoff_hz,
+        "knee low-pass cutoff",
+    );
+    f(
+        &mut s,
+        "angle_limit_deg",
+        fl.angle_limit_deg,
+        "samples beyond +-this are rejected",
+    );
+    f(
+        &mut s,
+        "max_gap_s",
+        fl.max_gap_s,
+        "longest interval integrated as one; longer is a gap",
+    );
     let _ = writeln!(
         s,
         "reject_burst_limit = {}{}# this many rejected samples in a row -> safe state",
@@ -185,10 +300,28 @@ pub fn to_commented_toml(cfg: &Config, header: &str) -> String {
     );
 
     let d = &cfg.damper;
-    let _ = writeln!(s, "\n# SPEC section 6: knee tracking law and MR-damper model.\n[damper]");
-    f(&mut s, "kp_nm_per_deg", d.kp_nm_per_deg, "Kp of the tracking law, N m/deg");
-    f(&mut s, "kd_nm_s_per_deg", d.kd_nm_s_per_deg, "Kd of the tracking law, N m s/deg");
-    f(&mut s, "min_speed_deg_per_s", d.min_speed_deg_per_s, "eps: floor of |knee'| in b = |tau|/|knee'|");
+    let _ = writeln!(
+        s,
+        "\n# SPEC section 6: knee tracking law and MR-damper model.\n[damper]"
+    );
+    f(
+        &mut s,
+        "kp_nm_per_deg",
+        d.kp_nm_per_deg,
+        "Kp of the tracking law, N m/deg",
+    );
+    f(
+        &mut s,
+        "kd_nm_s_per_deg",
+        d.kd_nm_s_per_deg,
+        "Kd of the tracking law, N m s/deg",
+    );
+    f(
+        &mut s,
+        "min_speed_deg_per_s",
+        d.min_speed_deg_per_s,
+        "eps: floor of |knee'| in b = |tau|/|knee'|",
+    );
     f(&mut s, "i_min_a", d.i_min_a, "smallest coil current, A");
     f(&mut s, "i_max_a", d.i_max_a, "largest coil current, A");
     f(&mut s, "i_safe_a", d.i_safe_a, "safe-state current, A");
@@ -196,11 +329,34 @@ pub fn to_commented_toml(cfg: &Config, header: &str) -> String {
         DamperModelKind::Linear => "linear",
         DamperModelKind::Table => "table",
     };
-    let _ = writeln!(s, "model = \"{model}\"{}# linear: b = b0 + b1 i | table", pad_str("model", model));
-    f(&mut s, "linear_b0_nm_s_per_deg", d.linear_b0_nm_s_per_deg, "b0, N m s/deg");
-    f(&mut s, "linear_b1_nm_s_per_deg_a", d.linear_b1_nm_s_per_deg_a, "b1, N m s/(deg A)");
-    let list = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ");
-    let _ = writeln!(s, "table_current_a = [{}]  # table model: currents, A, increasing", list(&d.table_current_a));
+    let _ = writeln!(
+        s,
+        "model = \"{model}\"{}# linear: b = b0 + b1 i | table",
+        pad_str("model", model)
+    );
+    f(
+        &mut s,
+        "linear_b0_nm_s_per_deg",
+        d.linear_b0_nm_s_per_deg,
+        "b0, N m s/deg",
+    );
+    f(
+        &mut s,
+        "linear_b1_nm_s_per_deg_a",
+        d.linear_b1_nm_s_per_deg_a,
+        "b1, N m s/(deg A)",
+    );
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(
+        s,
+        "table_current_a = [{}]  # table model: currents, A, increasing",
+        list(&d.table_current_a)
+    );
     let _ = writeln!(
         s,
         "table_damping_nm_s_per_deg = [{}]  # table model: damping at those currents",

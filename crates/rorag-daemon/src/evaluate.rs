@@ -31,10 +31,36 @@ pub struct Variant {
 /// speeding up, and a step. Changes start after the calibration window.
 pub fn variants() -> [Variant; 4] {
     [
-        Variant { name: "constant", profile: SpeedProfile::Constant(1.0) },
-        Variant { name: "slow-down", profile: SpeedProfile::Ramp { from: 1.0, to: 0.8, start_s: 20.0, end_s: 40.0 } },
-        Variant { name: "speed-up", profile: SpeedProfile::Ramp { from: 1.0, to: 1.25, start_s: 20.0, end_s: 40.0 } },
-        Variant { name: "step", profile: SpeedProfile::Step { before: 1.0, after: 1.15, at_s: 25.0 } },
+        Variant {
+            name: "constant",
+            profile: SpeedProfile::Constant(1.0),
+        },
+        Variant {
+            name: "slow-down",
+            profile: SpeedProfile::Ramp {
+                from: 1.0,
+                to: 0.8,
+                start_s: 20.0,
+                end_s: 40.0,
+            },
+        },
+        Variant {
+            name: "speed-up",
+            profile: SpeedProfile::Ramp {
+                from: 1.0,
+                to: 1.25,
+                start_s: 20.0,
+                end_s: 40.0,
+            },
+        },
+        Variant {
+            name: "step",
+            profile: SpeedProfile::Step {
+                before: 1.0,
+                after: 1.15,
+                at_s: 25.0,
+            },
+        },
     ]
 }
 
@@ -62,19 +88,38 @@ pub struct WalkResult {
 
 /// Evaluates `modes` on a walk (already warped): calibrate on the first
 /// [`CALIBRATION_S`], run each mode over the whole walk, score the rest.
-pub fn evaluate_walk(walk: &Walk, modes: &[SyncMode]) -> Result<Vec<ModeResult>, rorag_core::calibrate::CalibrationError> {
+pub fn evaluate_walk(
+    walk: &Walk,
+    modes: &[SyncMode],
+) -> Result<Vec<ModeResult>, rorag_core::calibrate::CalibrationError> {
     let cal = calibrate(&walk.window(0.0, CALIBRATION_S).as_core(), None)?;
     let base = cal.config();
     let mut out = Vec::new();
     for &mode in modes {
         let mut cfg = base.clone();
         cfg.sync.mode = mode;
-        let Ok(mut g) = Generator::new(&cfg) else { continue };
-        let outputs = rorag_core::replay::replay(&mut g, &walk.t_s, &walk.thigh_deg, walk.knee_deg.as_deref());
+        let Ok(mut g) = Generator::new(&cfg) else {
+            continue;
+        };
+        let outputs = rorag_core::replay::replay(
+            &mut g,
+            &walk.t_s,
+            &walk.thigh_deg,
+            walk.knee_deg.as_deref(),
+        );
         let thigh_ref: Vec<f64> = outputs.iter().map(|o| o.thigh_ref_deg).collect();
         let knee_ref: Vec<f64> = outputs.iter().map(|o| o.knee_ref_deg).collect();
-        let cycles = cycle_metrics(&walk.t_s, &walk.thigh_deg, &thigh_ref, CALIBRATION_S, WARMUP_CYCLES);
-        let knee = walk.knee_deg.as_ref().and_then(|k| knee_metrics(&walk.t_s, k, &knee_ref, CALIBRATION_S, MAX_LAG_S));
+        let cycles = cycle_metrics(
+            &walk.t_s,
+            &walk.thigh_deg,
+            &thigh_ref,
+            CALIBRATION_S,
+            WARMUP_CYCLES,
+        );
+        let knee = walk
+            .knee_deg
+            .as_ref()
+            .and_then(|k| knee_metrics(&walk.t_s, k, &knee_ref, CALIBRATION_S, MAX_LAG_S));
         out.push(ModeResult { mode, cycles, knee });
     }
     Ok(out)
@@ -87,36 +132,71 @@ pub fn apply_variant(walk: &Walk, v: &Variant) -> Walk {
     }
     let dts: Vec<f64> = walk.t_s.windows(2).map(|w| w[1] - w[0]).collect();
     let dt = rorag_core::signal::median(&dts).unwrap_or(0.005);
-    let w = warp(&walk.t_s, &walk.thigh_deg, walk.knee_deg.as_deref().unwrap_or(&[]), &v.profile, 1.0 / dt);
-    Walk { t_s: w.t_s, thigh_deg: w.thigh_deg, knee_deg: walk.knee_deg.as_ref().map(|_| w.knee_deg) }
+    let w = warp(
+        &walk.t_s,
+        &walk.thigh_deg,
+        walk.knee_deg.as_deref().unwrap_or(&[]),
+        &v.profile,
+        1.0 / dt,
+    );
+    Walk {
+        t_s: w.t_s,
+        thigh_deg: w.thigh_deg,
+        knee_deg: walk.knee_deg.as_ref().map(|_| w.knee_deg),
+    }
 }
 
 /// The walks of a data directory (`*_right.csv`, sorted).
 pub fn walk_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "csv") && !p.to_string_lossy().ends_with("_events.csv"))
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "csv")
+                && !p.to_string_lossy().ends_with("_events.csv")
+        })
         .collect();
     files.sort();
     Ok(files)
 }
 
 /// Evaluates every walk of `dir` in every variant; `progress` is told each step.
-pub fn evaluate_dir(dir: &Path, modes: &[SyncMode], mut progress: impl FnMut(&str)) -> Result<Vec<WalkResult>, OfflineError> {
-    let files = walk_files(dir).map_err(|source| OfflineError::Walk(crate::walk::WalkError::Io { path: dir.into(), source }))?;
+pub fn evaluate_dir(
+    dir: &Path,
+    modes: &[SyncMode],
+    mut progress: impl FnMut(&str),
+) -> Result<Vec<WalkResult>, OfflineError> {
+    let files = walk_files(dir).map_err(|source| {
+        OfflineError::Walk(crate::walk::WalkError::Io {
+            path: dir.into(),
+            source,
+        })
+    })?;
     if files.is_empty() {
-        return Err(OfflineError::Usage(format!("{}: no walk CSV files", dir.display())));
+        return Err(OfflineError::Usage(format!(
+            "{}: no walk CSV files",
+            dir.display()
+        )));
     }
     let mut results = Vec::new();
     for f in &files {
         let walk = load_csv(f)?;
-        let stem = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let stem = f
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         for v in variants() {
             progress(&format!("{stem} / {}", v.name));
             let warped = apply_variant(&walk, &v);
-            let modes = evaluate_walk(&warped, modes)
-                .map_err(|source| OfflineError::Calibration { path: f.display().to_string(), source })?;
-            results.push(WalkResult { walk: stem.clone(), variant: v.name, modes });
+            let modes =
+                evaluate_walk(&warped, modes).map_err(|source| OfflineError::Calibration {
+                    path: f.display().to_string(),
+                    source,
+                })?;
+            results.push(WalkResult {
+                walk: stem.clone(),
+                variant: v.name,
+                modes,
+            });
         }
     }
     Ok(results)
@@ -133,10 +213,16 @@ pub fn markdown(results: &[WalkResult]) -> String {
     for r in results {
         for m in &r.modes {
             let c = &m.cycles;
-            let ratio = if c.baseline.rmse > 0.0 { c.reference.rmse / c.baseline.rmse } else { f64::NAN };
-            let (kr, km, kp, lag) = m.knee.map_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN), |k| {
-                (k.rmse_deg, k.max_abs_deg, k.max_relative_pct, 1e3 * k.lag_s)
-            });
+            let ratio = if c.baseline.rmse > 0.0 {
+                c.reference.rmse / c.baseline.rmse
+            } else {
+                f64::NAN
+            };
+            let (kr, km, kp, lag) = m
+                .knee
+                .map_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN), |k| {
+                    (k.rmse_deg, k.max_abs_deg, k.max_relative_pct, 1e3 * k.lag_s)
+                });
             let _ = writeln!(
                 s,
                 "| {} | {} | {} | {:.4} | {:.3} | {:.3} | {:.4} | {:.2} | {}/{} | {:.2} | {:.2} | {:.1} | {:.0} |",

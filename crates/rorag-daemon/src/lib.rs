@@ -3,19 +3,19 @@
 //! `main.rs` only parses arguments and maps errors to exit codes.
 
 pub mod config_file;
-pub mod evaluate;
-pub mod offline;
-pub mod synth;
-pub mod walk;
+pub mod daemon_cli;
 pub mod daemon_config;
+pub mod demo;
+pub mod evaluate;
 pub mod ipc;
 pub mod latency;
 pub mod notify;
+pub mod offline;
 pub mod protocol;
 pub mod realtime;
 pub mod recorder;
+pub mod recording;
 pub mod run;
 pub mod sim;
-pub mod daemon_cli;
-pub mod demo;
-pub mod recording;
+pub mod synth;
+pub mod walk;

@@ -100,7 +100,10 @@ enum Command {
 
 fn parse_mode(s: &str) -> Result<SyncMode, String> {
     SyncMode::from_name(s).ok_or_else(|| {
-        format!("unknown mode `{s}`; one of: {}", SyncMode::ALL.map(|m| m.name()).join(", "))
+        format!(
+            "unknown mode `{s}`; one of: {}",
+            SyncMode::ALL.map(|m| m.name()).join(", ")
+        )
     })
 }
 
@@ -110,7 +113,8 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .with_target(false)
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_env("RORAG_LOG").unwrap_or_else(|_| "info".into()),
+            tracing_subscriber::EnvFilter::try_from_env("RORAG_LOG")
+                .unwrap_or_else(|_| "info".into()),
         )
         .init();
     let command = match cli.command {
@@ -136,8 +140,15 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<(), offline::OfflineError> {
     match command {
-        Command::Calibrate { input, output, knee_from, from_s, until_s } => {
-            let cal = offline::calibrate_file(&input, &output, knee_from.as_deref(), from_s, until_s)?;
+        Command::Calibrate {
+            input,
+            output,
+            knee_from,
+            from_s,
+            until_s,
+        } => {
+            let cal =
+                offline::calibrate_file(&input, &output, knee_from.as_deref(), from_s, until_s)?;
             let g = &cal.gait;
             eprintln!(
                 "calibrated {} strides ({} dropped): T = {:.3} s, T2 = {:.3} s, At = {:.1} deg, ht = {:.1} deg, \
@@ -156,7 +167,12 @@ fn run(command: Command) -> Result<(), offline::OfflineError> {
             );
             Ok(())
         }
-        Command::Replay { config, input, output, mode } => {
+        Command::Replay {
+            config,
+            input,
+            output,
+            mode,
+        } => {
             let summary = offline::replay_file(&config, &input, &output, mode)?;
             eprintln!(
                 "replayed {} rows -> {} ({} rejected samples, flagged in `status`)",
@@ -166,24 +182,47 @@ fn run(command: Command) -> Result<(), offline::OfflineError> {
             );
             Ok(())
         }
-        Command::Synth { output, duration_s, rate_hz, cycle_time_s, speed, stride_jitter, noise_deg, seed } => {
-            let settings =
-                SynthSettings { duration_s, rate_hz, cycle_time_s, profile: speed, stride_jitter, noise_deg, seed };
+        Command::Synth {
+            output,
+            duration_s,
+            rate_hz,
+            cycle_time_s,
+            speed,
+            stride_jitter,
+            noise_deg,
+            seed,
+        } => {
+            let settings = SynthSettings {
+                duration_s,
+                rate_hz,
+                cycle_time_s,
+                profile: speed,
+                stride_jitter,
+                noise_deg,
+                seed,
+            };
             let rows = offline::synth_file(&output, &settings)?;
             eprintln!("wrote {rows} rows -> {}", output.display());
             Ok(())
         }
-        Command::Daemon(_) => Err(offline::OfflineError::Usage("daemon subcommands are dispatched in main".into())),
+        Command::Daemon(_) => Err(offline::OfflineError::Usage(
+            "daemon subcommands are dispatched in main".into(),
+        )),
         Command::Evaluate { data_dir, output } => {
             let dir = data_dir.unwrap_or_else(|| {
-                std::env::var_os("RORAG_DATA_DIR").map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
+                std::env::var_os("RORAG_DATA_DIR")
+                    .map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
             });
-            let results = rorag_daemon::evaluate::evaluate_dir(&dir, &SyncMode::ALL, |step| eprintln!("evaluating {step}"))?;
+            let results = rorag_daemon::evaluate::evaluate_dir(&dir, &SyncMode::ALL, |step| {
+                eprintln!("evaluating {step}")
+            })?;
             let table = rorag_daemon::evaluate::markdown(&results);
             print!("{table}");
             if let Some(path) = output {
-                std::fs::write(&path, &table)
-                    .map_err(|source| offline::OfflineError::Write { path: path.display().to_string(), source })?;
+                std::fs::write(&path, &table).map_err(|source| offline::OfflineError::Write {
+                    path: path.display().to_string(),
+                    source,
+                })?;
             }
             Ok(())
         }

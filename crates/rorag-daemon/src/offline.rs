@@ -60,12 +60,23 @@ pub fn calibrate_file(
 ) -> Result<Calibration, OfflineError> {
     let walk = load_csv(input)?.window(from_s, until_s);
     let other = knee_from.map(load_csv).transpose()?;
-    let cal = calibrate(&walk.as_core(), other.as_ref().map(Walk::as_core).as_ref())
-        .map_err(|source| OfflineError::Calibration { path: input.display().to_string(), source })?;
+    let cal = calibrate(&walk.as_core(), other.as_ref().map(Walk::as_core).as_ref()).map_err(
+        |source| OfflineError::Calibration {
+            path: input.display().to_string(),
+            source,
+        },
+    )?;
     let knee_note = match cal.knee_source {
         KneeSource::Walk => "knee shape from the walk's own knee column".to_string(),
-        KneeSource::OtherWalk => format!("knee shape from {}", knee_from.map(|p| p.display().to_string()).unwrap_or_default()),
-        KneeSource::Population => "knee shape from the population defaults (thigh-only walk)".to_string(),
+        KneeSource::OtherWalk => format!(
+            "knee shape from {}",
+            knee_from
+                .map(|p| p.display().to_string())
+                .unwrap_or_default()
+        ),
+        KneeSource::Population => {
+            "knee shape from the population defaults (thigh-only walk)".to_string()
+        }
     };
     let header = format!(
         "RORAG configuration written by `rorag calibrate` {}\nfrom {} ({} good strides, {} dropped); {knee_note}.\nEvery table below is complete; `rorag replay --config` and `rorag run --config` accept it unchanged.",
@@ -75,13 +86,15 @@ pub fn calibrate_file(
         cal.dropped_strides
     );
     let text = to_commented_toml(&cal.config(), &header);
-    std::fs::write(output, text).map_err(|source| OfflineError::Write { path: output.display().to_string(), source })?;
+    std::fs::write(output, text).map_err(|source| OfflineError::Write {
+        path: output.display().to_string(),
+        source,
+    })?;
     Ok(cal)
 }
 
 /// The header of `rorag replay` output; the first five columns are a contract.
-pub const REPLAY_COLUMNS: &str =
-    "t_s,thigh_deg,thigh_ref_deg,knee_ref_deg,damper_current_a,omega_rad_s,thigh_filtered_deg,phase_a,phase_b,status";
+pub const REPLAY_COLUMNS: &str = "t_s,thigh_deg,thigh_ref_deg,knee_ref_deg,damper_current_a,omega_rad_s,thigh_filtered_deg,phase_a,phase_b,status";
 
 /// What a replay did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,19 +106,36 @@ pub struct ReplaySummary {
 }
 
 /// Runs `cfg` (with `mode`, if given) over `walk`: one output per row.
-pub fn replay_walk(cfg: &ConfigFile, mode: Option<SyncMode>, walk: &Walk) -> Result<Vec<Output>, OfflineError> {
+pub fn replay_walk(
+    cfg: &ConfigFile,
+    mode: Option<SyncMode>,
+    walk: &Walk,
+) -> Result<Vec<Output>, OfflineError> {
     let mut core = cfg.core();
     if let Some(m) = mode {
         core.sync.mode = m;
     }
     let mut generator = Generator::new(&core).map_err(|e| OfflineError::Usage(e.to_string()))?;
-    Ok(rorag_core::replay::replay(&mut generator, &walk.t_s, &walk.thigh_deg, walk.knee_deg.as_deref()))
+    Ok(rorag_core::replay::replay(
+        &mut generator,
+        &walk.t_s,
+        &walk.thigh_deg,
+        walk.knee_deg.as_deref(),
+    ))
 }
 
 /// Writes replay rows: `t_s` and `thigh_deg` as read, then the outputs, every
 /// number in shortest round-trip form.
-pub fn write_replay_csv(path: &Path, t_s: &[f64], thigh_deg: &[f64], outputs: &[Output]) -> Result<ReplaySummary, OfflineError> {
-    let werr = |source| OfflineError::Write { path: path.display().to_string(), source };
+pub fn write_replay_csv(
+    path: &Path,
+    t_s: &[f64],
+    thigh_deg: &[f64],
+    outputs: &[Output],
+) -> Result<ReplaySummary, OfflineError> {
+    let werr = |source| OfflineError::Write {
+        path: path.display().to_string(),
+        source,
+    };
     let file = std::fs::File::create(path).map_err(werr)?;
     let mut w = std::io::BufWriter::new(file);
     let mut rejected = 0;
@@ -129,11 +159,19 @@ pub fn write_replay_csv(path: &Path, t_s: &[f64], thigh_deg: &[f64], outputs: &[
         .map_err(werr)?;
     }
     w.flush().map_err(werr)?;
-    Ok(ReplaySummary { rows: outputs.len(), rejected })
+    Ok(ReplaySummary {
+        rows: outputs.len(),
+        rejected,
+    })
 }
 
 /// `rorag replay` on a CSV walk.
-pub fn replay_file(config: &Path, input: &Path, output: &Path, mode: Option<SyncMode>) -> Result<ReplaySummary, OfflineError> {
+pub fn replay_file(
+    config: &Path,
+    input: &Path,
+    output: &Path,
+    mode: Option<SyncMode>,
+) -> Result<ReplaySummary, OfflineError> {
     let cfg = ConfigFile::load(config)?;
     let walk = load_csv(input)?;
     let outputs = replay_walk(&cfg, mode, &walk)?;
@@ -141,8 +179,15 @@ pub fn replay_file(config: &Path, input: &Path, output: &Path, mode: Option<Sync
 }
 
 /// `rorag synth`.
-pub fn synth_file(output: &Path, settings: &crate::synth::SynthSettings) -> Result<usize, OfflineError> {
-    let walk = crate::synth::synthesize(settings).map_err(|e| OfflineError::Usage(e.to_string()))?;
-    write_csv(output, &walk).map_err(|source| OfflineError::Write { path: output.display().to_string(), source })?;
+pub fn synth_file(
+    output: &Path,
+    settings: &crate::synth::SynthSettings,
+) -> Result<usize, OfflineError> {
+    let walk =
+        crate::synth::synthesize(settings).map_err(|e| OfflineError::Usage(e.to_string()))?;
+    write_csv(output, &walk).map_err(|source| OfflineError::Write {
+        path: output.display().to_string(),
+        source,
+    })?;
     Ok(walk.len())
 }

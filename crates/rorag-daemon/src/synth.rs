@@ -42,7 +42,11 @@ pub const KNEE_TEMPLATE: [(f64, f64); 7] = [
 /// Evaluates a template at stride phase `phase` (cycles, any real).
 pub fn template(coefficients: &[(f64, f64)], phase: f64) -> f64 {
     let p = 2.0 * std::f64::consts::PI * phase;
-    coefficients.iter().enumerate().map(|(h, (a, b))| a * (h as f64 * p).cos() + b * (h as f64 * p).sin()).sum()
+    coefficients
+        .iter()
+        .enumerate()
+        .map(|(h, (a, b))| a * (h as f64 * p).cos() + b * (h as f64 * p).sin())
+        .sum()
 }
 
 /// Settings of the synthetic walker.
@@ -98,23 +102,32 @@ pub fn synthesize(s: &SynthSettings) -> Result<Walk, SynthError> {
         return Err(SynthError::Invalid("cycle time must be within [0.4, 4] s"));
     }
     if !(0.0..=0.2).contains(&s.stride_jitter) || !(0.0..=10.0).contains(&s.noise_deg) {
-        return Err(SynthError::Invalid("stride jitter must be within [0, 0.2] and noise within [0, 10] deg"));
+        return Err(SynthError::Invalid(
+            "stride jitter must be within [0, 0.2] and noise within [0, 10] deg",
+        ));
     }
     if !s.profile.is_valid() {
-        return Err(SynthError::Invalid("speed profile rates must be within [0.2, 5]"));
+        return Err(SynthError::Invalid(
+            "speed profile rates must be within [0.2, 5]",
+        ));
     }
     let mut rng = StdRng::seed_from_u64(s.seed);
-    let jitter = Normal::new(0.0, s.stride_jitter).map_err(|_| SynthError::Invalid("bad jitter"))?;
+    let jitter =
+        Normal::new(0.0, s.stride_jitter).map_err(|_| SynthError::Invalid("bad jitter"))?;
     let noise = Normal::new(0.0, s.noise_deg).map_err(|_| SynthError::Invalid("bad noise"))?;
     let n = (s.duration_s * s.rate_hz).floor() as usize + 1;
     let dt = 1.0 / s.rate_hz;
-    let mut walk = Walk { knee_deg: Some(Vec::with_capacity(n)), ..Walk::default() };
+    let mut walk = Walk {
+        knee_deg: Some(Vec::with_capacity(n)),
+        ..Walk::default()
+    };
     let mut phase = 0.0f64;
     let mut stride_time = s.cycle_time_s;
     for k in 0..n {
         let t = k as f64 * dt;
         walk.t_s.push(t);
-        walk.thigh_deg.push(template(&THIGH_TEMPLATE, phase) + noise.sample(&mut rng));
+        walk.thigh_deg
+            .push(template(&THIGH_TEMPLATE, phase) + noise.sample(&mut rng));
         if let Some(knee) = walk.knee_deg.as_mut() {
             knee.push(template(&KNEE_TEMPLATE, phase) + noise.sample(&mut rng));
         }

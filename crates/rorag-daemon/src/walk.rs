@@ -31,16 +31,25 @@ impl Walk {
 
     /// The core's view of it.
     pub fn as_core(&self) -> rorag_core::calibrate::Walk<'_> {
-        rorag_core::calibrate::Walk { t_s: &self.t_s, thigh_deg: &self.thigh_deg, knee_deg: self.knee_deg.as_deref() }
+        rorag_core::calibrate::Walk {
+            t_s: &self.t_s,
+            thigh_deg: &self.thigh_deg,
+            knee_deg: self.knee_deg.as_deref(),
+        }
     }
 
     /// The rows with `from_s <= t < until_s`.
     pub fn window(&self, from_s: f64, until_s: f64) -> Walk {
-        let keep: Vec<usize> = (0..self.len()).filter(|&i| self.t_s[i] >= from_s && self.t_s[i] < until_s).collect();
+        let keep: Vec<usize> = (0..self.len())
+            .filter(|&i| self.t_s[i] >= from_s && self.t_s[i] < until_s)
+            .collect();
         Walk {
             t_s: keep.iter().map(|&i| self.t_s[i]).collect(),
             thigh_deg: keep.iter().map(|&i| self.thigh_deg[i]).collect(),
-            knee_deg: self.knee_deg.as_ref().map(|k| keep.iter().map(|&i| k[i]).collect()),
+            knee_deg: self
+                .knee_deg
+                .as_ref()
+                .map(|k| keep.iter().map(|&i| k[i]).collect()),
         }
     }
 }
@@ -94,14 +103,35 @@ impl fmt::Display for WalkError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Io { path, source } => write!(f, "{}: cannot read: {source}", path.display()),
-            Self::Empty { path } => write!(f, "{}: no data rows (a header `t_s,thigh_deg[,knee_deg]` and rows are needed)", path.display()),
+            Self::Empty { path } => write!(
+                f,
+                "{}: no data rows (a header `t_s,thigh_deg[,knee_deg]` and rows are needed)",
+                path.display()
+            ),
             Self::MissingColumn { path, column } => {
-                write!(f, "{}:1: missing column `{column}` in the header", path.display())
+                write!(
+                    f,
+                    "{}:1: missing column `{column}` in the header",
+                    path.display()
+                )
             }
-            Self::BadCell { path, line, column, text } => {
-                write!(f, "{}:{line}: column `{column}`: `{text}` is not a number", path.display())
+            Self::BadCell {
+                path,
+                line,
+                column,
+                text,
+            } => {
+                write!(
+                    f,
+                    "{}:{line}: column `{column}`: `{text}` is not a number",
+                    path.display()
+                )
             }
-            Self::BadRow { path, line, message } => write!(f, "{}:{line}: {message}", path.display()),
+            Self::BadRow {
+                path,
+                line,
+                message,
+            } => write!(f, "{}:{line}: {message}", path.display()),
         }
     }
 }
@@ -117,18 +147,34 @@ impl std::error::Error for WalkError {
 
 /// Reads a walk CSV.
 pub fn load_csv(path: &Path) -> Result<Walk, WalkError> {
-    let file = std::fs::File::open(path).map_err(|source| WalkError::Io { path: path.into(), source })?;
-    let mut reader = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).flexible(true).from_reader(file);
+    let file = std::fs::File::open(path).map_err(|source| WalkError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(file);
     let headers = match reader.headers() {
-        Ok(h) if !h.is_empty() && !(h.len() == 1 && h[0].is_empty()) => h.clone(),
+        Ok(h) if !(h.is_empty() || (h.len() == 1 && h[0].is_empty())) => h.clone(),
         Ok(_) => return Err(WalkError::Empty { path: path.into() }),
         Err(e) => return Err(csv_error(path, e)),
     };
     let find = |name: &str| headers.iter().position(|h| h == name);
-    let t_col = find("t_s").ok_or(WalkError::MissingColumn { path: path.into(), column: "t_s" })?;
-    let thigh_col = find("thigh_deg").ok_or(WalkError::MissingColumn { path: path.into(), column: "thigh_deg" })?;
+    let t_col = find("t_s").ok_or(WalkError::MissingColumn {
+        path: path.into(),
+        column: "t_s",
+    })?;
+    let thigh_col = find("thigh_deg").ok_or(WalkError::MissingColumn {
+        path: path.into(),
+        column: "thigh_deg",
+    })?;
     let knee_col = find("knee_deg");
-    let mut walk = Walk { knee_deg: knee_col.map(|_| Vec::new()), ..Walk::default() };
+    let mut walk = Walk {
+        knee_deg: knee_col.map(|_| Vec::new()),
+        ..Walk::default()
+    };
     for record in reader.records() {
         let record = record.map_err(|e| csv_error(path, e))?;
         let line = record.position().map_or(0, |p| p.line());
@@ -139,12 +185,21 @@ pub fn load_csv(path: &Path) -> Result<Walk, WalkError> {
             let text = record.get(col).ok_or_else(|| WalkError::BadRow {
                 path: path.into(),
                 line,
-                message: format!("{} cells, column `{name}` is number {}", record.len(), col + 1),
+                message: format!(
+                    "{} cells, column `{name}` is number {}",
+                    record.len(),
+                    col + 1
+                ),
             })?;
             if text.is_empty() && empty_is_nan {
                 return Ok(f64::NAN);
             }
-            text.parse::<f64>().map_err(|_| WalkError::BadCell { path: path.into(), line, column: name, text: text.into() })
+            text.parse::<f64>().map_err(|_| WalkError::BadCell {
+                path: path.into(),
+                line,
+                column: name,
+                text: text.into(),
+            })
         };
         walk.t_s.push(cell(t_col, "t_s", false)?);
         walk.thigh_deg.push(cell(thigh_col, "thigh_deg", false)?);
@@ -161,9 +216,20 @@ pub fn load_csv(path: &Path) -> Result<Walk, WalkError> {
 fn csv_error(path: &Path, e: csv::Error) -> WalkError {
     let line = e.position().map_or(0, |p| p.line());
     match e.into_kind() {
-        csv::ErrorKind::Io(source) => WalkError::Io { path: path.into(), source },
-        csv::ErrorKind::Utf8 { err, .. } => WalkError::BadRow { path: path.into(), line, message: format!("not UTF-8 text: {err}") },
-        other => WalkError::BadRow { path: path.into(), line, message: format!("{other:?}") },
+        csv::ErrorKind::Io(source) => WalkError::Io {
+            path: path.into(),
+            source,
+        },
+        csv::ErrorKind::Utf8 { err, .. } => WalkError::BadRow {
+            path: path.into(),
+            line,
+            message: format!("not UTF-8 text: {err}"),
+        },
+        other => WalkError::BadRow {
+            path: path.into(),
+            line,
+            message: format!("{other:?}"),
+        },
     }
 }
 
@@ -173,7 +239,15 @@ pub fn write_csv(path: &Path, walk: &Walk) -> std::io::Result<()> {
     use std::io::Write;
     let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
     let knee = walk.knee_deg.as_deref();
-    writeln!(out, "{}", if knee.is_some() { "t_s,thigh_deg,knee_deg" } else { "t_s,thigh_deg" })?;
+    writeln!(
+        out,
+        "{}",
+        if knee.is_some() {
+            "t_s,thigh_deg,knee_deg"
+        } else {
+            "t_s,thigh_deg"
+        }
+    )?;
     for i in 0..walk.len() {
         write!(out, "{:?},{:?}", walk.t_s[i], walk.thigh_deg[i])?;
         if let Some(k) = knee {
