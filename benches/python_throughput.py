@@ -14,8 +14,9 @@ choice, the RK4 integration of the coupled Rayleigh oscillators in <= 1 ms
 sub-steps (with the core's time-scale rescaling and th2 re-anchoring), the
 amplitude module (eq. 7) and the linear MR-damper law. Its open-loop
 references are checked against the Rust core's: same model, same operation
-order, so they come out bit-identical. The paper mode's eq. 8-10 frequency control is left out of the
-reference (it only adds work to it), so the comparison favours numpy.
+order, so they come out bit-identical. The paper mode's eq. 8-10 frequency
+control (and the core's other modes) are left out of the reference (they
+would only add work to it), so the comparison favours numpy.
 
 Inputs: a real walk (default the NONAN middle-aged adult) resampled to
 1 kHz (one RK4 sub-step per sample, the daemon's rate) and at its own 200 Hz
@@ -38,6 +39,10 @@ import numpy as np
 import rorag
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+#: Modes the numpy reference implements (the others only run in Rust).
+NUMPY_MODES = ("previous-cycle", "open-loop")
 
 
 class NumpyRorag:
@@ -206,10 +211,10 @@ def main() -> int:
     for rate in (1000.0, 200.0):
         t, th, kn = resample(walk, rate, args.seconds)
         tn, thn, knn = t[: int(args.numpy_seconds * rate)], th[: int(args.numpy_seconds * rate)], kn[: int(args.numpy_seconds * rate)]
-        for mode in ("previous-cycle", "open-loop", "paper"):
+        for mode in sorted(rorag.MODES, key=lambda m: m not in NUMPY_MODES):
             rust_s = best_of(lambda: rorag.Generator(cfg, mode).process(t, th, kn), args.repeats)
             rust_rate = len(t) / rust_s
-            if mode == "paper":
+            if mode not in NUMPY_MODES:
                 print(f"{rate:>5.0f}Hz {mode:<15} {rust_rate:>27,.0f} {'-':>22} {'-':>9}")
                 continue
             np_s = best_of(lambda: ref_impl.run(tn, thn, knn, mode), 1)

@@ -9,6 +9,7 @@ use rorag_core::calibrate::{
     self as core_calibrate, CalibrationError as CoreCalibrationError, KneeSource, Walk,
 };
 use rorag_core::metrics::{self as core_metrics, CycleMetrics, ErrorStats};
+use rorag_core::warp::{SpeedProfile, warp as core_warp};
 
 use crate::config::Config;
 use crate::errors::{CalibrationError, input_error};
@@ -251,4 +252,57 @@ pub fn knee_metrics<'py>(
     d.set_item("lag_s", m.lag_s)?;
     d.set_item("samples", m.samples)?;
     Ok(Some(d))
+}
+
+/// Time-warps a walk (`rorag_core::warp`): resampled at `rate_hz` with the
+/// playback-rate `profile` (`"constant:1.1"`, `"ramp:1.0:1.25:20:40"`,
+/// `"step:1.0:0.8:30"`). Returns `t_s`, `thigh_deg`, `knee_deg` (NaN when
+/// `knee` is None) and `source_t_s` arrays.
+#[pyfunction]
+#[pyo3(signature = (t, thigh, knee, profile, rate_hz))]
+pub fn warp<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    thigh: PyReadonlyArray1<'py, f64>,
+    knee: Option<PyReadonlyArray1<'py, f64>>,
+    profile: &str,
+    rate_hz: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (t, thigh) = (slice(py, "t", &t)?, slice(py, "thigh", &thigh)?);
+    let knee = knee.as_ref().map(|k| slice(py, "knee", k)).transpose()?;
+    let mut lengths = vec![("t", t.len()), ("thigh", thigh.len())];
+    if let Some(k) = knee {
+        lengths.push(("knee", k.len()));
+    }
+    same_length(py, &lengths)?;
+    if let Some(i) = t.windows(2).position(|w| !(w[1] > w[0])) {
+        return Err(input_error(
+            py,
+            format!(
+                "t must increase strictly: t[{}] = {} after {}",
+                i + 1,
+                t[i + 1],
+                t[i]
+            ),
+            Some(i + 1),
+        ));
+    }
+    let profile: SpeedProfile =
+        profile
+            .parse()
+            .map_err(|e: rorag_core::warp::ProfileParseError| {
+                pyo3::exceptions::PyValueError::new_err(format!("{e}, got {profile:?}"))
+            })?;
+    if !(rate_hz > 0.0 && rate_hz.is_finite()) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "rate_hz must be > 0, got {rate_hz}"
+        )));
+    }
+    let w = py.detach(|| core_warp(t, thigh, knee.unwrap_or(&[]), &profile, rate_hz));
+    let d = PyDict::new(py);
+    d.set_item("t_s", w.t_s.into_pyarray(py))?;
+    d.set_item("thigh_deg", w.thigh_deg.into_pyarray(py))?;
+    d.set_item("knee_deg", w.knee_deg.into_pyarray(py))?;
+    d.set_item("source_t_s", w.source_t_s.into_pyarray(py))?;
+    Ok(d)
 }

@@ -34,6 +34,7 @@ fn _rorag(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::cycle_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::cycle_metrics_from_events, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::knee_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::warp, m)?)?;
     m.add("MODES", generator::mode_names())?;
     m.add("STATUS_BITS", generator::status_bits(py)?)?;
     m.add("COLUMNS", generator::COLUMNS.to_vec())?;

@@ -130,3 +130,26 @@ def test_gil_is_released_during_process(walk_config: rorag.Config) -> None:
         th.join()
     # With the GIL held the spinning thread could not run at all during the call.
     assert during > 100, (during, elapsed)
+
+
+def test_warp_speeds_up_the_walk(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    w = rorag.warp(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], profile="constant:1.25", rate_hz=1000.0)
+    assert set(w) == {"t_s", "thigh_deg", "knee_deg", "source_t_s"}
+    assert np.allclose(np.diff(w["t_s"]), 1e-3)
+    assert w["t_s"][-1] == pytest.approx((walk["t_s"][-1] - walk["t_s"][0]) / 1.25, abs=2e-3)
+    ev_src = rorag.metrics.cycle_events(walk["t_s"], walk["thigh_deg"])
+    ev_fast = rorag.metrics.cycle_events(w["t_s"], w["thigh_deg"])
+    assert np.median(np.diff(ev_fast)) == pytest.approx(np.median(np.diff(ev_src)) / 1.25, rel=0.02)
+    ramp = rorag.warp(walk["t_s"], walk["thigh_deg"], profile="ramp:1.0:1.3:10:20")
+    assert np.all(np.isnan(ramp["knee_deg"]))
+    rorag.Generator(walk_config).process(ramp["t_s"], ramp["thigh_deg"])
+    with pytest.raises(ValueError, match="speed profile"):
+        rorag.warp(walk["t_s"], walk["thigh_deg"], profile="fast")
+    with pytest.raises(ValueError, match="speed profile"):
+        rorag.warp(walk["t_s"], walk["thigh_deg"], profile="constant:50")
+    with pytest.raises(ValueError, match="rate_hz"):
+        rorag.warp(walk["t_s"], walk["thigh_deg"], rate_hz=0)
+    t = walk["t_s"].copy()
+    t[5] = t[4]
+    with pytest.raises(rorag.InputError):
+        rorag.warp(t, walk["thigh_deg"])

@@ -64,6 +64,7 @@ __all__ = [
     "read_mcap",
     "read_walk",
     "save_config",
+    "warp",
 ]
 
 ArrayLike = npt.ArrayLike
@@ -221,6 +222,28 @@ def calibrate(
         )
     config, info = _rorag.calibrate(tt, th, kn, other)
     return (config, info) if return_info else config
+
+
+def warp(
+    t: ArrayLike,
+    thigh: ArrayLike,
+    knee: Optional[ArrayLike] = None,
+    *,
+    profile: str = "constant:1",
+    rate_hz: float = 1000.0,
+) -> Dict[str, FloatArray]:
+    """Time-warps a walk to test speed changes on real strides (the core's
+    ``warp``, as ``rorag sim --speed`` uses it): the walk resampled at
+    ``rate_hz`` while its playback rate follows ``profile`` --
+    ``"constant:RATE"``, ``"ramp:FROM:TO:START_S:END_S"`` or
+    ``"step:BEFORE:AFTER:AT_S"`` (rate 1.2 = 20 % faster; rates 0.2..5).
+
+    Returns ``t_s`` (from 0), ``thigh_deg``, ``knee_deg`` (NaN without a knee)
+    and ``source_t_s``. A bad profile or rate raises ``ValueError``;
+    non-increasing ``t`` raises :class:`InputError`.
+    """
+    kn = None if knee is None else as_column("knee", knee)
+    return _rorag.warp(as_column("t", t), as_column("thigh", thigh), kn, str(profile), float(rate_hz))
 
 
 class Generator:

@@ -5,7 +5,7 @@ from typing import Any, Dict, Final, List, Optional, Tuple, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COLUMNS", "CalibrationError", "Config", "ConfigError", "Generator", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "knee_metrics"]
+__all__ = ["COLUMNS", "CalibrationError", "Config", "ConfigError", "Generator", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "knee_metrics", "warp"]
 
 __version__: Final[str]
 MODES: Final[List[str]]
@@ -129,3 +129,6 @@ def cycle_metrics_from_events(
 def knee_metrics(
     t: _F64, knee: _F64, reference: _F64, from_s: float = 0.0, max_lag_s: float = 0.5
 ) -> Optional[Dict[str, Any]]: ...
+def warp(
+    t: _F64, thigh: _F64, knee: Optional[_F64], profile: str, rate_hz: float
+) -> Dict[str, _F64]: ...
