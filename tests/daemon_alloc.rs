@@ -107,6 +107,7 @@ fn control_loop_does_not_allocate() {
     WINDOW.store(true, Ordering::SeqCst);
     send_walk(&mut client, 100, 1500);
     std::thread::sleep(Duration::from_millis(120)); // sensor timeouts
+    let mut commands = client.commands();
     let mut gait = RunConfig::from_toml(GAIT_TOML).unwrap().core.gait;
     gait.cycle_time_s = 1.3;
     client.request(ParamsRequest::new(1, Some(&gait), Some(SyncMode::OpenLoop)));
@@ -125,7 +126,7 @@ fn control_loop_does_not_allocate() {
     WINDOW.store(false, Ordering::SeqCst);
 
     let status_in_window = client.status(Duration::from_millis(100)).unwrap();
-    let commands = client.commands();
+    commands.extend(client.commands());
     stop.store(true, Ordering::Release);
     let summary = daemon.join().unwrap().unwrap();
     assert!(summary.status.samples >= 1900, "{:?}", summary.status);

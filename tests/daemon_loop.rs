@@ -131,7 +131,9 @@ fn stale_sensor_gives_safe_state_then_recovers() {
         assert_eq!(t.damper_current_a, 0.7, "safe current is i_safe");
         assert_eq!(t.sequence, 199, "answers the last sample");
     }
-    let s = client.status(Duration::from_millis(300)).expect("status");
+    let s = client
+        .status_until(Duration::from_secs(1), |s| s.sensor_stale == 1)
+        .expect("status");
     assert_eq!(s.sensor_stale, 1);
     assert!(s.deadline_misses >= 1, "the transition to stale is counted");
 
@@ -263,7 +265,11 @@ fn live_parameter_change_is_validated_applied_and_acknowledged() {
             "applied between steps, before the next sample"
         );
     }
-    let s = client.status(Duration::from_millis(500)).expect("status");
+    let s = client
+        .status_until(Duration::from_secs(2), |s| {
+            s.params_applied + s.params_refused == 2
+        })
+        .expect("status");
     assert_eq!(
         (s.params_applied, s.params_refused, s.params_revision),
         (1, 1, 1)

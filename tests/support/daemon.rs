@@ -256,6 +256,27 @@ impl Client {
         None
     }
 
+    /// The first status (newest first within each poll) for which `pred`
+    /// holds, within `timeout`; else the last one seen.
+    pub fn status_until(
+        &self,
+        timeout: Duration,
+        mut pred: impl FnMut(&DaemonStatus) -> bool,
+    ) -> Option<DaemonStatus> {
+        let until = Instant::now() + timeout;
+        let mut last = None;
+        while Instant::now() < until {
+            while let Ok(Some(s)) = self.status.receive() {
+                last = Some(*s.payload());
+            }
+            if last.as_ref().is_some_and(&mut pred) {
+                return last;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        last
+    }
+
     /// The newest status received within `timeout`.
     pub fn status(&self, timeout: Duration) -> Option<DaemonStatus> {
         let until = Instant::now() + timeout;

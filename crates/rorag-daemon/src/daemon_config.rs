@@ -18,8 +18,6 @@ pub struct IpcConfig {
     /// only beyond this many the oldest are overwritten (counted as lost
     /// sequence numbers). 256 = a quarter second at 1 kHz.
     pub sensor_buffer_samples: usize,
-    /// Command samples a command subscriber may buffer.
-    pub command_buffer_samples: usize,
 }
 
 impl Default for IpcConfig {
@@ -27,7 +25,6 @@ impl Default for IpcConfig {
         Self {
             instance: DEFAULT_INSTANCE.to_string(),
             sensor_buffer_samples: 256,
-            command_buffer_samples: 64,
         }
     }
 }
@@ -135,11 +132,11 @@ impl DaemonSections {
     /// Checks every value; the message names the key.
     pub fn validate(&self) -> Result<(), String> {
         validate_instance(&self.ipc.instance).map_err(|e| format!("ipc.instance: {e}"))?;
-        if !(1..=4096).contains(&self.ipc.sensor_buffer_samples) {
-            return Err("ipc.sensor_buffer_samples must be within [1, 4096]".into());
-        }
-        if !(1..=4096).contains(&self.ipc.command_buffer_samples) {
-            return Err("ipc.command_buffer_samples must be within [1, 4096]".into());
+        if !(1..=crate::ipc::MAX_BUFFER).contains(&self.ipc.sensor_buffer_samples) {
+            return Err(format!(
+                "ipc.sensor_buffer_samples must be within [1, {}]",
+                crate::ipc::MAX_BUFFER
+            ));
         }
         let l = &self.control_loop;
         if !(l.deadline_ms.is_finite() && l.deadline_ms >= 0.1 && l.deadline_ms <= 60_000.0) {

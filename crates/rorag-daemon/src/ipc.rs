@@ -30,9 +30,9 @@ use crate::protocol::{
 /// before the dead one is cleaned up).
 pub const SENSOR_MAX_PUBLISHERS: usize = 4;
 /// Subscribers of every publish-subscribe service (daemon, recorders, tests, tools).
-pub const MAX_SUBSCRIBERS: usize = 16;
+pub const MAX_SUBSCRIBERS: usize = 8;
 /// Largest subscriber buffer any party may ask for, samples.
-pub const MAX_BUFFER: usize = 4096;
+pub const MAX_BUFFER: usize = 1024;
 /// Notifiers of an event service.
 pub const MAX_NOTIFIERS: usize = 16;
 /// Listeners of an event service.
