@@ -251,6 +251,26 @@ pub fn dispatch(command: DaemonCommand) -> Result<(), DaemonCliError> {
         DaemonCommand::VerifyRecording { input } => {
             let rec = crate::recording::read(&input).map_err(DaemonCliError::Failed)?;
             let v = crate::recording::verify(&rec).map_err(DaemonCliError::Failed)?;
+            let loop_ns = crate::demo::Latency::of(rec.timing.iter().map(|t| t.loop_ns).collect());
+            let e2e_ns = crate::demo::Latency::of(rec.timing.iter().map(|t| t.e2e_ns).collect());
+            eprintln!(
+                "{} samples, {} commands ({} timeouts), {} parameter changes; loop p50/p99/max {:.1}/{:.1}/{:.1} us, \
+                 sensor->command {:.1}/{:.1}/{:.1} us{}",
+                rec.sensor.len(),
+                rec.command.len(),
+                rec.command.iter().filter(|c| c.timeout).count(),
+                rec.params.len(),
+                loop_ns.p50_ns as f64 / 1e3,
+                loop_ns.p99_ns as f64 / 1e3,
+                loop_ns.max_ns as f64 / 1e3,
+                e2e_ns.p50_ns as f64 / 1e3,
+                e2e_ns.p99_ns as f64 / 1e3,
+                e2e_ns.max_ns as f64 / 1e3,
+                rec.damage
+                    .as_ref()
+                    .map(|d| format!(" (file cut short: {d})"))
+                    .unwrap_or_default()
+            );
             if v.mismatches == 0 && v.missing == 0 {
                 eprintln!(
                     "replay of {} steps: all {} commands bit-identical",

@@ -75,7 +75,8 @@ pub struct Latency {
 }
 
 impl Latency {
-    fn of(mut v: Vec<u64>) -> Self {
+    /// Exact quantiles of `v` (ns).
+    pub fn of(mut v: Vec<u64>) -> Self {
         if v.is_empty() {
             return Self::default();
         }
@@ -285,20 +286,28 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
         .filter_map(|f| std::fs::metadata(f).ok())
         .map(|m| m.len())
         .sum();
+    let files: Vec<String> = run_summary
+        .recorder
+        .files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect();
     println!(
-        "recording: {} ({} messages, {:.1} MB); {} samples published by the simulator",
-        run_summary
-            .recorder
-            .files
-            .iter()
-            .map(|f| f.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
+        "recording: {} ({} messages, {:.1} MB); simulator: {} samples published, {} ticks more than one period late",
+        files.join(", "),
         run_summary.recorder.messages,
         bytes as f64 / 1e6,
-        sim_summary.published
+        sim_summary.published,
+        sim_summary.late_ticks
     );
     print_report(&report);
+    if report.deadline_misses > 0 {
+        println!(
+            "note: {} deadline misses: the sample stream paused for more than {} ms (a late simulator on a \
+             loaded machine); each time the daemon went to the safe state and back",
+            report.deadline_misses, config.daemon.control_loop.deadline_ms
+        );
+    }
     Ok(report)
 }
 

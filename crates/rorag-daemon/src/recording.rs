@@ -256,3 +256,106 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, String> {
     writer.finish().map_err(werr)?;
     Ok(r)
 }
+
+/// Per-sample rows of a replay, for `rorag replay --input run.mcap`: the
+/// sample times (s, the recorded `CLOCK_MONOTONIC` stamps), the recorded
+/// thigh angles and the replayed outputs, one row per recorded sample (the
+/// timeouts and parameter changes between them are applied, not listed).
+pub fn replay_rows(rec: &Recording) -> Result<(Vec<f64>, Vec<f64>, Vec<Output>), String> {
+    let outputs: BTreeMap<u64, Output> = replay(rec)?.into_iter().collect();
+    let mut t_s = Vec::with_capacity(rec.sensor.len());
+    let mut thigh = Vec::with_capacity(rec.sensor.len());
+    let mut out = Vec::with_capacity(rec.sensor.len());
+    for s in &rec.sensor {
+        if let Some(o) = outputs.get(&s.step) {
+            t_s.push(rorag_core::time::ns_to_seconds(s.t_ns));
+            thigh.push(s.thigh_deg);
+            out.push(*o);
+        }
+    }
+    Ok((t_s, thigh, out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon_config::RecorderConfig;
+    use crate::protocol::{Command, SensorSample};
+    use crate::recorder::{Record, RecorderSetup, RecordingInfo, spawn};
+
+    #[test]
+    fn a_recording_written_in_process_replays_bit_identically() {
+        let dir = std::env::temp_dir().join(format!("rorag-recording-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("unit.mcap");
+        let core = rorag_core::Config {
+            gait: rorag_core::GaitParams {
+                thigh_amplitude_deg: 40.0,
+                thigh_offset_deg: 10.0,
+                knee_stance_flexion_deg: 10.5,
+                knee_stance_extension_deg: 2.5,
+                knee_swing_flexion_deg: 36.0,
+                knee_swing_extension_deg: None,
+                cycle_time_s: 1.1,
+                stance_time_s: 0.62,
+                knee_offset_deg: 0.0,
+            },
+            ..Default::default()
+        };
+        let setup = RecorderSetup {
+            config: RecorderConfig {
+                enabled: true,
+                path: path.to_string_lossy().into_owned(),
+                ..Default::default()
+            },
+            info: RecordingInfo {
+                core_toml: toml::to_string(&core).unwrap(),
+                file_toml: String::new(),
+                instance: "unit".into(),
+            },
+        };
+        let (mut handle, thread) = spawn(setup, crate::notify::Notifier::default()).unwrap();
+        let mut g = Generator::new(&core).unwrap();
+        let mut step = 0;
+        for k in 0..3000u64 {
+            step += 1;
+            let t_ns = 1_000_000_000 + k * 1_000_000;
+            let phase = k as f64 * 1e-3 * 2.0 * core::f64::consts::PI / 1.1;
+            // Irrational-looking values exercise the float round trip.
+            let thigh = if k == 1500 {
+                f64::NAN
+            } else {
+                10.0 + 20.0 * phase.cos() + 1e-7 * (k as f64).sqrt()
+            };
+            let sample = SensorSample::new(k, t_ns, thigh, 30.0 - 30.0 * phase.cos(), 0);
+            let out = g.process(sample.to_core());
+            let command = Command::from_output(&out, k, step, 0, 0);
+            assert!(handle.push(Record::Step {
+                sample,
+                command,
+                recv_ns: t_ns + 10,
+                sent_ns: t_ns + 20
+            }));
+            if k == 2000 {
+                step += 1;
+                let out = g.sensor_timeout();
+                let command =
+                    Command::from_output(&out, k, step, 0, crate::protocol::STATUS_TIMEOUT_COMMAND);
+                assert!(handle.push(Record::Timeout {
+                    command,
+                    at_ns: t_ns + 30
+                }));
+            }
+        }
+        let summary = thread.finish();
+        assert_eq!(summary.error, None);
+        let rec = read(&summary.files).unwrap();
+        assert_eq!(rec.sensor.len(), 3000);
+        let v = verify(&rec).unwrap();
+        assert_eq!((v.compared, v.mismatches, v.missing), (3001, 0, 0));
+        let (t, thigh, outs) = replay_rows(&rec).unwrap();
+        assert_eq!((t.len(), thigh.len(), outs.len()), (3000, 3000, 3000));
+        assert!(thigh[1500].is_nan());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
