@@ -257,11 +257,14 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, String> {
     Ok(r)
 }
 
+/// `(t_s, thigh_deg, outputs)`, one row per recorded sample.
+pub type ReplayRows = (Vec<f64>, Vec<f64>, Vec<Output>);
+
 /// Per-sample rows of a replay, for `rorag replay --input run.mcap`: the
 /// sample times (s, the recorded `CLOCK_MONOTONIC` stamps), the recorded
 /// thigh angles and the replayed outputs, one row per recorded sample (the
 /// timeouts and parameter changes between them are applied, not listed).
-pub fn replay_rows(rec: &Recording) -> Result<(Vec<f64>, Vec<f64>, Vec<Output>), String> {
+pub fn replay_rows(rec: &Recording) -> Result<ReplayRows, String> {
     let outputs: BTreeMap<u64, Output> = replay(rec)?.into_iter().collect();
     let mut t_s = Vec::with_capacity(rec.sensor.len());
     let mut thigh = Vec::with_capacity(rec.sensor.len());
