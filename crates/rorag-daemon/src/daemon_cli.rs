@@ -145,8 +145,7 @@ pub fn dispatch(command: DaemonCommand) -> Result<(), DaemonCliError> {
             let text = std::fs::read_to_string(&config).map_err(|e| {
                 DaemonCliError::Usage(format!("cannot read {}: {e}", config.display()))
             })?;
-            let cfg = RunConfig::from_toml(&text)
-                .map_err(|e| DaemonCliError::Usage(format!("{}: {e}", config.display())))?;
+            let cfg = RunConfig::parse(&text, &config).map_err(DaemonCliError::Usage)?;
             let mut options = crate::run::RunOptions::new(cfg);
             options.file_text = text;
             options.record = record;

@@ -197,35 +197,56 @@ pub struct RunConfig {
     pub daemon: DaemonSections,
 }
 
+/// The gist of a multi-line toml message.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Names of the daemon-only tables.
 pub const DAEMON_TABLES: [&str; 4] = ["ipc", "loop", "recorder", "realtime"];
 
 impl RunConfig {
-    /// Parses and validates a whole file's text.
-    pub fn from_toml(text: &str) -> Result<Self, String> {
-        let mut table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
-        let mut daemon_table = toml::Table::new();
-        for name in DAEMON_TABLES {
-            if let Some(v) = table.remove(name) {
-                daemon_table.insert(name.to_string(), v);
-            }
+    /// Parses and validates a whole file's text (through the product's one
+    /// config-file parser, [`crate::config_file::ConfigFile`]); errors name
+    /// `path` and the key.
+    pub fn parse(text: &str, path: &std::path::Path) -> Result<Self, String> {
+        let file = crate::config_file::ConfigFile::parse(text, path).map_err(|e| e.to_string())?;
+        let mut tables = toml::Table::new();
+        for (name, table) in [
+            ("ipc", &file.ipc),
+            ("loop", &file.control_loop),
+            ("recorder", &file.recorder),
+            ("realtime", &file.realtime),
+        ] {
+            tables.insert(name.to_string(), toml::Value::Table(table.clone()));
         }
-        let daemon: DaemonSections = daemon_table
-            .try_into()
-            .map_err(|e: toml::de::Error| e.to_string())?;
-        let core: rorag_core::Config = table
-            .try_into()
-            .map_err(|e: toml::de::Error| e.to_string())?;
-        core.validate().map_err(|e| e.to_string())?;
-        daemon.validate()?;
-        Ok(Self { core, daemon })
+        let daemon: DaemonSections = tables.try_into().map_err(|e: toml::de::Error| {
+            format!("{}: {}", path.display(), one_line(&e.to_string()))
+        })?;
+        daemon
+            .validate()
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(Self {
+            core: file.core(),
+            daemon,
+        })
+    }
+
+    /// [`RunConfig::parse`] of text without a file name.
+    pub fn from_toml(text: &str) -> Result<Self, String> {
+        Self::parse(text, std::path::Path::new("<config>"))
     }
 
     /// Reads, parses and validates a file.
     pub fn load(path: &std::path::Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        Self::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+        Self::parse(&text, path)
     }
 
     /// The file's text (core sections then daemon sections).

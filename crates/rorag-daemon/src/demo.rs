@@ -25,6 +25,8 @@ use crate::walk::Walk;
 
 /// Seconds at the start used for calibration (constant speed there).
 pub const DEMO_CALIBRATION_S: f64 = 8.0;
+/// `SCHED_FIFO` priority of the demo's control loop (the simulator gets one more).
+pub const DEMO_LOOP_PRIORITY: i32 = 50;
 /// Largest knee delay searched, s.
 pub const DEMO_MAX_LAG_S: f64 = 0.3;
 
@@ -173,6 +175,12 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
     daemon.ipc.instance = instance.clone();
     daemon.recorder.enabled = true;
     daemon.recorder.path = options.output.to_string_lossy().into_owned();
+    // Real-time scheduling when permitted (root, CAP_SYS_NICE, LimitRTPRIO):
+    // the simulator (the "sensor") above the control loop, as on the knee.
+    let fifo = crate::realtime::fifo_permitted();
+    if fifo {
+        daemon.realtime.fifo_priority = DEMO_LOOP_PRIORITY;
+    }
     let config = RunConfig {
         core: core.clone(),
         daemon,
@@ -183,6 +191,14 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
         options.duration_s,
         options.rate_hz,
         describe(&profile)
+    );
+    println!(
+        "scheduling: {}",
+        if fifo {
+            "SCHED_FIFO for the simulator and the control loop"
+        } else {
+            "default (SCHED_FIFO not permitted: latency includes scheduler noise)"
+        }
     );
     println!(
         "calibrated on the first {:.0} s: T = {:.3} s, T2 = {:.3} s, At = {:.1} deg, mode {}",
@@ -229,7 +245,16 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
     let sim_walk: Walk = walk.clone();
     let sim_thread = std::thread::Builder::new()
         .name("rorag-sim".into())
-        .spawn(move || crate::sim::run_sim(&sim_walk, &sim))
+        .spawn(move || {
+            if fifo {
+                let rt = crate::daemon_config::RealtimeConfig {
+                    fifo_priority: DEMO_LOOP_PRIORITY + 1,
+                    ..Default::default()
+                };
+                crate::realtime::apply(&rt);
+            }
+            crate::sim::run_sim(&sim_walk, &sim)
+        })
         .map_err(failed)?;
 
     // Progress.

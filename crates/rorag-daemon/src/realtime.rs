@@ -67,6 +67,18 @@ pub fn apply(cfg: &RealtimeConfig) -> Applied {
     applied
 }
 
+/// Whether this process may use `SCHED_FIFO` (probed on a short-lived
+/// thread, so the caller's scheduling is untouched).
+pub fn fifo_permitted() -> bool {
+    std::thread::spawn(|| {
+        let param = libc::sched_param { sched_priority: 1 };
+        // SAFETY: the probe thread's own handle and a valid sched_param.
+        unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) == 0 }
+    })
+    .join()
+    .unwrap_or(false)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
