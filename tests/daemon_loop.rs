@@ -341,3 +341,28 @@ fn a_second_daemon_on_the_same_instance_is_refused() {
     );
     daemon.terminate();
 }
+
+#[test]
+fn busy_poll_mode_answers_every_sample_too() {
+    let dir = temp_dir("daemon-busy");
+    let inst = instance("busy");
+    let cfg = write_config(
+        &dir,
+        &inst,
+        "[loop]\nwait = \"busy\"\ndeadline_ms = 200.0\n",
+    );
+    let mut daemon = start_daemon(&cfg, &[], &[], dir.join("daemon.log"), &inst);
+    let mut client = Client::new(&inst);
+    send_walk(&mut client, 0, 200);
+    let cmds = client.commands_until(Duration::from_secs(3), |c| {
+        c.iter().any(|c| c.sequence == 199)
+    });
+    let seqs: Vec<u64> = cmds
+        .iter()
+        .filter(|c| c.status & STATUS_TIMEOUT_COMMAND == 0)
+        .map(|c| c.sequence)
+        .collect();
+    assert_eq!(seqs, (0..200).collect::<Vec<_>>());
+    // SIGTERM stops a spinning loop as well.
+    daemon.terminate();
+}
