@@ -37,6 +37,28 @@ fn same_length(py: Python<'_>, columns: &[(&str, usize)]) -> PyResult<()> {
     Ok(())
 }
 
+/// Metrics need a time axis: finite and strictly increasing (`InputError`
+/// naming the first bad row otherwise).
+fn time_axis(py: Python<'_>, t: &[f64]) -> PyResult<()> {
+    if let Some(i) = t.iter().position(|x| !x.is_finite()) {
+        return Err(input_error(
+            py,
+            format!("t[{i}] = {} is not finite", t[i]),
+            Some(i),
+        ));
+    }
+    if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
+        let msg = format!(
+            "t must increase strictly: t[{}] = {} after {}",
+            i + 1,
+            t[i + 1],
+            t[i]
+        );
+        return Err(input_error(py, msg, Some(i + 1)));
+    }
+    Ok(())
+}
+
 fn calibration_error(py: Python<'_>, e: &CoreCalibrationError, which: &str) -> PyErr {
     match e {
         CoreCalibrationError::LengthMismatch { .. } => {
@@ -178,6 +200,7 @@ pub fn cycle_events<'py>(
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
     let (t, x) = (slice(py, "t", &t)?, slice(py, "x", &x)?);
     same_length(py, &[("t", t.len()), ("x", x.len())])?;
+    time_axis(py, t)?;
     Ok(py
         .detach(|| core_metrics::cycle_events(t, x))
         .into_pyarray(py))
@@ -203,6 +226,7 @@ pub fn cycle_metrics<'py>(
         py,
         &[("t", t.len()), ("wearer", w.len()), ("reference", r.len())],
     )?;
+    time_axis(py, t)?;
     let m = py.detach(|| core_metrics::cycle_metrics(t, w, r, from_s, warmup));
     cycle_dict(py, m)
 }
@@ -242,6 +266,12 @@ pub fn knee_metrics<'py>(
         py,
         &[("t", t.len()), ("knee", k.len()), ("reference", r.len())],
     )?;
+    time_axis(py, t)?;
+    if !(max_lag_s.is_finite() && max_lag_s >= 0.0) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "max_lag_s must be finite and >= 0, got {max_lag_s}"
+        )));
+    }
     let Some(m) = py.detach(|| core_metrics::knee_metrics(t, k, r, from_s, max_lag_s)) else {
         return Ok(None);
     };
@@ -275,18 +305,7 @@ pub fn warp<'py>(
         lengths.push(("knee", k.len()));
     }
     same_length(py, &lengths)?;
-    if let Some(i) = t.windows(2).position(|w| !(w[1] > w[0])) {
-        return Err(input_error(
-            py,
-            format!(
-                "t must increase strictly: t[{}] = {} after {}",
-                i + 1,
-                t[i + 1],
-                t[i]
-            ),
-            Some(i + 1),
-        ));
-    }
+    time_axis(py, t)?;
     let profile: SpeedProfile =
         profile
             .parse()

@@ -9,9 +9,36 @@ use serde_json::{Map, Value};
 use crate::convert::{float_value, to_py, to_value};
 use crate::errors::{from_core, parse_error, unknown_field};
 
-/// Top-level tables that belong to the core; everything else in a file
-/// (`[ipc]`, `[loop]`, `[recorder]`, `[realtime]`, ...) is the daemon's.
-const CORE_TABLES: [&str; 5] = ["gait", "cpg", "sync", "filter", "damper"];
+/// The order `to_toml` writes the core tables in (that of the file `rorag
+/// calibrate` writes); core tables not listed follow in name order.
+const TABLE_ORDER: [&str; 5] = ["gait", "cpg", "sync", "filter", "damper"];
+
+/// Top-level tables that belong to the core: the fields of
+/// [`rorag_core::Config`] as serde writes them (read off the type, so a table
+/// the core adds is never mistaken for a daemon table). Everything else in a
+/// file (`[ipc]`, `[loop]`, `[recorder]`, `[realtime]`, ...) is the daemon's.
+fn core_tables() -> &'static [String] {
+    static TABLES: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    TABLES.get_or_init(|| {
+        let mut names: Vec<String> = match serde_json::to_value(CoreConfig::default()) {
+            Ok(Value::Object(map)) => map.keys().cloned().collect(),
+            _ => TABLE_ORDER.iter().map(|s| (*s).to_owned()).collect(),
+        };
+        let rank = |n: &String| {
+            TABLE_ORDER
+                .iter()
+                .position(|t| t == n)
+                .unwrap_or(TABLE_ORDER.len())
+        };
+        names.sort_by(|a, b| rank(a).cmp(&rank(b)).then_with(|| a.cmp(b)));
+        names
+    })
+}
+
+/// Whether `name` is a core table.
+fn is_core_table(name: &str) -> bool {
+    core_tables().iter().any(|t| t == name)
+}
 
 /// Gait-parameter names accepted without the `gait.` prefix, and the paper's
 /// symbols for them (SPEC section 1).
@@ -71,7 +98,7 @@ impl Config {
         };
         let (mut core, mut extra) = (Map::new(), Map::new());
         for (k, v) in map {
-            if CORE_TABLES.contains(&k.as_str()) {
+            if is_core_table(&k) {
                 core.insert(k, v)
             } else {
                 extra.insert(k, v)
@@ -180,7 +207,7 @@ impl Config {
             toml::from_str(text).map_err(|e| parse_error(py, format!("invalid TOML: {e}")))?;
         let (mut core, mut extra) = (toml::Table::new(), toml::Table::new());
         for (k, v) in table {
-            if CORE_TABLES.contains(&k.as_str()) {
+            if is_core_table(&k) {
                 core.insert(k, v)
             } else {
                 extra.insert(k, v)
@@ -233,9 +260,9 @@ impl Config {
         // One table at a time, in the order of the file `rorag calibrate`
         // writes (a toml::Table would sort them alphabetically).
         let core = toml::Table::try_from(&self.core).map_err(|e| parse_error(py, e.to_string()))?;
-        let ordered = CORE_TABLES
+        let ordered = core_tables()
             .iter()
-            .filter_map(|name| core.get(*name).map(|v| (*name, v)));
+            .filter_map(|name| core.get(name).map(|v| (name.as_str(), v)));
         let mut text = String::new();
         for (name, value) in ordered.chain(self.extra.iter().map(|(k, v)| (k.as_str(), v))) {
             let mut one = toml::Table::new();

@@ -157,6 +157,21 @@ def test_step_rejections(walk_config: rorag.Config) -> None:
         g.step(0.1, 1.0, on_invalid="ignore")  # type: ignore[arg-type]
 
 
+def test_metrics_need_an_increasing_finite_time_axis(short: Dict[str, np.ndarray]) -> None:
+    t, th, kn = short["t_s"].copy(), short["thigh_deg"], short["knee_deg"]
+    t[20] = t[19]
+    for f in (lambda: rorag.metrics.cycle_events(t, th), lambda: rorag.metrics.cycle_metrics(t, th, th),
+              lambda: rorag.metrics.knee_metrics(t, kn, kn)):
+        with pytest.raises(rorag.InputError, match="increase") as e:
+            f()
+        assert e.value.index == 20
+    t[20] = np.nan
+    with pytest.raises(rorag.InputError, match="not finite"):
+        rorag.metrics.cycle_events(t, th)
+    with pytest.raises(ValueError, match="max_lag_s"):
+        rorag.metrics.knee_metrics(short["t_s"], kn, kn, max_lag_s=np.inf)
+
+
 def test_calibration_errors(short: Dict[str, np.ndarray], walk: Dict[str, np.ndarray]) -> None:
     with pytest.raises(rorag.CalibrationError, match="strides"):
         rorag.calibrate(short["t_s"], short["thigh_deg"], short["knee_deg"])
@@ -185,3 +200,33 @@ def test_read_walk_errors(tmp_path: Any) -> None:
     p.write_text("t_s,thigh_deg,knee_deg\n0,1,\n0.1,2,3\n")
     w = rorag.read_walk(p)
     assert np.isnan(w["knee_deg"][0]) and w["knee_deg"][1] == 3.0
+
+
+def test_arbitrary_bit_patterns_never_crash(walk_config: rorag.Config) -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        n = int(rng.integers(1, 400))
+        t, th, kn = (rng.integers(0, 2**64, n, dtype=np.uint64).view(np.float64) for _ in range(3))
+        if trial % 2:
+            t = np.sort(np.abs(np.nan_to_num(t, nan=0.0, posinf=1e300)))
+        g = rorag.Generator(walk_config)
+        out = g.process(t, th, kn, on_invalid="flag")
+        assert len(out["status"]) == n
+        assert np.all(np.isfinite(out["damper_current_a"]))
+        try:
+            g.process(t, th, kn)
+        except rorag.InputError:
+            pass
+        # (max_lag_s=0: a finite, increasing but sub-nanosecond time axis
+        # would make the core's lag search enormous; see the README.)
+        for f in (lambda: rorag.metrics.cycle_metrics(t, th, kn),
+                  lambda: rorag.metrics.knee_metrics(t, th, kn, max_lag_s=0.0),
+                  lambda: rorag.metrics.cycle_events(t, th)):
+            try:
+                f()
+            except rorag.InputError:
+                pass
+        try:
+            rorag.calibrate(t, th, kn)
+        except (rorag.CalibrationError, rorag.InputError):
+            pass
