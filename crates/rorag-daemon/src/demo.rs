@@ -163,7 +163,7 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
             )
         }
     };
-    let cal_window = walk.window(0.0, DEMO_CALIBRATION_S.min(options.duration_s));
+    let cal_window = walk.window(0.0, DEMO_CALIBRATION_S);
     let cal = rorag_core::calibrate::calibrate(&cal_window.as_core(), None).map_err(|e| {
         failed(format!(
             "calibration on the first {DEMO_CALIBRATION_S} s failed: {e}"
@@ -201,8 +201,8 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
         }
     );
     println!(
-        "calibrated on the first {:.0} s: T = {:.3} s, T2 = {:.3} s, At = {:.1} deg, mode {}",
-        DEMO_CALIBRATION_S.min(options.duration_s),
+        "calibrated on the first {:.0} s of the walk: T = {:.3} s, T2 = {:.3} s, At = {:.1} deg, mode {}",
+        DEMO_CALIBRATION_S,
         core.gait.cycle_time_s,
         core.gait.stance_time_s,
         core.gait.thigh_amplitude_deg,
