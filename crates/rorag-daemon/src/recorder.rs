@@ -976,3 +976,39 @@ mod erased {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn records_are_small_and_fixed_size() {
+        // The queue is pre-allocated: capacity x this many bytes (documented
+        // in the sample config: 65536 records, about 15 MB, locked).
+        assert!(
+            core::mem::size_of::<Record>() <= 256,
+            "{}",
+            core::mem::size_of::<Record>()
+        );
+    }
+
+    #[test]
+    fn segment_names() {
+        let base = Path::new("/var/lib/rorag/run.mcap");
+        assert_eq!(segment_path(base, 0), base);
+        assert_eq!(
+            segment_path(base, 2),
+            Path::new("/var/lib/rorag/run.2.mcap")
+        );
+    }
+
+    #[test]
+    fn a_full_queue_drops_and_counts_without_blocking() {
+        let (producer, _consumer) = rtrb::RingBuffer::new(2);
+        let mut h = RecorderHandle { producer, drops: 0 };
+        let r = Record::Status(DaemonStatus::default());
+        assert!(h.push(r) && h.push(r));
+        assert!(!h.push(r));
+        assert_eq!(h.drops(), 1);
+    }
+}

@@ -361,4 +361,79 @@ mod tests {
         assert!(thigh[1500].is_nan());
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    #[test]
+    fn rotation_by_duration_starts_a_segment_per_period() {
+        let dir = std::env::temp_dir().join(format!("rorag-rotate-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("dur.mcap");
+        let setup = RecorderSetup {
+            config: RecorderConfig {
+                enabled: true,
+                path: path.to_string_lossy().into_owned(),
+                rotate_duration_s: 1.0,
+                ..Default::default()
+            },
+            info: RecordingInfo {
+                core_toml: "x".into(),
+                file_toml: String::new(),
+                instance: "unit".into(),
+            },
+        };
+        let (mut handle, thread) = spawn(setup, crate::notify::Notifier::default()).unwrap();
+        for k in 0..3500u64 {
+            let t_ns = k * 1_000_000;
+            let sample = SensorSample::new(k, t_ns, 1.0, 2.0, 0);
+            let command = Command::from_output(
+                &rorag_core::Output {
+                    t_ns,
+                    thigh_ref_deg: 0.0,
+                    knee_ref_deg: 0.0,
+                    damper_current_a: 0.0,
+                    omega_rad_s: 0.0,
+                    thigh_filtered_deg: 0.0,
+                    phase_a: false,
+                    phase_b: false,
+                    mode: rorag_core::SyncMode::default(),
+                    status: rorag_core::Status(0),
+                },
+                k,
+                k + 1,
+                0,
+                0,
+            );
+            while !handle.push(Record::Step {
+                sample,
+                command,
+                recv_ns: t_ns,
+                sent_ns: t_ns,
+            }) {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+        let summary = thread.finish();
+        assert_eq!(summary.error, None);
+        assert_eq!(
+            summary.files.len(),
+            4,
+            "3.5 s in 1 s segments: {:?}",
+            summary.files
+        );
+        assert_eq!(summary.files[1], crate::recorder::segment_path(&path, 1));
+        let mut total = 0;
+        for f in &summary.files {
+            let mut rec = Recording::default();
+            read_into(f, &mut rec, true).unwrap();
+            assert!(
+                rec.sensor.len() <= 1001,
+                "{} in {}",
+                rec.sensor.len(),
+                f.display()
+            );
+            assert_eq!(rec.core_toml, "x", "every segment carries the metadata");
+            total += rec.sensor.len();
+        }
+        assert_eq!(total, 3500);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
