@@ -276,6 +276,16 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
         fifo_priority = ?applied.fifo_priority,
         "rorag daemon ready"
     );
+    if let Some(usec) = notifier.watchdog_usec()
+        && d.control_loop.status_interval_ms * 1e3 * 2.0 > usec as f64
+    {
+        tracing::warn!(
+            watchdog_usec = usec,
+            status_interval_ms = d.control_loop.status_interval_ms,
+            "the watchdog is pinged every status interval, which is more than half of WatchdogSec: \
+             systemd may restart a healthy daemon (lower loop.status_interval_ms)"
+        );
+    }
     notifier.ready();
     if let Some(r) = &ready {
         r.store(true, Ordering::Release);
