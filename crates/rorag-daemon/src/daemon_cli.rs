@@ -68,6 +68,9 @@ pub enum DaemonCommand {
         /// Wait this long for the daemon to subscribe before publishing, s.
         #[arg(long, default_value_t = 5.0)]
         wait_for_daemon_s: f64,
+        /// Run the publishing loop at this SCHED_FIFO priority (0: default scheduler; warns if refused).
+        #[arg(long, default_value_t = 0)]
+        fifo_priority: i32,
     },
     /// Daemon + simulator over real iceoryx2 for ~20 s of walking with a speed change; records and reports.
     Demo {
@@ -175,7 +178,13 @@ pub fn dispatch(command: DaemonCommand) -> Result<(), DaemonCliError> {
             first_sequence,
             seed,
             wait_for_daemon_s,
+            fifo_priority,
         } => {
+            if !(0..=99).contains(&fifo_priority) {
+                return Err(DaemonCliError::Usage(
+                    "--fifo-priority must be within [0, 99]".into(),
+                ));
+            }
             let mut faults = Vec::new();
             for s in &silence {
                 faults.push(Fault::parse(FaultKind::Silence, s).map_err(DaemonCliError::Usage)?);
@@ -211,11 +220,21 @@ pub fn dispatch(command: DaemonCommand) -> Result<(), DaemonCliError> {
             options.wait_for_subscriber_s = wait_for_daemon_s;
             options.validate().map_err(DaemonCliError::Usage)?;
             stop_on_signals(&options.stop)?;
+            if fifo_priority > 0 {
+                crate::realtime::apply(&crate::daemon_config::RealtimeConfig {
+                    fifo_priority,
+                    ..Default::default()
+                });
+            }
             let summary = crate::sim::run_sim(&walk, &options)
                 .map_err(|e| DaemonCliError::Failed(e.to_string()))?;
             eprintln!(
-                "published {} samples ({} skipped, {} NaN), last sequence {}",
-                summary.published, summary.skipped, summary.nan, summary.last_sequence
+                "published {} samples ({} skipped, {} NaN, {} ticks more than a period late), last sequence {}",
+                summary.published,
+                summary.skipped,
+                summary.nan,
+                summary.late_ticks,
+                summary.last_sequence
             );
             Ok(())
         }

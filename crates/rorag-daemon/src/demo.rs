@@ -1,5 +1,5 @@
-//! `rorag demo`: the daemon and the simulator as two threads of this
-//! process, each with its own iceoryx2 node, talking over real iceoryx2
+//! `rorag demo`: the daemon (`rorag run`) and the simulator (`rorag sim`)
+//! as two real processes started by this one, talking over real iceoryx2
 //! services under a private instance prefix (`rorag-demo-<pid>`); about 20 s
 //! of walking with a speed change, recorded to `demo.mcap`, then a report:
 //! synchronization metrics (SPEC 8) of the run against the previous-cycle
@@ -18,10 +18,10 @@ use rorag_core::{Generator, Status, SyncMode};
 
 use crate::daemon_cli::{DaemonCliError, stop_on_signals};
 use crate::daemon_config::{DaemonSections, RunConfig};
+use crate::ipc::libc;
 use crate::recorder::CommandMsg;
 use crate::recording::{self, Recording};
-use crate::sim::SimOptions;
-use crate::walk::Walk;
+use iceoryx2::prelude::PortFactory;
 
 /// Seconds at the start used for calibration (constant speed there).
 pub const DEMO_CALIBRATION_S: f64 = 8.0;
@@ -209,122 +209,147 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
         core.sync.mode.name()
     );
 
-    // Daemon thread.
-    let stop = Arc::new(AtomicBool::new(false));
+    // Working files: the config the daemon reads and the walk the simulator plays.
+    let work = std::env::temp_dir().join(format!("rorag-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&work)
+        .map_err(|e| failed(format!("cannot create {}: {e}", work.display())))?;
+    let config_path = work.join("demo.toml");
+    let mut text = crate::config_file::to_commented_toml(
+        &core,
+        "Written by `rorag demo` (calibrated on the walk's first 8 s).",
+    );
+    text.push_str("\n# Daemon tables.\n");
+    text.push_str(&toml::to_string(&config.daemon).map_err(failed)?);
+    std::fs::write(&config_path, &text)
+        .map_err(|e| failed(format!("cannot write {}: {e}", config_path.display())))?;
+    let walk_path = work.join("walk.csv");
+    crate::walk::write_csv(&walk_path, &walk)
+        .map_err(|e| failed(format!("cannot write {}: {e}", walk_path.display())))?;
+    let sim_log = work.join("sim.log");
+
     let interrupted = Arc::new(AtomicBool::new(false));
     stop_on_signals(&interrupted)?;
-    let ready = Arc::new(AtomicBool::new(false));
-    let mut run_options = crate::run::RunOptions::new(config.clone());
-    run_options.file_text = config.to_toml();
-    run_options.stop = stop.clone();
-    run_options.handle_signals = false;
-    run_options.ready = Some(ready.clone());
-    let daemon_thread = std::thread::Builder::new()
-        .name("rorag-daemon".into())
-        .spawn(move || crate::run::run(run_options))
-        .map_err(failed)?;
+    let exe = std::env::current_exe().map_err(failed)?;
+    let log_level = std::env::var("RORAG_LOG").unwrap_or_else(|_| "warn".into());
+
+    // The daemon: a real `rorag run` process.
+    let mut daemon = Child::spawn(
+        std::process::Command::new(&exe)
+            .args(["run", "--config"])
+            .arg(&config_path)
+            .env("RORAG_LOG", &log_level)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null()),
+    )?;
+    let (node, _) = crate::ipc::create_node("rorag-demo").map_err(failed)?;
+    let services = crate::ipc::Services::open(&node, &instance).map_err(failed)?;
+    let status_sub = crate::ipc::subscriber(&services.status, 4).map_err(failed)?;
     let started = Instant::now();
-    while !ready.load(Ordering::Acquire) {
-        if daemon_thread.is_finished() || started.elapsed() > Duration::from_secs(10) {
-            stop.store(true, Ordering::Release);
-            return match daemon_thread.join() {
-                Ok(Err(e)) => Err(failed(format!("daemon: {e}"))),
-                _ => Err(failed("daemon did not start")),
-            };
+    while services.command.dynamic_config().number_of_publishers() == 0 {
+        if let Some(code) = daemon.exited() {
+            return Err(failed(format!("the daemon exited at start-up ({code})")));
+        }
+        if started.elapsed() > Duration::from_secs(10) {
+            daemon.stop();
+            return Err(failed("the daemon did not become ready within 10 s"));
         }
         std::thread::sleep(Duration::from_millis(5));
     }
 
-    // Simulator thread.
-    let mut sim = SimOptions::new(&instance);
-    sim.rate_hz = options.rate_hz;
-    sim.profile = profile;
-    sim.duration_s = Some(options.duration_s);
-    sim.stop = interrupted.clone();
-    let published = sim.published.clone();
-    let sim_walk: Walk = walk.clone();
-    let sim_thread = std::thread::Builder::new()
-        .name("rorag-sim".into())
-        .spawn(move || {
-            if fifo {
-                let rt = crate::daemon_config::RealtimeConfig {
-                    fifo_priority: DEMO_LOOP_PRIORITY + 1,
-                    ..Default::default()
-                };
-                crate::realtime::apply(&rt);
-            }
-            crate::sim::run_sim(&sim_walk, &sim)
-        })
-        .map_err(failed)?;
+    // The simulated sensor: a real `rorag sim` process.
+    let mut sim_cmd = std::process::Command::new(&exe);
+    sim_cmd
+        .args(["sim", "--instance", &instance, "--input"])
+        .arg(&walk_path)
+        .args([
+            "--rate-hz",
+            &options.rate_hz.to_string(),
+            "--speed",
+            &profile_arg(&profile),
+        ])
+        .args(["--duration-s", &options.duration_s.to_string()])
+        .env("RORAG_LOG", &log_level)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::fs::File::create(&sim_log).map_err(failed)?);
+    if fifo {
+        sim_cmd.args(["--fifo-priority", &(DEMO_LOOP_PRIORITY + 1).to_string()]);
+    }
+    let mut sim = Child::spawn(&mut sim_cmd)?;
 
-    // Progress.
+    // Progress, from the daemon's own status service.
     let t0 = Instant::now();
     let mut next = 2.0;
-    while !sim_thread.is_finished() {
+    let mut last_status = None;
+    while sim.exited().is_none() {
+        if interrupted.load(Ordering::Relaxed) {
+            sim.stop();
+            break;
+        }
         std::thread::sleep(Duration::from_millis(50));
+        while let Ok(Some(s)) = status_sub.receive() {
+            last_status = Some(*s.payload());
+        }
         let t = t0.elapsed().as_secs_f64();
         if t >= next {
             next += 2.0;
-            let n = published.load(Ordering::Relaxed);
             let bar_len = ((t / options.duration_s).min(1.0) * 30.0) as usize;
+            let st = last_status.unwrap_or_default();
             print!(
-                "\r  [{:<30}] {:>5.1} s  {:>6} samples  speed x{:.2}",
+                "\r  [{:<30}] {:>5.1} s  speed x{:.2}  {:>6} samples  {} rejected  loop p99 {:.0} us{}   ",
                 "#".repeat(bar_len),
                 t,
-                n,
-                profile.rate(t)
+                profile.rate(t),
+                st.samples,
+                st.rejected,
+                st.loop_p99_ns as f64 / 1e3,
+                if st.sensor_stale != 0 { "  STALE" } else { "" }
             );
             let _ = std::io::stdout().flush();
         }
     }
     println!();
-    let sim_summary = sim_thread
-        .join()
-        .map_err(|_| failed("simulator panicked"))?
-        .map_err(failed)?;
-    // Let the last commands and records through, then stop the daemon.
+    let sim_ok = sim.exited().is_some_and(|c| c == "exit status: 0");
+    // Let the last commands and records through, then stop the daemon
+    // (SIGTERM: it drains the recorder and finishes the file).
     std::thread::sleep(Duration::from_millis(100));
-    stop.store(true, Ordering::Release);
-    let run_summary = daemon_thread
-        .join()
-        .map_err(|_| failed("daemon panicked"))?
-        .map_err(failed)?;
-    if let Some(e) = &run_summary.recorder.error {
-        return Err(failed(format!("recording failed: {e}")));
+    let daemon_exit = daemon.stop();
+    let sim_text = std::fs::read_to_string(&sim_log).unwrap_or_default();
+    if !sim_ok && !interrupted.load(Ordering::Relaxed) {
+        return Err(failed(format!("the simulator failed:\n{sim_text}")));
+    }
+    if daemon_exit != "exit status: 0" {
+        return Err(failed(format!(
+            "the daemon did not stop cleanly ({daemon_exit})"
+        )));
     }
     if interrupted.load(Ordering::Relaxed) {
         println!("interrupted: reporting on what was recorded");
     }
 
     // Read the recording back and report.
-    let rec = recording::read(&run_summary.recorder.files).map_err(failed)?;
-    let report = analyse(
-        &rec,
-        &core,
-        run_summary.status.recorder_drops,
-        run_summary.status.deadline_misses,
-    )?;
-    let bytes: u64 = run_summary
-        .recorder
-        .files
-        .iter()
-        .filter_map(|f| std::fs::metadata(f).ok())
-        .map(|m| m.len())
-        .sum();
-    let files: Vec<String> = run_summary
-        .recorder
-        .files
-        .iter()
-        .map(|f| f.display().to_string())
-        .collect();
+    let files = vec![options.output.clone()];
+    let rec = recording::read(&files).map_err(failed)?;
+    let final_status = rec.status.last().copied();
+    let report = analyse(&rec, &core, final_status.map_or(0, |s| s.recorder_drops))?;
+    let bytes = std::fs::metadata(&options.output).map_or(0, |m| m.len());
+    let messages = rec.sensor.len()
+        + rec.command.len()
+        + rec.timing.len()
+        + rec.status.len()
+        + rec.params.len();
     println!(
-        "recording: {} ({} messages, {:.1} MB); simulator: {} samples published, {} ticks more than one period late",
-        files.join(", "),
-        run_summary.recorder.messages,
+        "recording: {} ({} messages, {:.1} MB); simulator: {}",
+        options.output.display(),
+        messages,
         bytes as f64 / 1e6,
-        sim_summary.published,
-        sim_summary.late_ticks
+        sim_text
+            .lines()
+            .rev()
+            .find(|l| l.starts_with("published"))
+            .unwrap_or("?")
     );
+    let _ = std::fs::remove_dir_all(&work);
     print_report(&report);
     if report.deadline_misses > 0 {
         println!(
@@ -334,6 +359,68 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
         );
     }
     Ok(report)
+}
+
+/// A child process that is stopped (SIGTERM, then SIGKILL) when dropped.
+struct Child(std::process::Child);
+
+impl Child {
+    fn spawn(cmd: &mut std::process::Command) -> Result<Self, DaemonCliError> {
+        cmd.spawn()
+            .map(Child)
+            .map_err(|e| failed(format!("cannot start {:?}: {e}", cmd.get_program())))
+    }
+
+    /// The exit status once it has exited.
+    fn exited(&mut self) -> Option<String> {
+        self.0.try_wait().ok().flatten().map(|s| s.to_string())
+    }
+
+    /// SIGTERM, up to 10 s for a clean exit, then SIGKILL; the exit status.
+    fn stop(&mut self) -> String {
+        if let Some(s) = self.exited() {
+            return s;
+        }
+        // SAFETY: kill(2) of our own child.
+        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+        let until = Instant::now() + Duration::from_secs(10);
+        while Instant::now() < until {
+            if let Some(s) = self.exited() {
+                return s;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.0.kill();
+        self.0
+            .wait()
+            .map_or_else(|e| e.to_string(), |s| s.to_string())
+    }
+}
+
+impl Drop for Child {
+    fn drop(&mut self) {
+        if self.exited().is_none() {
+            self.stop();
+        }
+    }
+}
+
+/// The `--speed` argument for `profile` (the format `SpeedProfile` parses).
+pub fn profile_arg(p: &SpeedProfile) -> String {
+    match *p {
+        SpeedProfile::Constant(r) => format!("constant:{r}"),
+        SpeedProfile::Ramp {
+            from,
+            to,
+            start_s,
+            end_s,
+        } => format!("ramp:{from}:{to}:{start_s}:{end_s}"),
+        SpeedProfile::Step {
+            before,
+            after,
+            at_s,
+        } => format!("step:{before}:{after}:{at_s}"),
+    }
 }
 
 fn describe(p: &SpeedProfile) -> String {
@@ -360,9 +447,28 @@ pub fn analyse(
     rec: &Recording,
     core: &rorag_core::Config,
     recorder_drops: u64,
-    deadline_misses: u64,
 ) -> Result<DemoReport, DaemonCliError> {
     let replay = recording::verify(rec).map_err(failed)?;
+    // Deadline misses while the walk lasted: transitions from answering
+    // samples to safe-state timeouts that samples followed again (the
+    // silence after the last sample is the end of the walk, not a miss).
+    let mut deadline_misses = 0;
+    let mut by_step_order: Vec<(u64, bool)> =
+        rec.command.iter().map(|c| (c.step, c.timeout)).collect();
+    by_step_order.sort_unstable();
+    let mut pending = false;
+    let mut seen_sample = false;
+    for &(_, timeout) in &by_step_order {
+        if timeout {
+            pending = seen_sample;
+        } else {
+            if pending {
+                deadline_misses += 1;
+            }
+            pending = false;
+            seen_sample = true;
+        }
+    }
     let by_step: std::collections::HashMap<u64, &CommandMsg> = rec
         .command
         .iter()
