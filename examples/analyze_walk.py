@@ -1,17 +1,20 @@
 #!/usr/bin/env python3
 """Analyse a recorded walk with the `rorag` Python package.
 
-Calibrates the gait parameters on the walk (or loads a config file), runs
-every synchronization mode over it, prints the SPEC section 8 metrics table
-(cycle-time errors against the wearer, the previous-cycle baseline, knee-shape
-errors with the delay removed) and saves a PNG of the wearer's thigh and knee
-against the references.
+Calibrates the gait parameters on the first 15 s of the walk (or loads a
+config file), runs every synchronization mode over the whole walk, prints the
+SPEC section 8 metrics table for the rest (cycle-time errors against the
+wearer, the previous-cycle baseline, knee-shape errors with the delay removed)
+and saves a PNG of the wearer's thigh and knee against the references.
 
-    pip install ./crates/rorag-py[all]
+    pip install "./crates/rorag-py[all]"
     python examples/analyze_walk.py ../shared/data/nonan_gaitprint_middle_right.csv --png walk.png
+    python examples/analyze_walk.py WALK.csv --speed ramp:1.0:1.25:20:40   # a speed change
 
-The numbers equal what `rorag calibrate` + `rorag replay` give on the same
-walk: the package calls the same Rust core.
+This is the protocol of `rorag evaluate` (calibration window 15 s, metrics
+after it, knee lag searched within +-0.3 s, speed variants time-warped at the
+walk's own rate), and the numbers are the same: the package calls the same
+Rust core (a test compares them).
 """
 
 from __future__ import annotations
@@ -50,7 +53,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--png", type=Path, default=Path("analyze_walk.png"), help="figure to write")
     ap.add_argument("--modes", nargs="+", default=list(rorag.MODES), choices=list(rorag.MODES))
     ap.add_argument("--plot-mode", default=None, help="mode shown in the figure (default: first of --modes)")
-    ap.add_argument("--from-s", type=float, default=0.0, help="evaluate from this time on, s")
+    ap.add_argument("--calibrate-until-s", type=float, default=15.0,
+                    help="calibrate on the walk before this time, s (inf: the whole walk)")
+    ap.add_argument("--from-s", type=float, default=None,
+                    help="evaluate from this time on, s (default: the end of the calibration window, or 0)")
+    ap.add_argument("--speed", default="constant:1",
+                    help="time-warp the walk first: constant:R, ramp:FROM:TO:START_S:END_S, step:BEFORE:AFTER:AT_S")
     ap.add_argument("--save-config", type=Path, help="write the calibrated config here")
     args = ap.parse_args(argv)
 
@@ -60,6 +68,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     t, thigh, knee = walk["t_s"], walk["thigh_deg"], walk.get("knee_deg")
+    if args.speed != "constant:1":
+        try:
+            warped = rorag.warp(t, thigh, knee, profile=args.speed)
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        t, thigh = warped["t_s"], warped["thigh_deg"]
+        knee = None if knee is None else warped["knee_deg"]
+        print(f"time-warped with {args.speed}")
     rate = 1.0 / float(np.median(np.diff(t)))
     print(f"walk: {args.walk.name}: {len(t)} samples, {t[-1] - t[0]:.1f} s at {rate:.0f} Hz"
           f"{'' if knee is not None else ' (thigh only)'}")
@@ -68,8 +85,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         config = rorag.load_config(args.config)
         print(f"config: {args.config}")
     else:
-        config, info = rorag.calibrate(t, thigh, knee, return_info=True)
-        print(f"calibrated on {len(info['strides']['cycle_s'])} strides "
+        window = t < args.calibrate_until_s
+        config, info = rorag.calibrate(t[window], thigh[window], None if knee is None else knee[window],
+                                       return_info=True)
+        print(f"calibrated on {len(info['strides']['cycle_s'])} strides before {args.calibrate_until_s} s "
               f"({info['dropped_strides']} dropped, knee shape from {info['knee_source']})")
         if args.save_config is not None:
             rorag.save_config(config, args.save_config)
@@ -79,6 +98,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         ("ht", "thigh_offset_deg"), ("Ak1", "knee_stance_flexion_deg"), ("Ak2", "knee_stance_extension_deg"),
         ("Ak3", "knee_swing_flexion_deg"), ("Ak4", "knee_swing_extension_deg")]))
 
+    from_s = args.from_s
+    if from_s is None:
+        from_s = args.calibrate_until_s if args.config is None and np.isfinite(args.calibrate_until_s) else 0.0
     outputs = rorag.run_modes(config, t, thigh, knee, modes=args.modes, on_invalid="flag")
     header = (f"{'mode':<15} {'cycle RMSE ms':>13} {'max ms':>8} {'cumul. ms':>10} {'lost':>5} "
               f"{'knee RMSE':>10} {'knee max':>9} {'rel %':>6} {'lag ms':>7} {'rejected':>8}")
@@ -87,7 +109,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     print("-" * len(header))
     baseline: Optional[Dict[str, Any]] = None
     for mode, out in outputs.items():
-        e = rorag.metrics.evaluate(t, thigh, knee, out, from_s=args.from_s)
+        e = rorag.metrics.evaluate(t, thigh, knee, out, from_s=from_s)
         c, k = e["cycle"], e["knee"]
         baseline = c["baseline"]
         rejected = int(np.count_nonzero(out["status"] & rorag.STATUS_BITS["REJECTED"]))
@@ -98,8 +120,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     if baseline is not None:
         print(f"{'(wearer T[i-1])':<15} {fmt(baseline['rmse'], 1e3, 1):>13} {fmt(baseline['max_abs'], 1e3, 1):>8} "
               f"{fmt(baseline['cumulative'], 1e3, 1):>10}   (previous-cycle prediction from the wearer's own cycles)")
-    print(f"\ncycle times: reference minus wearer, {rorag.metrics.WARMUP_CYCLES} warm-up cycles skipped; "
-          "knee errors in deg after removing the delay (lag > 0: reference lags).")
+    print(f"\nmetrics from {from_s} s; cycle times: reference minus wearer, {rorag.metrics.WARMUP_CYCLES} "
+          f"warm-up cycles skipped; knee errors in deg after removing the delay (lag > 0: reference lags, "
+          f"searched within +-{rorag.metrics.MAX_LAG_S} s).")
 
     plot_mode = args.plot_mode or args.modes[0]
     try:

@@ -248,7 +248,7 @@ pub fn cycle_metrics_from_events<'py>(
 
 /// Knee-shape errors (SPEC section 8) or None when fewer than 10 pairs.
 #[pyfunction]
-#[pyo3(signature = (t, knee, reference, from_s = 0.0, max_lag_s = 0.5))]
+#[pyo3(signature = (t, knee, reference, from_s = 0.0, max_lag_s = 0.3))]
 pub fn knee_metrics<'py>(
     py: Python<'py>,
     t: PyReadonlyArray1<'py, f64>,
@@ -284,10 +284,11 @@ pub fn knee_metrics<'py>(
     Ok(Some(d))
 }
 
-/// Time-warps a walk (`rorag_core::warp`): resampled at `rate_hz` with the
-/// playback-rate `profile` (`"constant:1.1"`, `"ramp:1.0:1.25:20:40"`,
-/// `"step:1.0:0.8:30"`). Returns `t_s`, `thigh_deg`, `knee_deg` (NaN when
-/// `knee` is None) and `source_t_s` arrays.
+/// Time-warps a walk (`rorag_core::warp`): resampled at `rate_hz` (None:
+/// the walk's own rate, 1 / median sample interval, as `rorag evaluate` does)
+/// with the playback-rate `profile` (`"constant:1.1"`,
+/// `"ramp:1.0:1.25:20:40"`, `"step:1.0:0.8:30"`). Returns `t_s`,
+/// `thigh_deg`, `knee_deg` (NaN when `knee` is None) and `source_t_s` arrays.
 #[pyfunction]
 #[pyo3(signature = (t, thigh, knee, profile, rate_hz))]
 pub fn warp<'py>(
@@ -296,7 +297,7 @@ pub fn warp<'py>(
     thigh: PyReadonlyArray1<'py, f64>,
     knee: Option<PyReadonlyArray1<'py, f64>>,
     profile: &str,
-    rate_hz: f64,
+    rate_hz: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (t, thigh) = (slice(py, "t", &t)?, slice(py, "thigh", &thigh)?);
     let knee = knee.as_ref().map(|k| slice(py, "knee", k)).transpose()?;
@@ -312,6 +313,13 @@ pub fn warp<'py>(
             .map_err(|e: rorag_core::warp::ProfileParseError| {
                 pyo3::exceptions::PyValueError::new_err(format!("{e}, got {profile:?}"))
             })?;
+    let rate_hz = match rate_hz {
+        Some(r) => r,
+        None => {
+            let dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+            rorag_core::signal::median(&dts).map_or(f64::NAN, |dt| 1.0 / dt)
+        }
+    };
     if !(rate_hz > 0.0 && rate_hz.is_finite()) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
             "rate_hz must be > 0, got {rate_hz}"

@@ -175,3 +175,83 @@ def test_thigh_only_calibration_like_cli(rorag_bin: Path, walk_paths: List[Path]
                                 return_info=True)
     assert info["knee_source"] == "other-walk"
     assert rorag.load_config(out).gait_params() == cfg.gait_params()
+
+
+def parse_markdown_rows(text: str) -> List[Dict[str, str]]:
+    """Rows of the markdown table(s) in ``text`` that have a ``mode`` column."""
+    rows: List[Dict[str, str]] = []
+    header: Optional[List[str]] = None
+    for line in text.splitlines():
+        if not line.startswith("|"):
+            header = None
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if header is None:
+            # repeated names (two "lag ms" columns) get a suffix; lookups take the first
+            header = [c if c not in cells[:i] else f"{c} #{i}" for i, c in enumerate(cells)]
+        elif set(line) <= set("|-: "):
+            continue
+        elif len(cells) == len(header) and "mode" in header:
+            rows.append(dict(zip(header, cells)))
+    return rows
+
+
+def close_to_printed(value: float, printed: str) -> bool:
+    """Whether ``printed`` is ``value`` rounded to the digits shown."""
+    if printed.lower() in ("nan", "-", ""):
+        return value is None or not np.isfinite(value)
+    digits = len(printed.split(".")[1]) if "." in printed else 0
+    return abs(float(printed) - value) <= 0.5 * 10.0 ** -digits + 1e-12
+
+
+def test_metrics_equal_rorag_evaluate(rorag_bin: Path, walk_paths: List[Path], tmp_path: Path) -> None:
+    """The SPEC 8 numbers from Python (example protocol: calibrate on the
+    first 15 s, score the rest, knee lag within 0.3 s) equal the ones
+    `rorag evaluate` prints for the walks as recorded."""
+    if subprocess.run([str(rorag_bin), "evaluate", "--help"], capture_output=True).returncode != 0:
+        pytest.skip("this rorag has no `evaluate`")
+    data = tmp_path / "data"
+    data.mkdir()
+    walk_path = walk_paths[0]
+    (data / walk_path.name).write_bytes(walk_path.read_bytes())
+    res = run([str(rorag_bin), "evaluate", "--data-dir", str(data)])
+    rows = [r for r in parse_markdown_rows(res.stdout) if r.get("speed", "constant") == "constant"]
+    assert rows, res.stdout
+    w = rorag.read_walk(walk_path)
+    t, th, kn = w["t_s"], w["thigh_deg"], w["knee_deg"]
+    window = t < 15.0
+    cfg = rorag.calibrate(t[window], th[window], kn[window])
+
+    def column(row: Dict[str, str], *words: str) -> Optional[str]:
+        for name, cell in row.items():
+            if all(word in name.lower() for word in words):
+                return cell
+        return None
+
+    checked = 0
+    for row in rows:
+        mode = row["mode"]
+        if mode not in rorag.MODES:
+            continue
+        out = rorag.Generator(cfg, mode).process(t, th, kn, on_invalid="flag")
+        e = rorag.metrics.evaluate(t, th, kn, out, from_s=15.0, max_lag_s=0.3)
+        c, k = e["cycle"], e["knee"]
+        expected = {
+            ("cycle", "rmse"): c["reference"]["rmse"],
+            ("cycle", "max"): c["reference"]["max_abs"],
+            ("cycle", "cum"): c["reference"]["cumulative"],
+            ("baseline", "rmse"): c["baseline"]["rmse"],
+            ("knee", "rmse"): k["rmse_deg"],
+            ("knee", "max"): k["max_abs_deg"],
+            ("knee", "rel"): k["max_relative_pct"],
+            ("lag",): 1e3 * k["lag_s"],
+        }
+        for words, value in expected.items():
+            cell = column(row, *words)
+            if cell is not None:
+                assert close_to_printed(value, cell), f"{mode} {' '.join(words)}: python {value} vs cli {cell}"
+                checked += 1
+        lost = column(row, "lost")
+        if lost is not None:
+            assert lost.split("/")[0].strip() == str(c["lost_cycles"]), (mode, lost, c["lost_cycles"])
+    assert checked >= 4 * len(rorag.MODES) // 2, (checked, rows)

@@ -26,8 +26,12 @@ def test_analyze_walk_example(walk_paths: List[Path], tmp_path: Path) -> None:
         assert f"\n{mode} " in res.stdout, res.stdout
     assert "cycle RMSE" in res.stdout and "knee RMSE" in res.stdout
     assert png.stat().st_size > 10_000
-    assert rorag.load_config(cfg) == rorag.calibrate(*(rorag.read_walk(walk_paths[0])[k] for k in
-                                                       ("t_s", "thigh_deg", "knee_deg")))
+    w = rorag.read_walk(walk_paths[0])
+    window = w["t_s"] < 15.0  # the default calibration window, as `rorag evaluate`
+    assert rorag.load_config(cfg) == rorag.calibrate(w["t_s"][window], w["thigh_deg"][window], w["knee_deg"][window])
+    warped = subprocess.run([sys.executable, str(REPO / "examples" / "analyze_walk.py"), str(walk_paths[0]),
+                             "--png", str(png), "--speed", "ramp:1.0:1.2:20:30"], capture_output=True, text=True)
+    assert warped.returncode == 0 and "time-warped" in warped.stdout, warped.stderr
     bad = subprocess.run([sys.executable, str(REPO / "examples" / "analyze_walk.py"), str(tmp_path / "none.csv")],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "error" in bad.stderr

@@ -230,11 +230,12 @@ def warp(
     knee: Optional[ArrayLike] = None,
     *,
     profile: str = "constant:1",
-    rate_hz: float = 1000.0,
+    rate_hz: Optional[float] = None,
 ) -> Dict[str, FloatArray]:
     """Time-warps a walk to test speed changes on real strides (the core's
     ``warp``, as ``rorag sim --speed`` uses it): the walk resampled at
-    ``rate_hz`` while its playback rate follows ``profile`` --
+    ``rate_hz`` (None: the walk's own rate, 1 / its median sample interval,
+    as ``rorag evaluate`` resamples) while its playback rate follows ``profile`` --
     ``"constant:RATE"``, ``"ramp:FROM:TO:START_S:END_S"`` or
     ``"step:BEFORE:AFTER:AT_S"`` (rate 1.2 = 20 % faster; rates 0.2..5).
 
@@ -243,7 +244,8 @@ def warp(
     non-increasing ``t`` raises :class:`InputError`.
     """
     kn = None if knee is None else as_column("knee", knee)
-    return _rorag.warp(as_column("t", t), as_column("thigh", thigh), kn, str(profile), float(rate_hz))
+    rate = None if rate_hz is None else float(rate_hz)
+    return _rorag.warp(as_column("t", t), as_column("thigh", thigh), kn, str(profile), rate)
 
 
 class Generator:

@@ -127,8 +127,8 @@ def cycle_metrics_from_events(
     wearer_events: _F64, reference_events: _F64, warmup: int = 3
 ) -> Dict[str, Any]: ...
 def knee_metrics(
-    t: _F64, knee: _F64, reference: _F64, from_s: float = 0.0, max_lag_s: float = 0.5
+    t: _F64, knee: _F64, reference: _F64, from_s: float = 0.0, max_lag_s: float = 0.3
 ) -> Optional[Dict[str, Any]]: ...
 def warp(
-    t: _F64, thigh: _F64, knee: Optional[_F64], profile: str, rate_hz: float
+    t: _F64, thigh: _F64, knee: Optional[_F64], profile: str, rate_hz: Optional[float]
 ) -> Dict[str, _F64]: ...

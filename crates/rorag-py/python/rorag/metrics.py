@@ -30,6 +30,7 @@ import numpy.typing as npt
 from . import _rorag
 
 __all__ = [
+    "MAX_LAG_S",
     "WARMUP_CYCLES",
     "cycle_events",
     "cycle_metrics",
@@ -40,6 +41,8 @@ __all__ = [
 
 #: Wearer cycles skipped at the start (SPEC section 8).
 WARMUP_CYCLES = 3
+#: Largest knee delay searched by default, seconds (as ``rorag evaluate``).
+MAX_LAG_S = 0.3
 
 
 def _col(name: str, values: npt.ArrayLike) -> npt.NDArray[np.float64]:
@@ -88,7 +91,7 @@ def knee_metrics(
     reference: npt.ArrayLike,
     *,
     from_s: float = 0.0,
-    max_lag_s: float = 0.5,
+    max_lag_s: float = MAX_LAG_S,
 ) -> Optional[Dict[str, Any]]:
     """Knee-shape errors of ``reference`` (``knee_ref_deg``) against the
     wearer's ``knee``: ``{"rmse_deg", "max_abs_deg", "max_relative_pct",
@@ -106,7 +109,7 @@ def evaluate(
     *,
     from_s: float = 0.0,
     warmup: int = WARMUP_CYCLES,
-    max_lag_s: float = 0.5,
+    max_lag_s: float = MAX_LAG_S,
 ) -> Dict[str, Any]:
     """Both metrics for one ``Generator.process`` output: ``{"cycle": ...,
     "knee": ... or None}`` (knee None when ``knee`` is None)."""
