@@ -194,6 +194,10 @@ def main() -> int:
 
     walk = rorag.read_walk(args.walk)
     cfg = rorag.calibrate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
+    if "knee" in cfg.to_dict():
+        # The reference implements the paper's knee shape (eq. 7); the Rust
+        # side runs the same (a learned template would only add work to it).
+        cfg["knee.shape"] = "paper"
     ref_impl = NumpyRorag(cfg)
     print(f"rorag {rorag.__version__}, Python {platform.python_version()}, numpy {np.__version__}, "
           f"{platform.machine()}, {os.cpu_count()} CPUs; walk {args.walk.name}")
