@@ -1,8 +1,10 @@
 //! SPEC 7: `Generator::process` never allocates. A counting global allocator
-//! watches 10^5 calls in every mode (this test binary has only this test, so
-//! nothing else allocates concurrently).
+//! watches 10^5 calls in every mode. Only allocations made on the measuring
+//! thread while it measures are counted: the test harness's own threads
+//! allocate at moments of their choosing.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rorag_core::{Config, Generator, Sample, SyncMode};
@@ -11,10 +13,20 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static MEASURING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if MEASURING.with(Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -23,7 +35,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -39,6 +51,7 @@ fn process_never_allocates() {
         cfg.sync.mode = mode;
         let mut g = Generator::new(&cfg).unwrap();
         let before = ALLOCATIONS.load(Ordering::Relaxed);
+        MEASURING.with(|m| m.set(true));
         let mut sum = 0.0;
         for k in 0..100_000u64 {
             let t = k as f64 * 1e-3;
@@ -55,6 +68,7 @@ fn process_never_allocates() {
             sum += o.knee_ref_deg;
         }
         let _ = g.sensor_timeout();
+        MEASURING.with(|m| m.set(false));
         let after = ALLOCATIONS.load(Ordering::Relaxed);
         assert_eq!(
             after - before,

@@ -26,12 +26,19 @@
 //! 7. Strides whose time is off the median by more than 30 % are dropped as
 //!    bad strides; every parameter is the median over the rest. Fewer than
 //!    [`MIN_STRIDES`] good strides is an error.
+//! 8. Knee template (beyond the paper, [`crate::knee_shape`]): the generator
+//!    itself runs over the walk in phase-lock mode with the parameters just
+//!    found; after [`TEMPLATE_SETTLE_S`] the knee is averaged in
+//!    [`TEMPLATE_BINS`] bins of the oscillator's stride fraction and the bin
+//!    means are expanded to [`TEMPLATE_HARMONICS`] harmonics. The template so
+//!    learns the knee at the phase a locked oscillator will have, lag included.
 
 use alloc::vec::Vec;
 use core::fmt;
 
 use crate::config::Config;
 use crate::error::ConfigError;
+use crate::knee_shape::{KneeShapeConfig, KneeShapeKind};
 use crate::params::GaitParams;
 use crate::signal::{extreme, index_range, median, percentile, smooth_zero_phase};
 
@@ -39,6 +46,13 @@ use crate::signal::{extreme, index_range, median, percentile, smooth_zero_phase}
 pub const THIGH_SMOOTHING_HZ: f64 = 12.0;
 /// Cutoff of the zero-phase smoothing of the knee, Hz.
 pub const KNEE_SMOOTHING_HZ: f64 = 25.0;
+
+/// Seconds of a walk skipped before the template fit (the lock settling).
+pub const TEMPLATE_SETTLE_S: f64 = 4.0;
+/// Stride-fraction bins of the template fit.
+pub const TEMPLATE_BINS: usize = 100;
+/// Harmonics of the knee template.
+pub const TEMPLATE_HARMONICS: usize = 8;
 
 /// Fewest good strides a calibration accepts.
 pub const MIN_STRIDES: usize = 5;
@@ -163,6 +177,8 @@ pub struct Calibration {
     pub dropped_strides: usize,
     /// Where the knee parameters came from.
     pub knee_source: KneeSource,
+    /// The knee template, when a knee was available (own or other walk).
+    pub knee_template: Option<KneeShapeConfig>,
 }
 
 impl Calibration {
@@ -175,6 +191,9 @@ impl Calibration {
             ..Config::default()
         };
         cfg.sync.hysteresis_deg = (0.1 * self.gait.thigh_amplitude_deg).clamp(1.0, 10.0);
+        if let Some(t) = &self.knee_template {
+            cfg.knee = t.clone();
+        }
         cfg
     }
 }
@@ -188,18 +207,21 @@ pub fn calibrate(
     let clean = Clean::new(walk)?;
     let (strides, dropped) = clean.strides()?;
     let thigh = clean.thigh_params(&strides);
-    let (knee, knee_source) = match clean.knee_shape(&strides) {
-        Some(k) => (k, KneeSource::Walk),
+    let own = clean
+        .knee_shape(&strides)
+        .map(|k| (k, KneeSource::Walk, None));
+    let (knee, knee_source, template_from) = match own {
+        Some(k) => k,
         None => match knee_from {
             Some(other) => {
                 let o = Clean::new(other)?;
                 let (os, _) = o.strides()?;
                 match o.knee_shape(&os) {
-                    Some(k) => (k, KneeSource::OtherWalk),
-                    None => (POPULATION_KNEE, KneeSource::Population),
+                    Some(k) => (k, KneeSource::OtherWalk, Some(other)),
+                    None => (POPULATION_KNEE, KneeSource::Population, None),
                 }
             }
-            None => (POPULATION_KNEE, KneeSource::Population),
+            None => (POPULATION_KNEE, KneeSource::Population, None),
         },
     };
     let cycles: Vec<f64> = strides.iter().map(|s| s.cycle_s).collect();
@@ -216,12 +238,81 @@ pub fn calibrate(
         knee_offset_deg: knee.offset_deg,
     };
     gait.validate().map_err(CalibrationError::Invalid)?;
+    let knee_template = match (knee_source, template_from) {
+        (KneeSource::Walk, _) => fit_template(walk, &gait),
+        // The other walk's template, learned on its own timing.
+        (KneeSource::OtherWalk, Some(other)) => calibrate(other, None)?.knee_template,
+        _ => None,
+    };
     Ok(Calibration {
         gait,
         strides,
         dropped_strides: dropped,
         knee_source,
+        knee_template,
     })
+}
+
+/// Fits the knee template of `walk` (step 8 of the method).
+fn fit_template(walk: &Walk<'_>, gait: &GaitParams) -> Option<KneeShapeConfig> {
+    let knee = walk.knee_deg?;
+    let mut cfg = Config {
+        gait: *gait,
+        ..Config::default()
+    };
+    cfg.sync.mode = crate::frequency::SyncMode::PhaseLock;
+    cfg.sync.hysteresis_deg = (0.1 * gait.thigh_amplitude_deg).clamp(1.0, 10.0);
+    let mut g = crate::Generator::new(&cfg).ok()?;
+    let duty = gait.stance_time_s / gait.cycle_time_s;
+    let (mut sum, mut count) = ([0.0f64; TEMPLATE_BINS], [0u32; TEMPLATE_BINS]);
+    let t0 = walk.t_s.first().copied().unwrap_or(0.0);
+    for ((&t, &thigh), &k) in walk.t_s.iter().zip(walk.thigh_deg).zip(knee) {
+        let out = g.process(crate::replay::row_sample(t, thigh, k));
+        if out.status.has(crate::Status::REJECTED) || t - t0 < TEMPLATE_SETTLE_S || !k.is_finite() {
+            continue;
+        }
+        let p = crate::knee_shape::stride_fraction(g.reference_phase_rad(), duty);
+        let bin = ((p * TEMPLATE_BINS as f64) as usize).min(TEMPLATE_BINS - 1);
+        sum[bin] += k;
+        count[bin] += 1;
+    }
+    if count.iter().filter(|&&c| c > 0).count() < TEMPLATE_BINS / 2 {
+        return None;
+    }
+    // Bin means; an empty bin takes the nearest filled one's (circularly).
+    let mut mean = [0.0f64; TEMPLATE_BINS];
+    for (b, m) in mean.iter_mut().enumerate() {
+        let near = (0..TEMPLATE_BINS)
+            .flat_map(|d| {
+                [
+                    (b + d) % TEMPLATE_BINS,
+                    (b + TEMPLATE_BINS - d) % TEMPLATE_BINS,
+                ]
+            })
+            .find(|&j| count[j] > 0)?;
+        *m = sum[near] / f64::from(count[near]);
+    }
+    let mut shape = KneeShapeConfig {
+        shape: KneeShapeKind::Template,
+        ..KneeShapeConfig::default()
+    };
+    for h in 0..=TEMPLATE_HARMONICS {
+        let (mut a, mut b) = (0.0, 0.0);
+        for (k, m) in mean.iter().enumerate() {
+            let x =
+                2.0 * core::f64::consts::PI * h as f64 * (k as f64 + 0.5) / TEMPLATE_BINS as f64;
+            a += m * libm::cos(x);
+            b += m * libm::sin(x);
+        }
+        let scale = if h == 0 { 1.0 } else { 2.0 } / TEMPLATE_BINS as f64;
+        shape.template_cos_deg.push(a * scale).ok()?;
+        shape
+            .template_sin_deg
+            .push(if h == 0 { 0.0 } else { b * scale })
+            .ok()?;
+    }
+    shape.validate().ok()?;
+    Some(shape)
 }
 
 /// The walk without bad rows, smoothed.

@@ -5,11 +5,12 @@ use crate::damper::DamperConfig;
 use crate::error::ConfigError;
 use crate::filter::FilterConfig;
 use crate::frequency::SyncConfig;
+use crate::knee_shape::KneeShapeConfig;
 use crate::oscillator::CpgConfig;
 use crate::params::GaitParams;
 
-/// Core configuration (the `[gait]`, `[cpg]`, `[sync]`, `[filter]` and
-/// `[damper]` tables of a RORAG TOML file).
+/// Core configuration (the `[gait]`, `[cpg]`, `[sync]`, `[filter]`,
+/// `[damper]` and `[knee]` tables of a RORAG TOML file).
 #[derive(Clone, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Config {
@@ -27,6 +28,9 @@ pub struct Config {
     /// Knee tracking law and damper model (SPEC section 6).
     #[cfg_attr(feature = "serde", serde(default))]
     pub damper: DamperConfig,
+    /// Knee reference shape (SPEC 3, or the calibrated template).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub knee: KneeShapeConfig,
 }
 
 impl Config {
@@ -37,6 +41,7 @@ impl Config {
         self.sync.validate()?;
         self.filter.validate()?;
         self.damper.validate()?;
+        self.knee.validate()?;
         Ok(())
     }
 }

@@ -66,7 +66,11 @@
 //!
 //! so the phase error obeys `e'' + 2 zeta wn e' + wn^2 e = phi_a''`: a speed
 //! ramp leaves no steady frequency error, a speed step none either after
-//! about `1 / (zeta wn)`. Frequency changes keep the oscillators' amplitude
+//! about `1 / (zeta wn)`. Defaults `wn = 2 pi 0.2 Hz`, `zeta = 1.4` come from a
+//! sweep over the real walks (`rorag evaluate`): a faster or stiffer loop
+//! follows the cycle times more closely but lets the thigh's non-cosine
+//! shape ripple into the frequency, which costs knee accuracy; low-passing
+//! the error instead adds loop delay and was worse on both counts. Frequency changes keep the oscillators' amplitude
 //! and phase (the time-scale rule in [`crate::oscillator`]).
 
 use crate::error::{ConfigError, Reason, positive, within};
@@ -169,8 +173,8 @@ impl Default for SyncConfig {
             kt_rad_per_s2: 2.0,
             hysteresis_deg: 4.0,
             max_frequency_ratio: 1.6,
-            lock_bandwidth_hz: 0.25,
-            lock_damping: 0.8,
+            lock_bandwidth_hz: 0.2,
+            lock_damping: 1.4,
         }
     }
 }
@@ -197,6 +201,8 @@ impl SyncConfig {
                 Reason::OutOfRange { min: 1.0, max: 4.0 },
             ));
         }
+        within("sync.lock_bandwidth_hz", self.lock_bandwidth_hz, 0.01, 2.0)?;
+        within("sync.lock_damping", self.lock_damping, 0.1, 3.0)?;
         Ok(())
     }
 }

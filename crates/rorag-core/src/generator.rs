@@ -21,6 +21,7 @@ use crate::config::Config;
 use crate::error::ConfigError;
 use crate::filter::LowPass;
 use crate::frequency::{FrequencyControl, SyncInput, SyncMode};
+use crate::knee_shape::{KneeShapeKind, stride_fraction};
 use crate::oscillator::{CpgState, HalfFrequencies};
 use crate::params::GaitParams;
 use crate::phase::{
@@ -128,7 +129,7 @@ impl Generator {
         cfg.validate()?;
         let cpg = CpgState::default();
         let nominal = HalfFrequencies::from_times(cfg.gait.cycle_time_s, cfg.gait.stance_time_s);
-        let knee0 = knee_ref_deg(&cfg.gait, KneePiece::of(&cpg), cpg.th2());
+        let knee0 = knee_reference(cfg, &cpg, &nominal);
         let last = Output {
             t_ns: 0,
             thigh_ref_deg: thigh_ref_deg(&cfg.gait, cpg.th1()),
@@ -172,6 +173,12 @@ impl Generator {
     /// The oscillator state.
     pub fn cpg_state(&self) -> &CpgState {
         &self.cpg
+    }
+
+    /// Phase of the reference oscillator, rad in `(-pi, pi]`, 0 at the
+    /// thigh reference's peak flexion (see [`crate::phase::oscillator_phase_rad`]).
+    pub fn reference_phase_rad(&self) -> f64 {
+        oscillator_phase_rad(&self.cpg, &self.frequencies)
     }
 
     /// The last output produced.
@@ -308,7 +315,7 @@ impl Generator {
 
         // SPEC 3: references.
         let thigh_ref = thigh_ref_deg(&cfg.gait, self.cpg.th1());
-        let knee_ref = knee_ref_deg(&cfg.gait, KneePiece::of(&self.cpg), self.cpg.th2());
+        let knee_ref = knee_reference(cfg, &self.cpg, &self.frequencies);
         let knee_ref_rate = if dt_s > 0.0 {
             (knee_ref - self.last_knee_ref_deg) / dt_s
         } else {
@@ -366,5 +373,17 @@ impl Generator {
         }
         out.status = Status(status);
         out
+    }
+}
+
+/// Knee reference of the configured shape (SPEC 3 or the template).
+fn knee_reference(cfg: &Config, cpg: &CpgState, w: &HalfFrequencies) -> f64 {
+    match cfg.knee.shape {
+        KneeShapeKind::Paper => knee_ref_deg(&cfg.gait, KneePiece::of(cpg), cpg.th2()),
+        KneeShapeKind::Template => {
+            let duty = cfg.gait.stance_time_s / cfg.gait.cycle_time_s;
+            cfg.knee
+                .template_deg(stride_fraction(oscillator_phase_rad(cpg, w), duty))
+        }
     }
 }

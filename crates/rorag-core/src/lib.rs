@@ -15,6 +15,7 @@ pub mod error;
 pub mod filter;
 pub mod frequency;
 pub mod generator;
+pub mod knee_shape;
 #[cfg(feature = "alloc")]
 pub mod metrics;
 pub mod oscillator;
@@ -34,5 +35,6 @@ pub use error::{ConfigError, Reason};
 pub use filter::FilterConfig;
 pub use frequency::{SyncConfig, SyncMode};
 pub use generator::{Counters, Generator, Output, Sample, Status};
+pub use knee_shape::{KneeShapeConfig, KneeShapeKind};
 pub use oscillator::CpgConfig;
 pub use params::GaitParams;

@@ -57,6 +57,9 @@ pub struct ConfigFile {
     /// SPEC section 6.
     #[serde(default)]
     pub damper: rorag_core::DamperConfig,
+    /// Knee shape (SPEC 3 or the calibrated template).
+    #[serde(default)]
+    pub knee: rorag_core::KneeShapeConfig,
     /// Daemon: IPC service names.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub ipc: toml::Table,
@@ -84,6 +87,7 @@ impl ConfigFile {
             sync: self.sync,
             filter: self.filter,
             damper: self.damper.clone(),
+            knee: self.knee.clone(),
         }
     }
 
@@ -95,6 +99,7 @@ impl ConfigFile {
             sync: cfg.sync,
             filter: cfg.filter,
             damper: cfg.damper.clone(),
+            knee: cfg.knee.clone(),
             ..Self::default()
         }
     }
@@ -262,6 +267,18 @@ pub fn to_commented_toml(cfg: &Config, header: &str) -> String {
         y.max_frequency_ratio,
         "W1 kept within [w/r, w*r] of nominal",
     );
+    f(
+        &mut s,
+        "lock_bandwidth_hz",
+        y.lock_bandwidth_hz,
+        "phase-lock: loop natural frequency, Hz",
+    );
+    f(
+        &mut s,
+        "lock_damping",
+        y.lock_damping,
+        "phase-lock: loop damping ratio",
+    );
 
     let fl = &cfg.filter;
     let _ = writeln!(
@@ -362,6 +379,32 @@ pub fn to_commented_toml(cfg: &Config, header: &str) -> String {
         "table_damping_nm_s_per_deg = [{}]  # table model: damping at those currents",
         list(&d.table_damping_nm_s_per_deg)
     );
+    let k = &cfg.knee;
+    let _ = writeln!(
+        s,
+        "\n# Knee reference shape: \"paper\" = eq. 7 from Ak1..Ak4 (SPEC 3); \"template\" =\n\
+         # the calibrated Fourier series a_0 + sum a_h cos(2 pi h p) + b_h sin(2 pi h p) in the\n\
+         # oscillator's stride fraction p (beyond the paper; see rorag_core::knee_shape).\n[knee]"
+    );
+    let shape = match k.shape {
+        rorag_core::KneeShapeKind::Paper => "paper",
+        rorag_core::KneeShapeKind::Template => "template",
+    };
+    let _ = writeln!(
+        s,
+        "shape = \"{shape}\"{}# paper | template",
+        pad_str("shape", shape)
+    );
+    let _ = writeln!(
+        s,
+        "template_cos_deg = [{}]  # a_0, a_1, ... deg",
+        list(&k.template_cos_deg)
+    );
+    let _ = writeln!(
+        s,
+        "template_sin_deg = [{}]  # b_0 (0), b_1, ... deg",
+        list(&k.template_sin_deg)
+    );
     s
 }
 
@@ -372,4 +415,44 @@ fn pad(key: &str, v: f64) -> String {
 fn pad_str(key: &str, v: &str) -> String {
     let used = key.len() + 3 + v.len();
     " ".repeat(46usize.saturating_sub(used).max(2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What `rorag calibrate` writes parses back to exactly the same config,
+    /// and states every key (nothing is left to defaults).
+    #[test]
+    fn commented_toml_round_trips_and_is_complete() {
+        let mut cfg = Config::default();
+        cfg.gait.cycle_time_s = 1.0 / 3.0;
+        cfg.gait.stance_time_s = 0.2;
+        cfg.knee.shape = rorag_core::KneeShapeKind::Template;
+        cfg.knee
+            .template_cos_deg
+            .extend_from_slice(&[20.0, 0.1 + 0.2, -3.5])
+            .unwrap();
+        cfg.knee
+            .template_sin_deg
+            .extend_from_slice(&[0.0, 1e-17, 2.25])
+            .unwrap();
+        let text = to_commented_toml(&cfg, "header");
+        let file = ConfigFile::parse(&text, Path::new("t.toml")).unwrap();
+        assert_eq!(file.core(), cfg);
+        let value: toml::Table = toml::from_str(&text).unwrap();
+        let written: toml::Table =
+            toml::from_str(&toml::to_string(&ConfigFile::from_core(&cfg)).unwrap()).unwrap();
+        for (table, keys) in &written {
+            for key in keys.as_table().unwrap().keys() {
+                if key == "knee_swing_extension_deg" {
+                    continue;
+                }
+                assert!(
+                    value[table].as_table().unwrap().contains_key(key),
+                    "[{table}] {key} missing"
+                );
+            }
+        }
+    }
 }

@@ -71,8 +71,10 @@ pub struct ModeResult {
     pub mode: SyncMode,
     /// Cycle-time metrics.
     pub cycles: CycleMetrics,
-    /// Knee metrics (None without a knee column).
+    /// Knee metrics of the configured shape (None without a knee column).
     pub knee: Option<KneeMetrics>,
+    /// Knee metrics of the paper's shape (eq. 7) with the same timing.
+    pub knee_paper: Option<KneeMetrics>,
 }
 
 /// Results on one walk variant.
@@ -108,7 +110,6 @@ pub fn evaluate_walk(
             walk.knee_deg.as_deref(),
         );
         let thigh_ref: Vec<f64> = outputs.iter().map(|o| o.thigh_ref_deg).collect();
-        let knee_ref: Vec<f64> = outputs.iter().map(|o| o.knee_ref_deg).collect();
         let cycles = cycle_metrics(
             &walk.t_s,
             &walk.thigh_deg,
@@ -116,11 +117,32 @@ pub fn evaluate_walk(
             CALIBRATION_S,
             WARMUP_CYCLES,
         );
-        let knee = walk
-            .knee_deg
-            .as_ref()
-            .and_then(|k| knee_metrics(&walk.t_s, k, &knee_ref, CALIBRATION_S, MAX_LAG_S));
-        out.push(ModeResult { mode, cycles, knee });
+        let knee_of = |outputs: &[rorag_core::Output]| {
+            let knee_ref: Vec<f64> = outputs.iter().map(|o| o.knee_ref_deg).collect();
+            walk.knee_deg
+                .as_ref()
+                .and_then(|k| knee_metrics(&walk.t_s, k, &knee_ref, CALIBRATION_S, MAX_LAG_S))
+        };
+        let knee = knee_of(&outputs);
+        let knee_paper = if cfg.knee.shape == rorag_core::KneeShapeKind::Paper {
+            knee
+        } else {
+            cfg.knee.shape = rorag_core::KneeShapeKind::Paper;
+            Generator::new(&cfg).ok().and_then(|mut g| {
+                knee_of(&rorag_core::replay::replay(
+                    &mut g,
+                    &walk.t_s,
+                    &walk.thigh_deg,
+                    walk.knee_deg.as_deref(),
+                ))
+            })
+        };
+        out.push(ModeResult {
+            mode,
+            cycles,
+            knee,
+            knee_paper,
+        });
     }
     Ok(out)
 }
@@ -202,14 +224,77 @@ pub fn evaluate_dir(
     Ok(results)
 }
 
+/// The accuracy section of `BENCHMARKS.md`: how it was made, a summary of
+/// the default mode against its targets, and the full table.
+pub fn report(results: &[WalkResult]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "## Synchronization accuracy (SPEC section 8)\n");
+    let _ = writeln!(
+        s,
+        "Regenerate: `cargo run --release -p rorag-daemon -- evaluate --output BENCHMARKS.md`.\n\n\
+         Every walk of `$RORAG_DATA_DIR` as recorded and time-warped (slow-down: rate 1 -> 0.8 over 20-40 s; \
+         speed-up: 1 -> 1.25 over 20-40 s; step: 1 -> 1.15 at 25 s). Calibration on the first {CALIBRATION_S} s, \
+         every mode run on the whole walk, metrics on the rest after {WARMUP_CYCLES} warm-up cycles. \
+         Cycle errors: reference cycle time minus wearer cycle time at the robust mid-level events; \
+         baseline: the wearer's previous cycle time (`T[i-1] - T[i]`); ratio = RMSE / baseline RMSE; \
+         lost: wearer cycles with no reference cycle within half a cycle. Knee errors after removing the \
+         constant delay (lag, positive = reference late) found by cross-correlation within +-{MAX_LAG_S} s.\n\n\
+         Data: NONAN GaitPrint (Wiles et al., Sci Data 10:867, 2023) and Fukuchi, Fukuchi & Duarte \
+         (PeerJ 6:e4640, 2018), subject WBDS01.\n"
+    );
+    let default = SyncMode::default();
+    let _ = writeln!(
+        s,
+        "### Default mode (`{}`) against the targets\n",
+        default.name()
+    );
+    let _ = writeln!(
+        s,
+        "| walk | speed | ratio | target | lost | lag ms (<= 40) | knee RMSE deg (<= 3) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for r in results {
+        if let Some(m) = r.modes.iter().find(|m| m.mode == default) {
+            let c = &m.cycles;
+            let ratio = c.reference.rmse / c.baseline.rmse;
+            let target = if r.variant == "constant" { 1.0 } else { 0.5 };
+            let (lag, knee) = m
+                .knee
+                .map_or((f64::NAN, f64::NAN), |k| (1e3 * k.lag_s, k.rmse_deg));
+            let mark = |ok: bool| if ok { "" } else { " (missed)" };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.2}{} | <= {:.1} | {}{} | {:.0}{} | {:.1}{} |",
+                r.walk,
+                r.variant,
+                ratio,
+                mark(ratio <= target),
+                target,
+                c.lost_cycles,
+                mark(c.lost_cycles == 0),
+                lag,
+                mark(lag.abs() <= 40.0),
+                knee,
+                mark(knee <= 3.0)
+            );
+        }
+    }
+    let _ = writeln!(s, "\n### Every mode\n");
+    s.push_str(&markdown(results));
+    s
+}
+
 /// A markdown table of the results.
 pub fn markdown(results: &[WalkResult]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| walk | speed | mode | cycle RMSE s | cycle max s | cycle cum. s | baseline RMSE s | ratio | lost | knee RMSE deg | knee max deg | knee rel % | lag ms |"
+        "| walk | speed | mode | cycle RMSE s | cycle max s | cycle cum. s | baseline RMSE s | ratio | lost | knee RMSE deg | knee max deg | knee rel % | lag ms | paper-shape knee RMSE deg | lag ms |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for r in results {
         for m in &r.modes {
             let c = &m.cycles;
@@ -225,7 +310,7 @@ pub fn markdown(results: &[WalkResult]) -> String {
                 });
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {:.4} | {:.3} | {:.3} | {:.4} | {:.2} | {}/{} | {:.2} | {:.2} | {:.1} | {:.0} |",
+                "| {} | {} | {} | {:.4} | {:.3} | {:.3} | {:.4} | {:.2} | {}/{} | {:.2} | {:.2} | {:.1} | {:.0} | {:.2} | {:.0} |",
                 r.walk,
                 r.variant,
                 m.mode.name(),
@@ -239,7 +324,9 @@ pub fn markdown(results: &[WalkResult]) -> String {
                 kr,
                 km,
                 kp,
-                lag
+                lag,
+                m.knee_paper.map_or(f64::NAN, |k| k.rmse_deg),
+                m.knee_paper.map_or(f64::NAN, |k| 1e3 * k.lag_s)
             );
         }
     }

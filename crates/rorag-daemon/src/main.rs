@@ -216,7 +216,7 @@ fn run(command: Command) -> Result<(), offline::OfflineError> {
             let results = rorag_daemon::evaluate::evaluate_dir(&dir, &SyncMode::ALL, |step| {
                 eprintln!("evaluating {step}")
             })?;
-            let table = rorag_daemon::evaluate::markdown(&results);
+            let table = rorag_daemon::evaluate::report(&results);
             print!("{table}");
             if let Some(path) = output {
                 std::fs::write(&path, &table).map_err(|source| offline::OfflineError::Write {
