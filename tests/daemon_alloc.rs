@@ -105,6 +105,7 @@ fn control_loop_does_not_allocate() {
     let _ = client.commands();
 
     WINDOW.store(true, Ordering::SeqCst);
+    let window_start = std::time::Instant::now();
     send_walk(&mut client, 100, 1500);
     std::thread::sleep(Duration::from_millis(120)); // sensor timeouts
     let mut commands = client.commands();
@@ -124,6 +125,7 @@ fn control_loop_does_not_allocate() {
     send_walk(&mut client, 1600, 300);
     std::thread::sleep(Duration::from_millis(50));
     WINDOW.store(false, Ordering::SeqCst);
+    let window_ms = window_start.elapsed().as_millis() as usize;
 
     let status_in_window = client.status(Duration::from_millis(100)).unwrap();
     commands.extend(client.commands());
@@ -143,8 +145,8 @@ fn control_loop_does_not_allocate() {
         "allocations of ours on the control thread in steady state"
     );
     // iceoryx2's own: at most one per sample sent (commands, statuses at
-    // 100 Hz over the ~2.5 s window, two acks).
-    let sends = status_in_window.commands as usize + 300 + 2;
+    // 100 Hz over the window, two acks).
+    let sends = status_in_window.commands as usize + window_ms / 10 + 10 + 2;
     let in_send = IN_SEND.load(Ordering::SeqCst);
     assert!(
         in_send > 0 && in_send <= sends,

@@ -217,7 +217,7 @@ fn kill_9_while_recording_loses_at_most_the_open_chunk_and_recovers() {
     let _ = client.commands_until(Duration::from_secs(2), |c| {
         c.iter().any(|c| c.sequence == 1499)
     });
-    std::thread::sleep(Duration::from_millis(300)); // > flush interval
+    std::thread::sleep(Duration::from_millis(600)); // > flush interval (100 ms), with margin
     daemon.signal(libc::SIGKILL);
     let _ = daemon.wait(Duration::from_secs(5));
 

@@ -353,8 +353,8 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, DaemonCliError> {
     print_report(&report);
     if report.deadline_misses > 0 {
         println!(
-            "note: {} deadline misses: the sample stream paused for more than {} ms (a late simulator on a \
-             loaded machine); each time the daemon went to the safe state and back",
+            "note: deadline misses ({}) are pauses of the sample stream longer than {} ms (a late simulator \
+             on a loaded machine); each time the daemon went to the safe state and back",
             report.deadline_misses, config.daemon.control_loop.deadline_ms
         );
     }
