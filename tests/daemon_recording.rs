@@ -47,7 +47,7 @@ fn python_read(path: &Path) -> Option<Vec<u64>> {
         );
         return None;
     }
-    let out = std::process::Command::new("python3")
+    let out = std::process::Command::new(rorag_suite::daemon::python())
         .args(["-c", PY_READ, path.to_str().unwrap()])
         .output()
         .unwrap();

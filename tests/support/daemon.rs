@@ -314,9 +314,14 @@ pub fn send_walk(client: &mut Client, first_sequence: u64, n: u64) {
     }
 }
 
+/// The Python interpreter for read-back checks: `$RORAG_PYTHON`, else `python3`.
+pub fn python() -> String {
+    std::env::var("RORAG_PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
 /// Whether Python's `mcap` package is importable.
 pub fn python_mcap() -> bool {
-    Process::new("python3")
+    Process::new(python())
         .args(["-c", "import mcap.reader"])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
