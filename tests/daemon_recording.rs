@@ -43,7 +43,9 @@ fn python_read(path: &Path) -> Option<Vec<u64>> {
             panic!("Python `mcap` is required (RORAG_REQUIRE_PYTHON_MCAP) but not importable");
         }
         eprintln!(
-            "SKIP: Python `mcap` not installed (pip install mcap); Python read-back not checked"
+            "SKIP: Python `mcap` not importable by {} (pip install mcap, or set RORAG_PYTHON); \
+             Python read-back not checked",
+            rorag_suite::daemon::python()
         );
         return None;
     }
