@@ -279,6 +279,27 @@ pub fn replay_rows(rec: &Recording) -> Result<ReplayRows, String> {
     Ok((t_s, thigh, out))
 }
 
+/// `rorag replay --input run.mcap --output out.csv`: re-runs the core over a
+/// recording (its own configuration, its timeouts and parameter changes)
+/// and writes the same CSV as a walk replay, one row per recorded sample.
+/// Checks on the way that the replay equals the recorded commands bit for
+/// bit, and fails if not.
+pub fn replay_to_csv(
+    inputs: &[PathBuf],
+    output: &Path,
+) -> Result<crate::offline::ReplaySummary, String> {
+    let rec = read(inputs)?;
+    let v = verify(&rec)?;
+    if v.mismatches > 0 {
+        return Err(format!(
+            "replay differs from the recorded commands at {} of {} steps (first: step {:?})",
+            v.mismatches, v.compared, v.first_mismatch_step
+        ));
+    }
+    let (t_s, thigh, outputs) = replay_rows(&rec)?;
+    crate::offline::write_replay_csv(output, &t_s, &thigh, &outputs).map_err(|e| e.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -359,6 +380,13 @@ mod tests {
         let (t, thigh, outs) = replay_rows(&rec).unwrap();
         assert_eq!((t.len(), thigh.len(), outs.len()), (3000, 3000, 3000));
         assert!(thigh[1500].is_nan());
+        let csv = dir.join("unit.csv");
+        let summary = replay_to_csv(std::slice::from_ref(&path), &csv).unwrap();
+        assert_eq!(summary.rows, 3000);
+        assert_eq!(summary.rejected, 1, "the NaN sample");
+        let text = std::fs::read_to_string(&csv).unwrap();
+        assert_eq!(text.lines().count(), 3001, "header + one row per sample");
+        assert!(text.starts_with(crate::offline::REPLAY_COLUMNS));
         let _ = std::fs::remove_dir_all(&dir);
     }
 
