@@ -361,13 +361,12 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
             };
             ipc::send(&ack_pub, ack);
             ipc::notify(&command_event, EVENT_ACK);
-            if !rec.push(Record::Params {
+            // A full queue drops the record and counts it (never blocks).
+            rec.push(Record::Params {
                 request,
                 ack,
                 at_ns: ipc::monotonic_ns(),
-            }) {
-                // counted by the handle
-            }
+            });
         }
 
         // Samples.
