@@ -339,7 +339,11 @@ fn a_second_daemon_on_the_same_instance_is_refused() {
         "{}",
         second.log_text()
     );
-    daemon.terminate();
+    // SIGINT (Ctrl-C) stops it as cleanly as SIGTERM.
+    daemon.signal(rorag_daemon::ipc::libc::SIGINT);
+    let status = daemon.wait(Duration::from_secs(5));
+    assert!(status.success(), "exit after SIGINT: {status}");
+    assert!(daemon.log_text().contains("rorag daemon stopped"));
 }
 
 #[test]
