@@ -1,54 +1,222 @@
-//! `cargo bench --bench core_step`: the cost of one `Generator::process` at
-//! 1 kHz input, per synchronization mode, on a synthetic human-like walk.
+//! `cargo bench --bench core_step`: the cost of one `Generator::process`.
+//!
+//! 1. Criterion: ns per `process` at 1 kHz input, per synchronization mode,
+//!    on a synthetic human-like walk (`rorag synth`'s walker).
+//! 2. Distribution: 10^6 consecutive steps per mode (10^5 with
+//!    `RORAG_BENCH_QUICK=1`), each timed with the monotonic clock
+//!    (`Instant`, which includes its own ~20-30 ns overhead), reported as
+//!    p50 / p99 / p99.9 / max, and the number of heap allocations made
+//!    during them by the step (a counting global allocator; must be 0).
+//!
+//! Results go to `target/bench-results/core_step.json`
+//! (`{"<mode>": {"p50_ns", "p99_ns", "p999_ns", "max_ns", "allocations"}}`)
+//! and, when `RORAG_BENCHMARKS_MD` names a file, into its `core_step` section.
 
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use criterion::{BenchmarkId, Criterion, Throughput};
 use rorag_core::{Config, Generator, Sample, SyncMode};
 use rorag_daemon::synth::{SynthSettings, synthesize};
 
-fn bench(c: &mut Criterion) {
-    let walk = synthesize(&SynthSettings {
-        duration_s: 30.0,
-        rate_hz: 1000.0,
-        ..SynthSettings::default()
-    })
-    .expect("synthetic walk");
-    let samples: Vec<Sample> = (0..walk.len())
-        .map(|i| {
-            rorag_core::replay::row_sample(
-                walk.t_s[i],
-                walk.thigh_deg[i],
-                walk.knee_deg.as_ref().map_or(f64::NAN, |k| k[i]),
-            )
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    static MEASURING: Cell<bool> = const { Cell::new(false) };
+}
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if MEASURING.with(Cell::get) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// A 1 kHz synthetic walk, as samples; laps keep the timestamps increasing.
+struct Feed {
+    samples: Vec<Sample>,
+    lap_ns: u64,
+    i: usize,
+    lap: u64,
+}
+
+impl Feed {
+    fn new() -> Self {
+        let walk = synthesize(&SynthSettings {
+            duration_s: 60.0,
+            rate_hz: 1000.0,
+            ..SynthSettings::default()
         })
-        .collect();
+        .expect("synthetic walk");
+        let knee = walk.knee_deg.as_deref().unwrap_or(&[]);
+        let samples: Vec<Sample> = (0..walk.len())
+            .map(|i| rorag_core::replay::row_sample(walk.t_s[i], walk.thigh_deg[i], knee[i]))
+            .collect();
+        let lap_ns = samples.last().map_or(0, |s| s.t_ns) + 1_000_000;
+        Self {
+            samples,
+            lap_ns,
+            i: 0,
+            lap: 0,
+        }
+    }
+
+    fn next(&mut self) -> Sample {
+        let s = self.samples[self.i];
+        self.i += 1;
+        if self.i == self.samples.len() {
+            self.i = 0;
+            self.lap += 1;
+        }
+        Sample {
+            t_ns: s.t_ns + self.lap * self.lap_ns,
+            ..s
+        }
+    }
+}
+
+fn generator(mode: SyncMode) -> Generator {
+    let mut cfg = Config::default();
+    cfg.sync.mode = mode;
+    Generator::new(&cfg).expect("valid")
+}
+
+struct Distribution {
+    p50_ns: u64,
+    p99_ns: u64,
+    p999_ns: u64,
+    max_ns: u64,
+    allocations: u64,
+}
+
+fn distribution(mode: SyncMode, steps: usize) -> Distribution {
+    let mut g = generator(mode);
+    let mut feed = Feed::new();
+    for _ in 0..10_000 {
+        black_box(g.process(feed.next()));
+    }
+    let mut ns = vec![0u64; steps];
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    MEASURING.with(|m| m.set(true));
+    for slot in ns.iter_mut() {
+        let s = feed.next();
+        let t0 = Instant::now();
+        black_box(g.process(black_box(s)));
+        *slot = t0.elapsed().as_nanos() as u64;
+    }
+    MEASURING.with(|m| m.set(false));
+    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    ns.sort_unstable();
+    let at = |q: f64| ns[((q * steps as f64) as usize).min(steps - 1)];
+    Distribution {
+        p50_ns: at(0.5),
+        p99_ns: at(0.99),
+        p999_ns: at(0.999),
+        max_ns: ns[steps - 1],
+        allocations,
+    }
+}
+
+fn main() {
+    let quick = std::env::var_os("RORAG_BENCH_QUICK").is_some_and(|v| v == "1");
+    let steps = if quick { 100_000 } else { 1_000_000 };
+
+    let mut json = String::from("{");
+    let mut md = format!(
+        "## Core step (`cargo bench --bench core_step`)\n\n\
+         One `Generator::process` per 1 kHz sample of a synthetic walk; {steps} consecutive steps per mode, \
+         each timed with `Instant` (its ~25 ns overhead included). Machine: {}.\n\n\
+         | mode | p50 ns | p99 ns | p99.9 ns | max ns | allocations |\n|---|---|---|---|---|---|\n",
+        machine()
+    );
+    for (k, mode) in SyncMode::ALL.into_iter().enumerate() {
+        let d = distribution(mode, steps);
+        eprintln!(
+            "core_step {:>14}: p50 {} ns, p99 {} ns, p99.9 {} ns, max {} ns, {} allocations",
+            mode.name(),
+            d.p50_ns,
+            d.p99_ns,
+            d.p999_ns,
+            d.max_ns,
+            d.allocations
+        );
+        let _ = write!(
+            json,
+            "{}\"{}\": {{\"p50_ns\": {}, \"p99_ns\": {}, \"p999_ns\": {}, \"max_ns\": {}, \"allocations\": {}}}",
+            if k == 0 { "" } else { ", " },
+            mode.name(),
+            d.p50_ns,
+            d.p99_ns,
+            d.p999_ns,
+            d.max_ns,
+            d.allocations
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            mode.name(),
+            d.p50_ns,
+            d.p99_ns,
+            d.p999_ns,
+            d.max_ns,
+            d.allocations
+        );
+    }
+    json.push('}');
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-results");
+    std::fs::create_dir_all(&dir).expect("bench-results dir");
+    std::fs::write(dir.join("core_step.json"), format!("{json}\n")).expect("write core_step.json");
+    if let Some(path) = std::env::var_os("RORAG_BENCHMARKS_MD") {
+        rorag_daemon::report::update_section(std::path::Path::new(&path), "core_step", &md)
+            .expect("update BENCHMARKS.md");
+    }
+
+    let mut c = Criterion::default().configure_from_args();
+    if quick {
+        c = c
+            .warm_up_time(std::time::Duration::from_millis(300))
+            .measurement_time(std::time::Duration::from_secs(1));
+    }
     let mut group = c.benchmark_group("process_1khz");
     group.throughput(Throughput::Elements(1));
     for mode in SyncMode::ALL {
-        let mut cfg = Config::default();
-        cfg.sync.mode = mode;
-        group.bench_with_input(BenchmarkId::from_parameter(mode.name()), &cfg, |b, cfg| {
-            let mut g = Generator::new(cfg).expect("valid");
-            // Warm up past the first gaits, then cycle through the walk; the
-            // timestamps keep increasing across laps.
-            let lap_ns = samples.last().map_or(0, |s| s.t_ns) + 1_000_000;
-            let (mut i, mut lap) = (0usize, 0u64);
-            b.iter(|| {
-                let s = samples[i];
-                let out = g.process(Sample {
-                    t_ns: s.t_ns + lap * lap_ns,
-                    ..s
-                });
-                i += 1;
-                if i == samples.len() {
-                    i = 0;
-                    lap += 1;
-                }
-                std::hint::black_box(out)
-            });
+        group.bench_function(BenchmarkId::from_parameter(mode.name()), |b| {
+            let mut g = generator(mode);
+            let mut feed = Feed::new();
+            b.iter(|| black_box(g.process(feed.next())));
         });
     }
     group.finish();
+    c.final_summary();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+/// One line on the machine the numbers come from.
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{cpu}, {cores} cores")
+}

@@ -56,20 +56,38 @@ pub fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// Path of the `rorag` binary built for these tests.
+/// Path of the `rorag` binary, up to date with this checkout.
+///
+/// Integration tests of this package do not get `CARGO_BIN_EXE_rorag` (the
+/// binary belongs to rorag-daemon, which has no integration tests of its
+/// own, so `cargo test` does not build it): the first call runs
+/// `cargo build -p rorag-daemon --bin rorag` for the test's own profile and
+/// target directory (a no-op when it is current), then every call returns it.
 pub fn rorag_bin() -> PathBuf {
-    // Integration tests of this package do not get CARGO_BIN_EXE_rorag (the
-    // binary belongs to rorag-daemon); it is built into the same target dir.
-    let exe = std::env::current_exe().expect("test exe");
-    let dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target profile dir");
-    let bin = dir.join(format!("rorag{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} not built: run `cargo build -p rorag-daemon` first (`cargo test --workspace` does)",
-        bin.display()
-    );
-    bin
+    static BIN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BIN.get_or_init(|| {
+        let exe = std::env::current_exe().expect("test exe");
+        // target/<profile>/deps/<test> -> target/<profile>
+        let profile_dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("target profile dir");
+        let target_dir = profile_dir.parent().expect("target dir");
+        let release = profile_dir.file_name().is_some_and(|n| n == "release");
+        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+        let mut cmd = std::process::Command::new(cargo);
+        cmd.args(["build", "--quiet", "-p", "rorag-daemon", "--bin", "rorag"])
+            .arg("--target-dir")
+            .arg(target_dir)
+            .current_dir(repo_root());
+        if release {
+            cmd.arg("--release");
+        }
+        let status = cmd.status().expect("run cargo build for the rorag binary");
+        assert!(status.success(), "cargo build -p rorag-daemon failed");
+        let bin = profile_dir.join(format!("rorag{}", std::env::consts::EXE_SUFFIX));
+        assert!(bin.exists(), "{} missing after the build", bin.display());
+        bin
+    })
+    .clone()
 }

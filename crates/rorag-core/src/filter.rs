@@ -78,6 +78,10 @@ pub struct LowPass {
     y: f64,
     dy_per_s: f64,
     primed: bool,
+    /// `(dt, fc)` the cached `(b, a)` belong to: at a steady sample rate the
+    /// `tan` is computed once.
+    key: (f64, f64),
+    coefficients: (f64, f64),
 }
 
 impl LowPass {
@@ -90,17 +94,15 @@ impl LowPass {
                 y: x,
                 dy_per_s: 0.0,
                 primed: true,
+                ..*self
             };
             return x;
         }
-        let k = libm::tan(core::f64::consts::PI * cutoff_hz * dt_s);
-        // tan is only finite below Nyquist; above it the filter passes the
-        // input through (a sample interval too long to filter anything).
-        let (b, a) = if k.is_finite() && k > 0.0 && dt_s * cutoff_hz < 0.49 {
-            (k / (1.0 + k), (k - 1.0) / (k + 1.0))
-        } else {
-            (0.5, 0.0)
-        };
+        if self.key != (dt_s, cutoff_hz) {
+            self.key = (dt_s, cutoff_hz);
+            self.coefficients = coefficients(dt_s, cutoff_hz);
+        }
+        let (b, a) = self.coefficients;
         let y = b * (x + self.x_prev) - a * self.y;
         self.dy_per_s = (y - self.y) / dt_s;
         self.x_prev = x;
@@ -110,7 +112,7 @@ impl LowPass {
 
     /// Forgets the history; the next sample primes the filter again.
     pub fn reset(&mut self) {
-        *self = Self::default();
+        self.primed = false;
     }
 
     /// Last filtered value.
@@ -126,5 +128,17 @@ impl LowPass {
     /// Whether a sample has been fed since the last reset.
     pub fn is_primed(&self) -> bool {
         self.primed
+    }
+}
+
+/// `(b, a)` of the bilinear first-order low-pass at interval `dt_s`.
+fn coefficients(dt_s: f64, cutoff_hz: f64) -> (f64, f64) {
+    let k = libm::tan(core::f64::consts::PI * cutoff_hz * dt_s);
+    // tan is only finite below Nyquist; above it the filter passes the
+    // input through (a sample interval too long to filter anything).
+    if k.is_finite() && k > 0.0 && dt_s * cutoff_hz < 0.49 {
+        (k / (1.0 + k), (k - 1.0) / (k + 1.0))
+    } else {
+        (0.5, 0.0)
     }
 }

@@ -248,10 +248,11 @@ struct PaperState {
     last_tick_thigh_deg: f64,
     e_prev: f64,
     scale: f64,
-    dth: [f64; MAX_TICKS],
-    s: [f64; MAX_TICKS],
-    last_dth: [f64; MAX_TICKS],
-    last_s: [f64; MAX_TICKS],
+    /// Increments and scales of two gaits: `[cur]` is being recorded,
+    /// `[cur ^ 1]` is "the last gait" (swapped by index, never copied).
+    dth: [[f64; MAX_TICKS]; 2],
+    s: [[f64; MAX_TICKS]; 2],
+    cur: usize,
     last_len: usize,
 }
 
@@ -263,10 +264,9 @@ impl PaperState {
             last_tick_thigh_deg: 0.0,
             e_prev: 0.0,
             scale: 1.0,
-            dth: [0.0; MAX_TICKS],
-            s: [1.0; MAX_TICKS],
-            last_dth: [0.0; MAX_TICKS],
-            last_s: [1.0; MAX_TICKS],
+            dth: [[0.0; MAX_TICKS]; 2],
+            s: [[1.0; MAX_TICKS]; 2],
+            cur: 0,
             last_len: 0,
         }
     }
@@ -442,15 +442,15 @@ impl FrequencyControl {
         // Paper mode: the current gait becomes "the last gait".
         let p = &mut self.paper;
         if self.gait_start_ns.is_some() && p.ticks > 0 {
-            p.last_dth = p.dth;
-            p.last_s = p.s;
+            p.cur ^= 1;
             p.last_len = p.ticks;
         }
         // Slot 0 is the baseline sample of the first increment.
         p.ticks = 1;
-        p.dth[0] = 0.0;
-        p.s[0] = if p.last_len > 0 { p.last_s[0] } else { 1.0 };
-        p.scale = p.s[0];
+        let (cur, last) = (p.cur, p.cur ^ 1);
+        p.dth[cur][0] = 0.0;
+        p.s[cur][0] = if p.last_len > 0 { p.s[last][0] } else { 1.0 };
+        p.scale = p.s[cur][0];
         p.e_prev = 0.0;
         p.next_tick_ns = input.t_ns.saturating_add(tick_ns(cfg));
         p.last_tick_thigh_deg = input.thigh_deg;
@@ -482,17 +482,17 @@ impl FrequencyControl {
             (1.0, 0.0)
         } else if k < p.last_len {
             let e = if input.a {
-                p.last_dth[k] - dth
+                p.dth[p.cur ^ 1][k] - dth
             } else {
-                dth - p.last_dth[k]
+                dth - p.dth[p.cur ^ 1][k]
             };
-            let s = p.last_s[k]
+            let s = p.s[p.cur ^ 1][k]
                 * (1.0
                     + cfg.kp_per_deg * e
                     + cfg.kd_s_per_deg * (e - p.e_prev) / cfg.tick_period_s);
             (s, e)
         } else {
-            (p.last_s[p.last_len - 1], 0.0)
+            (p.s[p.cur ^ 1][p.last_len - 1], 0.0)
         };
         let r = cfg.max_frequency_ratio;
         let s = if s.is_finite() {
@@ -500,8 +500,9 @@ impl FrequencyControl {
         } else {
             1.0
         };
-        p.dth[k] = dth;
-        p.s[k] = s;
+        let cur = p.cur;
+        p.dth[cur][k] = dth;
+        p.s[cur][k] = s;
         p.e_prev = e;
         p.ticks = k + 1;
         p.scale = s;

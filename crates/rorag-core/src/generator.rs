@@ -270,11 +270,22 @@ impl Generator {
             self.counters.gaits += 1;
             dt_sync = self.timer.wearer_stance_onset(t_ns, half_cycle_ns);
         }
-        let w = &self.frequencies;
-        let mean_w = 2.0 * core::f64::consts::PI
-            / (core::f64::consts::PI / w.stance_rad_s + core::f64::consts::PI / w.swing_rad_s);
-        let filter_lag =
-            libm::atan(mean_w / (2.0 * core::f64::consts::PI * cfg.filter.thigh_cutoff_hz));
+        // The phases are only read by the phase-lock mode: skip the
+        // trigonometry elsewhere.
+        let (wearer_phase_rad, reference_phase_rad) = if cfg.sync.mode == SyncMode::PhaseLock {
+            let w = &self.frequencies;
+            let pi = core::f64::consts::PI;
+            let mean_w = 2.0 * pi / (pi / w.stance_rad_s + pi / w.swing_rad_s);
+            // Phase lag of the first-order low-pass at the gait frequency.
+            let filter_lag = libm::atan(mean_w / (2.0 * pi * cfg.filter.thigh_cutoff_hz));
+            let rate = self.thigh.derivative_per_s();
+            (
+                thigh_phase_rad(thigh, rate, &cfg.gait, w, filter_lag),
+                oscillator_phase_rad(&self.cpg, w),
+            )
+        } else {
+            (0.0, 0.0)
+        };
         let input = SyncInput {
             t_ns: s.t_ns,
             thigh_deg: thigh,
@@ -282,14 +293,8 @@ impl Generator {
             event,
             time_difference_s: dt_sync,
             interval_s: dt_s,
-            wearer_phase_rad: thigh_phase_rad(
-                thigh,
-                self.thigh.derivative_per_s(),
-                &cfg.gait,
-                &self.frequencies,
-                filter_lag,
-            ),
-            reference_phase_rad: oscillator_phase_rad(&self.cpg, &self.frequencies),
+            wearer_phase_rad,
+            reference_phase_rad,
         };
         let command = self.frequency.update(&cfg.sync, &self.nominal, &input);
         self.frequencies = command.frequencies;

@@ -188,7 +188,9 @@ pub fn knee_metrics(
     if !(dt > 0.0) {
         return None;
     }
-    let max_shift = libm::round(max_lag_s / dt) as isize;
+    // Never search beyond the signal (a tiny dt or a huge lag would
+    // otherwise loop for ever).
+    let max_shift = libm::round((max_lag_s / dt).clamp(0.0, k.len() as f64)) as isize;
     let mean = |v: &[f64]| {
         let (s, c) = v
             .iter()

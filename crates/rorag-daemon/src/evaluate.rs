@@ -75,6 +75,12 @@ pub struct ModeResult {
     pub knee: Option<KneeMetrics>,
     /// Knee metrics of the paper's shape (eq. 7) with the same timing.
     pub knee_paper: Option<KneeMetrics>,
+    /// Thigh reference per sample, degrees.
+    pub thigh_ref_deg: Vec<f64>,
+    /// Knee reference per sample (configured shape), degrees.
+    pub knee_ref_deg: Vec<f64>,
+    /// Knee reference per sample (paper shape), degrees.
+    pub knee_ref_paper_deg: Vec<f64>,
 }
 
 /// Results on one walk variant.
@@ -124,24 +130,30 @@ pub fn evaluate_walk(
                 .and_then(|k| knee_metrics(&walk.t_s, k, &knee_ref, CALIBRATION_S, MAX_LAG_S))
         };
         let knee = knee_of(&outputs);
-        let knee_paper = if cfg.knee.shape == rorag_core::KneeShapeKind::Paper {
-            knee
+        let paper_outputs = if cfg.knee.shape == rorag_core::KneeShapeKind::Paper {
+            outputs.clone()
         } else {
             cfg.knee.shape = rorag_core::KneeShapeKind::Paper;
-            Generator::new(&cfg).ok().and_then(|mut g| {
-                knee_of(&rorag_core::replay::replay(
-                    &mut g,
-                    &walk.t_s,
-                    &walk.thigh_deg,
-                    walk.knee_deg.as_deref(),
-                ))
-            })
+            Generator::new(&cfg).map_or_else(
+                |_| Vec::new(),
+                |mut g| {
+                    rorag_core::replay::replay(
+                        &mut g,
+                        &walk.t_s,
+                        &walk.thigh_deg,
+                        walk.knee_deg.as_deref(),
+                    )
+                },
+            )
         };
         out.push(ModeResult {
             mode,
             cycles,
             knee,
-            knee_paper,
+            knee_paper: knee_of(&paper_outputs),
+            thigh_ref_deg: thigh_ref,
+            knee_ref_deg: outputs.iter().map(|o| o.knee_ref_deg).collect(),
+            knee_ref_paper_deg: paper_outputs.iter().map(|o| o.knee_ref_deg).collect(),
         });
     }
     Ok(out)
@@ -185,6 +197,7 @@ pub fn walk_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
 pub fn evaluate_dir(
     dir: &Path,
     modes: &[SyncMode],
+    traces_dir: Option<&Path>,
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<WalkResult>, OfflineError> {
     let files = walk_files(dir).map_err(|source| {
@@ -214,6 +227,16 @@ pub fn evaluate_dir(
                     path: f.display().to_string(),
                     source,
                 })?;
+            if let (Some(dir), Some(m)) = (
+                traces_dir,
+                modes.iter().find(|m| m.mode == SyncMode::default()),
+            ) {
+                let path = dir.join(format!("{stem}_{}.csv", v.name));
+                write_trace(&path, &warped, m).map_err(|source| OfflineError::Write {
+                    path: path.display().to_string(),
+                    source,
+                })?;
+            }
             results.push(WalkResult {
                 walk: stem.clone(),
                 variant: v.name,
@@ -222,6 +245,33 @@ pub fn evaluate_dir(
         }
     }
     Ok(results)
+}
+
+/// Writes one evaluated run as CSV for plotting:
+/// `t_s,thigh_deg,knee_deg,thigh_ref_deg,knee_ref_deg,knee_ref_paper_deg`.
+pub fn write_trace(path: &Path, walk: &Walk, m: &ModeResult) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        w,
+        "t_s,thigh_deg,knee_deg,thigh_ref_deg,knee_ref_deg,knee_ref_paper_deg"
+    )?;
+    let nan = f64::NAN;
+    for i in 0..walk.len() {
+        let knee = walk.knee_deg.as_ref().map_or(nan, |k| k[i]);
+        let at = |v: &[f64]| v.get(i).copied().unwrap_or(nan);
+        writeln!(
+            w,
+            "{:?},{:?},{:?},{:?},{:?},{:?}",
+            walk.t_s[i],
+            walk.thigh_deg[i],
+            knee,
+            at(&m.thigh_ref_deg),
+            at(&m.knee_ref_deg),
+            at(&m.knee_ref_paper_deg)
+        )?;
+    }
+    w.flush()
 }
 
 /// The accuracy section of `BENCHMARKS.md`: how it was made, a summary of

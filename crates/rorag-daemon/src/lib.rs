@@ -15,6 +15,7 @@ pub mod protocol;
 pub mod realtime;
 pub mod recorder;
 pub mod recording;
+pub mod report;
 pub mod run;
 pub mod sim;
 pub mod synth;

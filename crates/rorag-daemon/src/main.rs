@@ -92,9 +92,13 @@ enum Command {
         /// Directory of walk CSVs (default: $RORAG_DATA_DIR, else ../shared/data).
         #[arg(long)]
         data_dir: Option<PathBuf>,
-        /// Also write the markdown table here.
+        /// Also write the report into this markdown file (its `accuracy` section).
         #[arg(long)]
         output: Option<PathBuf>,
+        /// Write the default mode's run on every walk variant as CSV here
+        /// (`benches/plot_accuracy.py` turns them into PNGs).
+        #[arg(long)]
+        traces_dir: Option<PathBuf>,
     },
 }
 
@@ -208,21 +212,37 @@ fn run(command: Command) -> Result<(), offline::OfflineError> {
         Command::Daemon(_) => Err(offline::OfflineError::Usage(
             "daemon subcommands are dispatched in main".into(),
         )),
-        Command::Evaluate { data_dir, output } => {
+        Command::Evaluate {
+            data_dir,
+            output,
+            traces_dir,
+        } => {
             let dir = data_dir.unwrap_or_else(|| {
                 std::env::var_os("RORAG_DATA_DIR")
                     .map_or_else(|| PathBuf::from("../shared/data"), PathBuf::from)
             });
-            let results = rorag_daemon::evaluate::evaluate_dir(&dir, &SyncMode::ALL, |step| {
-                eprintln!("evaluating {step}")
-            })?;
+            if let Some(d) = &traces_dir {
+                std::fs::create_dir_all(d).map_err(|source| offline::OfflineError::Write {
+                    path: d.display().to_string(),
+                    source,
+                })?;
+            }
+            let results = rorag_daemon::evaluate::evaluate_dir(
+                &dir,
+                &SyncMode::ALL,
+                traces_dir.as_deref(),
+                |step| eprintln!("evaluating {step}"),
+            )?;
             let table = rorag_daemon::evaluate::report(&results);
             print!("{table}");
             if let Some(path) = output {
-                std::fs::write(&path, &table).map_err(|source| offline::OfflineError::Write {
-                    path: path.display().to_string(),
-                    source,
-                })?;
+                // Only the accuracy section: the latency benches own theirs.
+                rorag_daemon::report::update_section(&path, "accuracy", &table).map_err(
+                    |source| offline::OfflineError::Write {
+                        path: path.display().to_string(),
+                        source,
+                    },
+                )?;
             }
             Ok(())
         }

@@ -1,0 +1,67 @@
+#!/usr/bin/env python3
+"""PNG per walk from the traces `rorag evaluate --traces-dir DIR` writes.
+
+Each figure: wearer vs reference thigh, wearer knee vs the calibrated
+template and the paper's eq. 7 shape, for the default mode, over the
+evaluated part (after the 15 s calibration window).
+
+    python benches/plot_accuracy.py DIR OUT_DIR
+"""
+import csv
+import math
+import sys
+from pathlib import Path
+
+
+def load(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+
+
+def main(argv):
+    if len(argv) != 3:
+        print(__doc__, file=sys.stderr)
+        return 2
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("plot_accuracy: matplotlib is required (pip install matplotlib)", file=sys.stderr)
+        return 1
+    src, out = Path(argv[1]), Path(argv[2])
+    out.mkdir(parents=True, exist_ok=True)
+    traces = sorted(src.glob("*.csv"))
+    if not traces:
+        print(f"plot_accuracy: no traces in {src}", file=sys.stderr)
+        return 1
+    for i, path in enumerate(traces, 1):
+        d = load(path)
+        keep = [j for j, t in enumerate(d["t_s"]) if 15.0 <= t < 30.0]
+        t = [d["t_s"][j] for j in keep]
+        fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
+        ax1.plot(t, [d["thigh_deg"][j] for j in keep], label="wearer thigh", lw=1.2)
+        ax1.plot(t, [d["thigh_ref_deg"][j] for j in keep], label="thigh reference", lw=1.2)
+        ax1.set_ylabel("thigh (deg)")
+        ax1.legend(loc="upper right")
+        knee = [d["knee_deg"][j] for j in keep]
+        if not all(math.isnan(k) for k in knee):
+            ax2.plot(t, knee, label="wearer knee", lw=1.2)
+        ax2.plot(t, [d["knee_ref_deg"][j] for j in keep], label="knee reference (template)", lw=1.2)
+        ax2.plot(t, [d["knee_ref_paper_deg"][j] for j in keep], label="knee reference (paper eq. 7)", lw=0.8, ls="--")
+        ax2.set_ylabel("knee (deg)")
+        ax2.set_xlabel("time (s)")
+        ax2.legend(loc="upper right")
+        fig.suptitle(f"{path.stem}: default mode (phase-lock), 15-30 s")
+        fig.tight_layout()
+        png = out / f"{path.stem}.png"
+        fig.savefig(png, dpi=90)
+        plt.close(fig)
+        print(f"[{i}/{len(traces)}] {png}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

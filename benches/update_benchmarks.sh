@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Regenerates BENCHMARKS.md (and the accuracy PNGs in docs/accuracy/) from
+# this machine: one command for every number the README quotes.
+#   accuracy  -> rorag evaluate (SPEC section 8 on the real walks)
+#   core_step -> cargo bench --bench core_step
+#   latency   -> cargo bench --bench loop_latency (when present)
+# Needs RORAG_DATA_DIR (default ../shared/data) and, for the PNGs, matplotlib.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+export RORAG_DATA_DIR="${RORAG_DATA_DIR:-$root/../shared/data}"
+traces="$root/target/accuracy-traces"
+echo "== accuracy (rorag evaluate)" >&2
+cargo run --release --locked -q -p rorag-daemon -- evaluate --output BENCHMARKS.md --traces-dir "$traces" > /dev/null
+python3 benches/plot_accuracy.py "$traces" docs/accuracy || echo "update_benchmarks: PNGs skipped" >&2
+echo "== core step (cargo bench --bench core_step)" >&2
+RORAG_BENCHMARKS_MD="$root/BENCHMARKS.md" cargo bench --locked --bench core_step
+if [ -f benches/loop_latency.rs ]; then
+    echo "== loop latency (cargo bench --bench loop_latency)" >&2
+    RORAG_BENCHMARKS_MD="$root/BENCHMARKS.md" cargo bench --locked --bench loop_latency
+fi
+echo "BENCHMARKS.md updated" >&2
