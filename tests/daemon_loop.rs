@@ -370,3 +370,33 @@ fn busy_poll_mode_answers_every_sample_too() {
     // SIGTERM stops a spinning loop as well.
     daemon.terminate();
 }
+
+/// Regression: a wait of less than 1 us became SO_RCVTIMEO = 0, which means
+/// "block forever"; the loop then hung in `recv` (no safe-state commands, no
+/// watchdog, SIGTERM restarted the call and was lost). With a 1 ms deadline
+/// and status interval such short waits happen within a second.
+#[test]
+fn sub_microsecond_waits_do_not_hang_the_loop() {
+    let dir = temp_dir("daemon-subus");
+    let inst = instance("subus");
+    let cfg = write_config(
+        &dir,
+        &inst,
+        "[loop]\ndeadline_ms = 1.0\nstatus_interval_ms = 1.0\n",
+    );
+    let mut daemon = start_daemon(&cfg, &[], &[], dir.join("daemon.log"), &inst);
+    let client = Client::new(&inst);
+    let mut last_t = 0;
+    for _ in 0..6 {
+        std::thread::sleep(Duration::from_millis(400));
+        let s = client
+            .status_until(Duration::from_millis(200), |s| s.t_ns > last_t)
+            .expect("status");
+        assert!(
+            s.t_ns > last_t,
+            "the loop stopped publishing its status: hung"
+        );
+        last_t = s.t_ns;
+    }
+    daemon.terminate();
+}

@@ -255,10 +255,21 @@ pub fn drain(listener: &Listener<Ipc>) {
     let _ = listener.try_wait(|_| {});
 }
 
-/// Blocks on `listener` for at most `timeout`, draining what arrived.
+/// The timeout handed to iceoryx2's listener: `timeout` rounded **up** to
+/// whole microseconds, at least 1 us. The listener waits on a datagram
+/// socket with `SO_RCVTIMEO`, which has microsecond resolution and reads a
+/// zero timeout as "block forever": a wait of less than 1 us would hang the
+/// loop (no deadline, no watchdog, and SIGTERM restarts the `recv`).
+pub fn socket_timeout(timeout: Duration) -> Duration {
+    let us = timeout.as_nanos().div_ceil(1000).clamp(1, u64::MAX as u128) as u64;
+    Duration::from_micros(us)
+}
+
+/// Blocks on `listener` for at most `timeout` (see [`socket_timeout`]),
+/// draining what arrived.
 #[inline]
 pub fn wait(listener: &Listener<Ipc>, timeout: Duration) {
-    let _ = listener.timed_wait(|_| {}, timeout);
+    let _ = listener.timed_wait(|_| {}, socket_timeout(timeout));
 }
 
 /// `CLOCK_MONOTONIC` now, ns (the time base of every sample and record).
@@ -294,5 +305,33 @@ pub fn sleep_until_ns(t_ns: u64) {
         if rc != libc::EINTR {
             break;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn socket_timeouts_never_round_to_zero() {
+        // SO_RCVTIMEO = 0 would block forever.
+        assert_eq!(socket_timeout(Duration::ZERO), Duration::from_micros(1));
+        assert_eq!(
+            socket_timeout(Duration::from_nanos(1)),
+            Duration::from_micros(1)
+        );
+        assert_eq!(
+            socket_timeout(Duration::from_nanos(999)),
+            Duration::from_micros(1)
+        );
+        assert_eq!(
+            socket_timeout(Duration::from_nanos(1001)),
+            Duration::from_micros(2)
+        );
+        assert_eq!(
+            socket_timeout(Duration::from_millis(20)),
+            Duration::from_millis(20)
+        );
+        assert!(socket_timeout(Duration::MAX) >= Duration::from_secs(1 << 40));
     }
 }
