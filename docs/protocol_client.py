@@ -1,0 +1,242 @@
+"""A Python client of the RORAG daemon over iceoryx2 0.10 (``pip install
+iceoryx2==0.10.0``), written from docs/PROTOCOL.md alone: it plays the
+sensor for a few hundred samples, reads the commands back, changes the gait
+parameters live and reads the acknowledgement and the status.
+
+    python docs/protocol_client.py [INSTANCE] [SAMPLES]
+
+Prints one line per check and exits 0 when the daemon answered every
+sample with its sequence number, applied the change and counted the
+samples; 1 otherwise. `tests/daemon_python_client.rs` runs it against a
+real `rorag run`.
+"""
+
+import ctypes
+import math
+import sys
+import time
+
+import iceoryx2 as iox2
+
+LAYOUT_VERSION = 1
+EVENT_SAMPLE, EVENT_PARAMS = 1, 2
+STATUS_TIMEOUT_COMMAND = 1 << 16
+PARAMS_SET_GAIT, PARAMS_SET_MODE = 1 << 0, 1 << 1
+MODE_OPEN_LOOP = 2
+ACK_APPLIED = 0
+
+
+class SensorSample(ctypes.Structure):
+    """`rorag::SensorSample`, 40 bytes."""
+
+    _fields_ = [
+        ("layout_version", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("sequence", ctypes.c_uint64),
+        ("t_ns", ctypes.c_uint64),
+        ("thigh_deg", ctypes.c_double),
+        ("knee_deg", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rorag::SensorSample"
+
+
+class Command(ctypes.Structure):
+    """`rorag::Command`, 88 bytes."""
+
+    _fields_ = [
+        ("layout_version", ctypes.c_uint32),
+        ("status", ctypes.c_uint32),
+        ("sequence", ctypes.c_uint64),
+        ("t_ns", ctypes.c_uint64),
+        ("step", ctypes.c_uint64),
+        ("knee_ref_deg", ctypes.c_double),
+        ("thigh_ref_deg", ctypes.c_double),
+        ("damper_current_a", ctypes.c_double),
+        ("omega_rad_s", ctypes.c_double),
+        ("thigh_filtered_deg", ctypes.c_double),
+        ("mode", ctypes.c_uint8),
+        ("phase_a", ctypes.c_uint8),
+        ("phase_b", ctypes.c_uint8),
+        ("reserved", ctypes.c_uint8 * 5),
+        ("params_revision", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rorag::Command"
+
+
+class ParamsRequest(ctypes.Structure):
+    """`rorag::ParamsRequest`, 88 bytes."""
+
+    _fields_ = [
+        ("layout_version", ctypes.c_uint32),
+        ("fields", ctypes.c_uint32),
+        ("request_id", ctypes.c_uint64),
+        ("thigh_amplitude_deg", ctypes.c_double),
+        ("thigh_offset_deg", ctypes.c_double),
+        ("knee_stance_flexion_deg", ctypes.c_double),
+        ("knee_stance_extension_deg", ctypes.c_double),
+        ("knee_swing_flexion_deg", ctypes.c_double),
+        ("cycle_time_s", ctypes.c_double),
+        ("stance_time_s", ctypes.c_double),
+        ("knee_offset_deg", ctypes.c_double),
+        ("mode", ctypes.c_uint8),
+        ("reserved", ctypes.c_uint8 * 7),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rorag::ParamsRequest"
+
+
+class ParamsAck(ctypes.Structure):
+    """`rorag::ParamsAck`, 128 bytes."""
+
+    _fields_ = [
+        ("layout_version", ctypes.c_uint32),
+        ("result", ctypes.c_uint32),
+        ("request_id", ctypes.c_uint64),
+        ("params_revision", ctypes.c_uint64),
+        ("step", ctypes.c_uint64),
+        ("message", ctypes.c_char * 96),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rorag::ParamsAck"
+
+
+class DaemonStatus(ctypes.Structure):
+    """`rorag::DaemonStatus`, 160 bytes."""
+
+    _fields_ = [("layout_version", ctypes.c_uint32), ("sensor_stale", ctypes.c_uint32)] + [
+        (name, ctypes.c_uint64)
+        for name in (
+            "t_ns samples rejected malformed sequence_lost deadline_misses commands command_failures "
+            "recorder_drops params_applied params_refused params_revision loop_p50_ns loop_p99_ns "
+            "loop_max_ns e2e_p50_ns e2e_p99_ns e2e_max_ns last_sequence"
+        ).split()
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "rorag::DaemonStatus"
+
+
+def pubsub(node, name, payload, max_publishers, history):
+    """Opens or creates a service with the settings every party uses."""
+    return (
+        node.service_builder(iox2.ServiceName.new(name))
+        .publish_subscribe(payload)
+        .max_publishers(max_publishers)
+        .max_subscribers(8)
+        .max_nodes(32)
+        .subscriber_max_buffer_size(1024)
+        .history_size(history)
+        .enable_safe_overflow(True)
+        .open_or_create()
+    )
+
+
+def event(node, name):
+    return (
+        node.service_builder(iox2.ServiceName.new(name))
+        .event()
+        .max_notifiers(16)
+        .max_listeners(16)
+        .max_nodes(32)
+        .open_or_create()
+    )
+
+
+def main() -> int:
+    instance = sys.argv[1] if len(sys.argv) > 1 else "rorag"
+    n = int(sys.argv[2]) if len(sys.argv) > 2 else 300
+    assert ctypes.sizeof(SensorSample) == 40 and ctypes.sizeof(Command) == 88
+    assert ctypes.sizeof(ParamsRequest) == 88 and ctypes.sizeof(ParamsAck) == 128
+    assert ctypes.sizeof(DaemonStatus) == 160
+
+    node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+    sensor = pubsub(node, f"{instance}/sensor", SensorSample, 4, 0).publisher_builder().create()
+    wake = event(node, f"{instance}/wake").notifier_builder().create()
+    commands = pubsub(node, f"{instance}/command", Command, 2, 0).subscriber_builder().buffer_size(1024).create()
+    params = pubsub(node, f"{instance}/params", ParamsRequest, 8, 0).publisher_builder().create()
+    acks = pubsub(node, f"{instance}/params/ack", ParamsAck, 2, 16).subscriber_builder().buffer_size(16).create()
+    status = pubsub(node, f"{instance}/status", DaemonStatus, 2, 1).subscriber_builder().buffer_size(4).create()
+
+    ok = True
+    answered = []
+
+    def drain():
+        while True:
+            s = commands.receive()
+            if s is None:
+                return
+            c = s.payload().contents
+            if c.status & STATUS_TIMEOUT_COMMAND == 0:
+                answered.append((c.sequence, c.params_revision, c.mode))
+
+    t0 = time.monotonic_ns()
+    for k in range(n):
+        while time.monotonic_ns() < t0 + k * 1_000_000:
+            pass
+        phase = 2 * math.pi * k * 1e-3 / 1.1
+        sample = SensorSample(LAYOUT_VERSION, 0, k, time.monotonic_ns(), 10 + 20 * math.cos(phase), 30 - 30 * math.cos(phase))
+        sensor.send_copy(sample)
+        wake.notify_with_custom_event_id(iox2.EventId.new(EVENT_SAMPLE))
+        drain()
+    deadline = time.monotonic() + 2
+    while len(answered) < n and time.monotonic() < deadline:
+        time.sleep(0.005)
+        drain()
+    seqs = [a[0] for a in answered]
+    good = seqs == list(range(n))
+    ok &= good
+    print(f"commands: {len(seqs)} of {n} samples answered in order: {'ok' if good else 'FAILED'}")
+
+    req = ParamsRequest(LAYOUT_VERSION, PARAMS_SET_GAIT | PARAMS_SET_MODE, 42, 40.0, 10.0, 10.5, 2.5, 36.0, 1.3, 0.75, 0.0, MODE_OPEN_LOOP)
+    params.send_copy(req)
+    wake.notify_with_custom_event_id(iox2.EventId.new(EVENT_PARAMS))
+    ack = None
+    deadline = time.monotonic() + 2
+    while ack is None and time.monotonic() < deadline:
+        s = acks.receive()
+        if s is not None and s.payload().contents.request_id == 42:
+            ack = (s.payload().contents.result, s.payload().contents.params_revision)
+        time.sleep(0.002)
+    good = ack == (ACK_APPLIED, 1)
+    ok &= good
+    print(f"params: ack {ack}: {'ok' if good else 'FAILED'}")
+
+    sample = SensorSample(LAYOUT_VERSION, 0, n, time.monotonic_ns(), 10.0, 0.0)
+    sensor.send_copy(sample)
+    wake.notify_with_custom_event_id(iox2.EventId.new(EVENT_SAMPLE))
+    deadline = time.monotonic() + 2
+    while (not answered or answered[-1][0] != n) and time.monotonic() < deadline:
+        time.sleep(0.005)
+        drain()
+    good = bool(answered) and answered[-1] == (n, 1, MODE_OPEN_LOOP)
+    ok &= good
+    print(f"after the change: last command {answered[-1] if answered else None}: {'ok' if good else 'FAILED'}")
+
+    last = None
+    deadline = time.monotonic() + 2
+    while time.monotonic() < deadline:
+        s = status.receive()
+        if s is not None:
+            last = s.payload().contents
+            if last.samples == n + 1:
+                break
+        time.sleep(0.01)
+    good = last is not None and last.samples == n + 1 and last.params_applied == 1
+    ok &= good
+    print(f"status: {last.samples if last else None} samples, {last.params_applied if last else None} change: {'ok' if good else 'FAILED'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
