@@ -4,7 +4,8 @@
 #   accuracy  -> rorag evaluate (SPEC section 8 on the real walks)
 #   core_step -> cargo bench --bench core_step
 #   latency   -> cargo bench --bench loop_latency (when present)
-# Needs RORAG_DATA_DIR (default ../shared/data) and, for the PNGs, matplotlib.
+# Needs RORAG_DATA_DIR (default ../shared/data) and, for the PNGs, matplotlib
+# (the venv of crates/rorag-py/ci.sh if present, else $PYTHON or python3).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -12,7 +13,8 @@ export RORAG_DATA_DIR="${RORAG_DATA_DIR:-$root/../shared/data}"
 traces="$root/target/accuracy-traces"
 echo "== accuracy (rorag evaluate)" >&2
 cargo run --release --locked -q -p rorag-daemon -- evaluate --output BENCHMARKS.md --traces-dir "$traces" > /dev/null
-python3 benches/plot_accuracy.py "$traces" docs/accuracy || echo "update_benchmarks: PNGs skipped" >&2
+py="${PYTHON:-python3}"; [ -x target/py-venv/bin/python ] && py=target/py-venv/bin/python
+"$py" benches/plot_accuracy.py "$traces" docs/accuracy || echo "update_benchmarks: PNGs skipped" >&2
 echo "== core step (cargo bench --bench core_step)" >&2
 RORAG_BENCHMARKS_MD="$root/BENCHMARKS.md" cargo bench --locked --bench core_step
 if [ -f benches/loop_latency.rs ]; then
