@@ -191,6 +191,10 @@ impl Calibration {
             ..Config::default()
         };
         cfg.sync.hysteresis_deg = (0.1 * self.gait.thigh_amplitude_deg).clamp(1.0, 10.0);
+        // Eq. 10 gain that corrects a time difference in one gait (see
+        // `frequency` module docs).
+        let t = self.gait.cycle_time_s;
+        cfg.sync.kt_rad_per_s2 = 2.0 * core::f64::consts::PI / (t * t);
         if let Some(t) = &self.knee_template {
             cfg.knee = t.clone();
         }

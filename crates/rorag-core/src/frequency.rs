@@ -36,6 +36,13 @@
 //!   the Figure-6 timer stops until the next wearer stance onset, then it is
 //!   cleared (one correction per gait). It is not folded into `s`, so a phase
 //!   correction does not become a lasting frequency change.
+//! - **Default gains.** Held for about one gait `T`, `Kt dt` advances the
+//!   phase by `Kt dt T`; `Kt = 2 pi / T^2` makes that `2 pi dt / T`, the whole
+//!   time difference corrected in one gait. `rorag calibrate` writes this
+//!   `Kt` for the walker's `T` (the default, 5, is it for `T` = 1.1 s).
+//!   `KP` = 0.01 /deg, `KD` = 0: a sweep over the real walks (KP 0-0.03,
+//!   `Kt` 0.4-1.5 of that value) found eq. 8 itself worth little and KD
+//!   only adding noise; the phase term of eq. 10 does the work.
 //! - **Before the first complete gait** `s = 1`: nominal `T, T2`.
 //! - **Safe band.** Each half's `W1` is clamped to `[w_half / r, w_half r]`
 //!   with `r = sync.max_frequency_ratio`; `s` is clamped likewise so the
@@ -170,7 +177,7 @@ impl Default for SyncConfig {
             tick_period_s: 0.05,
             kp_per_deg: 0.01,
             kd_s_per_deg: 0.0,
-            kt_rad_per_s2: 2.0,
+            kt_rad_per_s2: 5.0,
             hysteresis_deg: 4.0,
             max_frequency_ratio: 1.6,
             lock_bandwidth_hz: 0.2,
