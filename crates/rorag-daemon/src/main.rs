@@ -43,10 +43,13 @@ enum Command {
     },
     /// Re-run the core on every row of a walk, exactly as the daemon would.
     Replay {
-        /// Config TOML (as written by `rorag calibrate`).
+        /// Config TOML (as written by `rorag calibrate`); required for a CSV
+        /// walk, refused for an MCAP recording (which carries its own).
         #[arg(long)]
-        config: PathBuf,
-        /// Walk CSV.
+        config: Option<PathBuf>,
+        /// Walk CSV, or a `rorag run` MCAP recording (`.mcap`): then the core
+        /// re-runs on its sensor channel, and the commands it computes are
+        /// first checked bit-identical to the recorded ones.
         #[arg(long)]
         input: PathBuf,
         /// Output CSV (one row per input row).
@@ -116,6 +119,7 @@ fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_target(false)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("RORAG_LOG")
                 .unwrap_or_else(|_| "info".into()),
@@ -177,7 +181,26 @@ fn run(command: Command) -> Result<(), offline::OfflineError> {
             output,
             mode,
         } => {
-            let summary = offline::replay_file(&config, &input, &output, mode)?;
+            let is_mcap = input.extension().is_some_and(|e| e == "mcap");
+            let summary = match (is_mcap, config) {
+                (true, None) if mode.is_none() => {
+                    rorag_daemon::recording::replay_to_csv(std::slice::from_ref(&input), &output)
+                        .map_err(|e| {
+                            offline::OfflineError::Replay(format!("{}: {e}", input.display()))
+                        })?
+                }
+                (true, _) => {
+                    return Err(offline::OfflineError::Usage(
+                        "an MCAP recording replays with its own recorded config and mode: drop --config/--mode".into(),
+                    ));
+                }
+                (false, Some(config)) => offline::replay_file(&config, &input, &output, mode)?,
+                (false, None) => {
+                    return Err(offline::OfflineError::Usage(
+                        "--config is required to replay a CSV walk".into(),
+                    ));
+                }
+            };
             eprintln!(
                 "replayed {} rows -> {} ({} rejected samples, flagged in `status`)",
                 summary.rows,

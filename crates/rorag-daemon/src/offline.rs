@@ -29,6 +29,9 @@ pub enum OfflineError {
         /// Why.
         source: rorag_core::calibrate::CalibrationError,
     },
+    /// Replaying a recording failed (exit code 1).
+    #[error("{0}")]
+    Replay(String),
     /// Writing the output failed (exit code 1).
     #[error("{path}: cannot write: {source}")]
     Write {
