@@ -12,42 +12,17 @@
 //! (`{"<mode>": {"p50_ns", "p99_ns", "p999_ns", "max_ns", "allocations"}}`)
 //! and, when `RORAG_BENCHMARKS_MD` names a file, into its `core_step` section.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::fmt::Write as _;
 use std::hint::black_box;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use rorag_core::{Config, Generator, Sample, SyncMode};
 use rorag_daemon::synth::{SynthSettings, synthesize};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-thread_local! {
-    static MEASURING: Cell<bool> = const { Cell::new(false) };
-}
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if MEASURING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use rorag_suite::alloc_count::{CountingAllocator, count_allocations};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// A 1 kHz synthetic walk, as samples; laps keep the timestamps increasing.
 struct Feed {
@@ -113,16 +88,14 @@ fn distribution(mode: SyncMode, steps: usize) -> Distribution {
         black_box(g.process(feed.next()));
     }
     let mut ns = vec![0u64; steps];
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    MEASURING.with(|m| m.set(true));
-    for slot in ns.iter_mut() {
-        let s = feed.next();
-        let t0 = Instant::now();
-        black_box(g.process(black_box(s)));
-        *slot = t0.elapsed().as_nanos() as u64;
-    }
-    MEASURING.with(|m| m.set(false));
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let ((), allocations) = count_allocations(|| {
+        for slot in ns.iter_mut() {
+            let s = feed.next();
+            let t0 = Instant::now();
+            black_box(g.process(black_box(s)));
+            *slot = t0.elapsed().as_nanos() as u64;
+        }
+    });
     ns.sort_unstable();
     let at = |q: f64| ns[((q * steps as f64) as usize).min(steps - 1)];
     Distribution {

@@ -9,79 +9,22 @@
 //! sent). Those are counted apart (`ipc::in_iceoryx2_send`) and bounded by
 //! one per published sample; everything else must be zero.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use rorag_core::SyncMode;
 use rorag_daemon::daemon_config::RunConfig;
 use rorag_daemon::protocol::{ACK_APPLIED, ParamsRequest, STATUS_TIMEOUT_COMMAND};
 use rorag_daemon::run::{RunOptions, run};
+use rorag_suite::alloc_count::{self, CountingAllocator};
 use rorag_suite::daemon::{Client, GAIT_TOML, instance, send_walk};
 
-struct Counting;
-
-static WINDOW: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-static IN_SEND: AtomicUsize = AtomicUsize::new(0);
-static TRACE: AtomicBool = AtomicBool::new(false);
-
-thread_local! {
-    static CONTROL_THREAD: Cell<bool> = const { Cell::new(false) };
-    static IN_TRACE: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if WINDOW.load(Ordering::Relaxed) && CONTROL_THREAD.try_with(Cell::get).unwrap_or(false) {
-        if rorag_daemon::ipc::in_iceoryx2_send() {
-            IN_SEND.fetch_add(1, Ordering::Relaxed);
-            return;
-        }
-        if IN_TRACE.with(Cell::get) {
-            return;
-        }
-        let n = ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // RORAG_ALLOC_TRACE=1: print where the first allocations come from.
-        if n < 3 && TRACE.load(Ordering::Relaxed) {
-            IN_TRACE.with(|t| t.set(true));
-            eprintln!(
-                "allocation {n} on the control thread:\n{}",
-                std::backtrace::Backtrace::force_capture()
-            );
-            IN_TRACE.with(|t| t.set(false));
-        }
-    }
-}
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn control_loop_does_not_allocate() {
-    TRACE.store(
-        std::env::var_os("RORAG_ALLOC_TRACE").is_some(),
-        Ordering::Relaxed,
-    );
     let inst = instance("alloc");
     let text = format!(
         "{GAIT_TOML}[ipc]\ninstance = \"{inst}\"\n[loop]\ndeadline_ms = 30.0\nstatus_interval_ms = 10.0\n"
@@ -92,7 +35,7 @@ fn control_loop_does_not_allocate() {
     options.ready = Some(ready.clone());
     let stop = options.stop.clone();
     let daemon = std::thread::spawn(move || {
-        CONTROL_THREAD.with(|c| c.set(true));
+        alloc_count::watch_this_thread(true);
         run(options)
     });
     while !ready.load(Ordering::Acquire) {
@@ -104,7 +47,7 @@ fn control_loop_does_not_allocate() {
     std::thread::sleep(Duration::from_millis(100));
     let _ = client.commands();
 
-    WINDOW.store(true, Ordering::SeqCst);
+    alloc_count::set_window(true);
     let window_start = std::time::Instant::now();
     send_walk(&mut client, 100, 1500);
     std::thread::sleep(Duration::from_millis(120)); // sensor timeouts
@@ -124,8 +67,8 @@ fn control_loop_does_not_allocate() {
     );
     send_walk(&mut client, 1600, 300);
     std::thread::sleep(Duration::from_millis(50));
-    WINDOW.store(false, Ordering::SeqCst);
-    let window_ms = window_start.elapsed().as_millis() as usize;
+    alloc_count::set_window(false);
+    let window_ms = window_start.elapsed().as_millis() as u64;
 
     let status_in_window = client.status(Duration::from_millis(100)).unwrap();
     commands.extend(client.commands());
@@ -140,14 +83,14 @@ fn control_loop_does_not_allocate() {
     );
     assert_eq!(summary.status.params_applied, 1);
     assert_eq!(
-        ALLOCATIONS.load(Ordering::SeqCst),
+        alloc_count::allocations(),
         0,
         "allocations of ours on the control thread in steady state"
     );
     // iceoryx2's own: at most one per sample sent (commands, statuses at
     // 100 Hz over the window, two acks).
-    let sends = status_in_window.commands as usize + window_ms / 10 + 10 + 2;
-    let in_send = IN_SEND.load(Ordering::SeqCst);
+    let sends = status_in_window.commands + window_ms / 10 + 10 + 2;
+    let in_send = alloc_count::in_send();
     assert!(
         in_send > 0 && in_send <= sends,
         "iceoryx2 loans: {in_send} allocations for <= {sends} sends"

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 pub use rorag_daemon::walk::{Walk, load_csv};
 
+pub mod alloc_count;
 pub mod daemon;
 
 /// The real walks: `$RORAG_DATA_DIR`, else `../shared/data` beside the
