@@ -53,8 +53,8 @@ use rorag_daemon::ipc::iceoryx2::port::subscriber::Subscriber;
 use rorag_daemon::ipc::iceoryx2::prelude::*;
 use rorag_daemon::ipc::{self, Ipc, Services, libc};
 use rorag_daemon::protocol::{
-    Command, EVENT_SAMPLE, LAYOUT_VERSION, STATUS_SEQUENCE_GAP, STATUS_TIMEOUT_COMMAND,
-    SensorSample,
+    Command, DaemonStatus, EVENT_SAMPLE, LAYOUT_VERSION, STATUS_SEQUENCE_GAP,
+    STATUS_TIMEOUT_COMMAND, SensorSample,
 };
 use rorag_daemon::synth::{SynthSettings, synthesize};
 
@@ -195,6 +195,9 @@ struct Stats {
     missed: usize,
     /// Samples never answered (within [`ANSWER_TIMEOUT_NS`]).
     lost: usize,
+    /// The daemon's own last `P/status` (iceoryx2 variants): its
+    /// receive -> send loop time, since start.
+    daemon: Option<DaemonStatus>,
 }
 
 impl Stats {
@@ -216,6 +219,7 @@ impl Stats {
             samples: latencies.len() + lost,
             missed,
             lost,
+            daemon: None,
         }
     }
 }
@@ -401,8 +405,10 @@ fn command_from_bytes(b: &[u8]) -> Option<Command> {
 // ---------------------------------------------------------------- iceoryx2
 
 /// The `rorag` binary: `$RORAG_BIN`, else `rorag` of this benchmark's
-/// profile directory, built (`cargo build --release -p rorag-daemon`) if it
-/// is missing or older than this benchmark.
+/// profile directory, brought up to date first with `cargo build --release
+/// -p rorag-daemon --bin rorag` into the same target directory (`cargo
+/// bench` builds only this package's targets, not the daemon's binary; a
+/// no-op build takes about a second).
 fn rorag_bin() -> Result<PathBuf, String> {
     if let Some(bin) = std::env::var_os("RORAG_BIN") {
         return Ok(PathBuf::from(bin));
@@ -413,32 +419,28 @@ fn rorag_bin() -> Result<PathBuf, String> {
         .and_then(Path::parent)
         .ok_or("no profile directory above the benchmark")?;
     let bin = profile_dir.join("rorag");
-    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    let stale = match (modified(&bin), modified(&exe)) {
-        (Some(b), Some(e)) => b < e,
-        _ => true,
-    };
-    if stale {
-        // `cargo bench` builds only this package's targets, not the
-        // daemon's binary; build it into the same target directory.
-        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-        eprintln!("loop_latency: building the daemon (cargo build --release -p rorag-daemon)");
-        let status = Process::new(cargo)
-            .args([
-                "build",
-                "--release",
-                "--quiet",
-                "-p",
-                "rorag-daemon",
-                "--bin",
-                "rorag",
-            ])
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .status()
-            .map_err(|e| format!("cannot run cargo: {e}"))?;
-        if !status.success() {
-            return Err(format!("building rorag failed ({status})"));
-        }
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut build = Process::new(cargo);
+    build
+        .args(["build", "--release", "--quiet", "-p", "rorag-daemon"])
+        .args(["--bin", "rorag"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
+    // The target directory this benchmark was built in (whether from
+    // CARGO_TARGET_DIR, `--target-dir` or the default): cargo marks it.
+    if let Some(target_dir) = profile_dir.parent()
+        && target_dir.join("CACHEDIR.TAG").exists()
+    {
+        build.arg("--target-dir").arg(target_dir);
+    }
+    eprintln!("loop_latency: cargo build --release -p rorag-daemon --bin rorag");
+    match build.status() {
+        Ok(status) if status.success() => {}
+        Ok(status) => return Err(format!("building rorag failed ({status})")),
+        Err(e) if bin.exists() => eprintln!(
+            "loop_latency: cannot run cargo ({e}); using {}",
+            bin.display()
+        ),
+        Err(e) => return Err(format!("cannot run cargo: {e}")),
     }
     if bin.exists() {
         Ok(bin)
@@ -573,6 +575,7 @@ struct IceoryxLink {
     wake: Notifier<Ipc>,
     commands: Subscriber<Ipc, Command, ()>,
     command_event: Listener<Ipc>,
+    status: Subscriber<Ipc, DaemonStatus, ()>,
     services: Services,
     _node: Node<Ipc>,
     busy: bool,
@@ -588,10 +591,20 @@ impl IceoryxLink {
             wake: ipc::notifier(&services.wake).map_err(e)?,
             commands: ipc::subscriber(&services.command, 64).map_err(e)?,
             command_event: ipc::listener(&services.command_event).map_err(e)?,
+            status: ipc::subscriber(&services.status, 16).map_err(e)?,
             services,
             _node: node,
             busy,
         })
+    }
+
+    /// The newest `P/status` received.
+    fn last_status(&self) -> Option<DaemonStatus> {
+        let mut last = None;
+        while let Ok(Some(s)) = self.status.receive() {
+            last = Some(*s.payload());
+        }
+        last
     }
 
     /// Whether `command` answers `sequence` (not a deadline command).
@@ -667,9 +680,14 @@ fn run_iceoryx2(
         std::thread::sleep(Duration::from_millis(5));
     }
     let stats = measure(&mut link, walk, settings);
+    // The daemon's view, from a status published after the last sample
+    // (every 100 ms; read before it stops: its samples go with it).
+    std::thread::sleep(Duration::from_millis(250));
+    let status = link.last_status();
     let alive = daemon.running();
     let clean = daemon.stop();
-    let stats = stats?;
+    let mut stats = stats?;
+    stats.daemon = status;
     if !alive || !clean {
         return Err(format!(
             "rorag run {}; log:\n{}",
@@ -1004,6 +1022,19 @@ fn markdown(results: &[(Variant, Stats)], settings: &Settings) -> String {
             ratio(ie.p50_ns, ub.p50_ns),
             ratio(ie.p99_ns, ub.p99_ns)
         ));
+    }
+    for (v, st) in results {
+        if let Some(d) = st.daemon {
+            s.push_str(&format!(
+                "- `{}`, the daemon's own view (`P/status`, sample received -> command sent, warm-up included): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; {} samples, {} sequence numbers lost.\n",
+                v.key(),
+                us(d.loop_p50_ns),
+                us(d.loop_p99_ns),
+                us(d.loop_max_ns),
+                d.samples,
+                d.sequence_lost
+            ));
+        }
     }
     s
 }
