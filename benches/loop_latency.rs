@@ -3,9 +3,9 @@
 //! against the real `rorag run` daemon, with a UDP loopback baseline in the
 //! same run.
 //!
-//! Four variants, one after the other, each `RORAG_BENCH_QUICK`-dependent
-//! number of samples (100 000, or 10 000 when `RORAG_BENCH_QUICK=1`) after a
-//! warm-up, paced at 1 kHz with real `CLOCK_MONOTONIC` timestamps:
+//! Four variants, one after the other, 100 000 samples each after 2 000 of
+//! warm-up (`RORAG_BENCH_QUICK=1`: 10 000 after 500, under a minute in
+//! all), paced at 1 kHz with real `CLOCK_MONOTONIC` timestamps:
 //!
 //! - `iceoryx2_busy`: `rorag run` with `[loop] wait = "busy"`; this process
 //!   publishes each [`SensorSample`] on `P/sensor` and spins on `P/command`
