@@ -1120,6 +1120,18 @@ fn main() -> ExitCode {
             }
         };
     }
+    // `cargo bench` passes `--bench`; `cargo test --benches` does not: a
+    // benchmark measures, it is no test, so it does nothing there.
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if !args.iter().any(|a| a == "--bench") {
+        eprintln!("loop_latency: not run without --bench (use `cargo bench --bench loop_latency`)");
+        return ExitCode::SUCCESS;
+    }
+    // A name filter (`cargo bench -- NAME`) that does not name this benchmark skips it.
+    let filters: Vec<&String> = args.iter().filter(|a| !a.starts_with('-')).collect();
+    if !filters.is_empty() && !filters.iter().any(|f| "loop_latency".contains(f.as_str())) {
+        return ExitCode::SUCCESS;
+    }
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
