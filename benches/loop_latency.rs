@@ -32,8 +32,8 @@
 //! `mlockall` and `SCHED_FIFO` priority P on both sides. `RORAG_BIN` names
 //! a `rorag` binary to use instead of building `target/<profile>/rorag`.
 //!
-//! Output: a table on stdout, `target/bench-results/loop_latency.json`
-//! (`$CARGO_TARGET_DIR/bench-results/` when set) and, when
+//! Output: a table on stdout, `target/bench-results/loop_latency.json` of
+//! the repository (whatever `CARGO_TARGET_DIR` is) and, when
 //! `RORAG_BENCHMARKS_MD` names a file, its `latency` section.
 
 use std::io::{BufRead, BufReader, ErrorKind};
@@ -1039,17 +1039,10 @@ fn markdown(results: &[(Variant, Stats)], settings: &Settings) -> String {
     s
 }
 
-/// Where `bench-results/` goes: `$CARGO_TARGET_DIR`, else `<repo>/target`.
+/// `<repository>/target/bench-results`, where other tools look for it
+/// (whatever the target directory of the build; as `core_step`).
 fn results_dir() -> PathBuf {
-    let target = std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"));
-    let target = if target.is_relative() {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join(target)
-    } else {
-        target
-    };
-    target.join("bench-results")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench-results")
 }
 
 fn run() -> Result<(), String> {
