@@ -34,11 +34,23 @@ pub fn replay(
     thigh_deg: &[f64],
     knee_deg: Option<&[f64]>,
 ) -> Vec<Output> {
+    let mut out = Vec::with_capacity(t_s.len().min(thigh_deg.len()));
+    replay_each(generator, t_s, thigh_deg, knee_deg, |o| out.push(*o));
+    out
+}
+
+/// [`replay`] handing each output to `f` instead of collecting them (the
+/// same row loop; lets a caller write columns directly).
+pub fn replay_each(
+    generator: &mut Generator,
+    t_s: &[f64],
+    thigh_deg: &[f64],
+    knee_deg: Option<&[f64]>,
+    mut f: impl FnMut(&Output),
+) {
     let n = t_s.len().min(thigh_deg.len());
-    let mut out = Vec::with_capacity(n);
     for i in 0..n {
         let knee = knee_deg.and_then(|k| k.get(i).copied()).unwrap_or(f64::NAN);
-        out.push(generator.process(row_sample(t_s[i], thigh_deg[i], knee)));
+        f(&generator.process(row_sample(t_s[i], thigh_deg[i], knee)));
     }
-    out
 }

@@ -7,7 +7,7 @@
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rorag_core::replay::{replay, row_sample};
+use rorag_core::replay::{replay_each, row_sample};
 use rorag_core::time::seconds_to_ns;
 use rorag_core::{Generator as CoreGenerator, Output, Status, SyncMode};
 
@@ -167,9 +167,8 @@ struct Columns {
 }
 
 impl Columns {
-    fn from_outputs(outputs: &[Output]) -> Self {
-        let n = outputs.len();
-        let mut c = Columns {
+    fn with_capacity(n: usize) -> Self {
+        Columns {
             thigh_ref_deg: Vec::with_capacity(n),
             knee_ref_deg: Vec::with_capacity(n),
             damper_current_a: Vec::with_capacity(n),
@@ -178,18 +177,18 @@ impl Columns {
             phase_a: Vec::with_capacity(n),
             phase_b: Vec::with_capacity(n),
             status: Vec::with_capacity(n),
-        };
-        for o in outputs {
-            c.thigh_ref_deg.push(o.thigh_ref_deg);
-            c.knee_ref_deg.push(o.knee_ref_deg);
-            c.damper_current_a.push(o.damper_current_a);
-            c.omega_rad_s.push(o.omega_rad_s);
-            c.thigh_filtered_deg.push(o.thigh_filtered_deg);
-            c.phase_a.push(o.phase_a);
-            c.phase_b.push(o.phase_b);
-            c.status.push(o.status.0);
         }
-        c
+    }
+
+    fn push(&mut self, o: &Output) {
+        self.thigh_ref_deg.push(o.thigh_ref_deg);
+        self.knee_ref_deg.push(o.knee_ref_deg);
+        self.damper_current_a.push(o.damper_current_a);
+        self.omega_rad_s.push(o.omega_rad_s);
+        self.thigh_filtered_deg.push(o.thigh_filtered_deg);
+        self.phase_a.push(o.phase_a);
+        self.phase_b.push(o.phase_b);
+        self.status.push(o.status.0);
     }
 }
 
@@ -250,15 +249,16 @@ impl Generator {
         }
         let inner = &mut self.inner;
         let columns = py.detach(|| {
-            let outputs = replay(inner, t, thigh, knee);
-            (
-                Columns::from_outputs(&outputs),
-                outputs
-                    .iter()
-                    .rev()
-                    .find(|o| !o.status.has(Status::REJECTED))
-                    .map(|o| o.t_ns),
-            )
+            // One pass: the core's row loop writes the columns directly.
+            let mut c = Columns::with_capacity(t.len());
+            let mut last = None;
+            replay_each(inner, t, thigh, knee, |o| {
+                c.push(o);
+                if !o.status.has(Status::REJECTED) {
+                    last = Some(o.t_ns);
+                }
+            });
+            (c, last)
         });
         let (c, last) = columns;
         if last.is_some() {
