@@ -8,7 +8,9 @@
 //! left them unchanged; changed once since, by issue 9 (gait state, the
 //! wide-range phase lock, the continuous gait phase and two new replay
 //! columns, `gait_state` and `gait_phase`) and issue 13 (the time model and
-//! the internal-fault check), re-recorded at the merge of those branches.
+//! the internal-fault check), re-recorded at the merge of those branches; and again by issue 9's
+//! second part (the gait phase's learned shape map and half-stride loop,
+//! the phase lock's thigh reference about the wearer's swing centre).
 //! The core is libm-only, so the figures are the same on every host.
 
 use std::process::Command;
@@ -20,62 +22,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "ae821758fa47c8e531f794914fd41a402650e8e40cf4b121fc0e939425325fa0",
+        "0faa5178ed6bc31a0b863f440c5d828c5afe9ddc71104d414e7f77d685d28cb6",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "c77ce9af9ebf3b573b4e6330a614814027dfbe024cb7fa859d75fb5fa793ae04",
+        "eef6683f590af995c4a4560722160dc817c713096bf2a5e52ac06eb5947b27d7",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "8b3f1d7074a444904d9b9e3de11d0a854f233a1b4e59c38ec318ac34aa4a6430",
+        "38d7c699ac8ef9f9329271c8104d49473e1525648ef1bbc2181bfd50b2f48cb8",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "24315bba045eeab6caccb52046533edc8f623fea7b7babf64266cd2283299565",
+        "9a2f77a18fd37c5b8bf8f8b27fca702878736beabb1131ef73c13bb5d21e0bba",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "06f72a98de848bf2f34b716184385bb044e632e847591da71ea2c5fa2eafa99f",
+        "cdbb4e6062304103d0adb5d9ff4707ac1e6993307e98a4cc13af029afba17264",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "8d78e7893f509bce3a7bce867cde04c99ce56b4d723789002a61f36c5b83b987",
+        "4c76d166581db6e9ef995796e3b0e979143dafbff2791e4313fa0e2032747012",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "b0b4b3cdad279d35f2758d2a66b30f2bf47f78b113d196a0f24d0ec1980996bc",
+        "e45a66215215d9b5f8a3f4e475fb65cf16430a321ab849e3ef858d63495222df",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "719091503bd6de731008f072b99c1fd392b3962fd4e1ebcc0bb90296dcf42a7d",
+        "3b7138c7718b7b9d1d546c013d1da119188d18c216dd8b91062099e54d296b64",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "336ed8e32db770d38d98968287a37d77698bedf1a78a41f886f6db17c4beda22",
+        "cac0893579a748737b09160408b8585aebb12dfb90451f4ee4cceabcbcc591d9",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "b567c72d65de70fcf58f83680400fe4e80b3e9dd40d0039eafb8173b140a18f1",
+        "21ac098d42c440f15e3f24bfb523720ffd0ef47ed2a07293a58aef29f84d668b",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "e4775e12cc64d29f1e6e971ca2686604e92c6b3e145ceb5f8c79de71ca835c14",
+        "485dee496aafbd8bc1147504d8c3be67b6edf2fe329b0b7ee39bb8aa5644c02d",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "5bf785a7cd25a43decbfb95a1e908ac25043ffed8a668579ad8a8da8eaa9e426",
+        "5dc8382e55de0d240cae3140262e72d4c6f9473e12bf7c52afa5afff19eaa286",
     ),
 ];
 

@@ -48,6 +48,39 @@ pub fn thigh_ref_deg(p: &GaitParams, th1: f64) -> f64 {
     at * th1 / 2.0 + at / 2.0 - p.thigh_offset_deg
 }
 
+/// Thigh reference of the phase-lock mode (beyond the paper; issue 9),
+/// degrees: `At th1/2 + c_w`, eq. 7's swing `At` about the wearer's current
+/// swing centre `c_w` instead of the calibrated `At/2 - ht`.
+///
+/// `c_w = (max + min) / 2` of the wearer's last turning points, averaged
+/// stride by stride ([`crate::phase::ThighPortrait::centre_deg`]; the
+/// calibrated centre until the first ones). Why: the thigh's offset moves
+/// with posture, slope, speed and IMU mounting (issue 9: +-10 deg from
+/// calibration), and a reference about the calibrated centre then crosses
+/// any fixed level of the thigh (SPEC 8's mid-range cycle event) at another
+/// point of its stride than the wearer does, by `(c_w - c) / rate` at the
+/// crossing: a timing error the synchronization did not make. Only the
+/// centre follows: the swing keeps `At`, so the reference always covers
+/// the levels a wearer whose swing shrinks still crosses (a reference
+/// scaled down to an averaged, filtered swing grazes them). The paper and
+/// the baselines keep eq. 7 as calibrated.
+///
+/// Bound: `c_w` is held within `At/2` of the calibrated centre `At/2 - ht`
+/// (a thigh whose swing no longer passes through its calibrated centre is
+/// not the calibrated gait), so the reference stays within
+/// `[-ht - At/2, At - ht + At/2]`, half a swing beyond eq. 7's range; a
+/// non-finite centre gives the calibrated one.
+pub fn thigh_ref_centred_deg(p: &GaitParams, centre_deg: f64, th1: f64) -> f64 {
+    let half = 0.5 * p.thigh_amplitude_deg;
+    let calibrated = half - p.thigh_offset_deg;
+    let c = if centre_deg.is_finite() {
+        centre_deg.max(calibrated - half).min(calibrated + half)
+    } else {
+        calibrated
+    };
+    half * th1 + c
+}
+
 /// Knee reference of eq. 7 (paper shape), degrees, including the knee offset.
 pub fn knee_ref_deg(p: &GaitParams, piece: KneePiece, th2: f64) -> f64 {
     let (ak1, ak2, ak3) = (

@@ -704,6 +704,11 @@ pub fn heel_strike_phase(walk: &Walk<'_>, cfg: &Config, heel_strikes_s: &[f64]) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_gait_phase_map_averages_as_many_strides_as_calibration_needs() {
+        assert_eq!(crate::gait_phase::MAP_AVERAGE_STRIDES as usize, MIN_STRIDES);
+    }
     use core::f64::consts::PI;
 
     /// A thigh that stands (at mid-range, with a slow 1 deg sway), then

@@ -49,8 +49,9 @@
 //!   - Near a turning point (outside the middle half of the last stride's
 //!     range, from the last reversal extremes, else the calibrated
 //!     `[-ht, At - ht]`): `D = 0.5 T_w`, `T_w` the wearer's last stride
-//!     (stance onset to stance onset, accepted within `[T/2, 2T]`, else the
-//!     calibrated `T`). A thigh swinging `0.6 At` dwells within `B` of a
+//!     (stance onset to stance onset, accepted within the stride band the
+//!     phase lock follows, [`crate::frequency::stride_time_band_s`]: 0.5x
+//!     to 2x `T` and at least 0.6-3.5 s; else the calibrated `T`). A thigh swinging `0.6 At` dwells within `B` of a
 //!     turning point for `acos(1 - B / (0.3 At)) / pi` of a stride, 0.27-0.33
 //!     for `At` 27-40 deg; `0.5` leaves room for the flexion plateau of slow
 //!     walking.
@@ -123,8 +124,6 @@ pub const STEP_EXCURSION_FRACTION: f64 = 0.25;
 pub const MIN_STEP_RATE_FRACTION: f64 = 0.1;
 /// `D / T_w`: stillness that means standing, as a fraction of the stride.
 pub const STILL_STRIDE_FRACTION: f64 = 0.5;
-/// Wearer strides accepted for `T_w`, as a factor of the calibrated `T`.
-pub const STRIDE_RANGE_FACTOR: f64 = 2.0;
 /// `v_mid / (pi At / T)`: slowest walking rate in the middle half of the
 /// thigh's range, as a fraction of the calibrated peak rate (module docs).
 pub const MID_RANGE_RATE_FRACTION: f64 = 0.2;
@@ -393,8 +392,8 @@ impl GaitStateDetector {
             && onset_ns > last
         {
             let stride = (onset_ns - last) as f64 * 1e-9;
-            let t = th.cycle_time_s;
-            if stride >= t / STRIDE_RANGE_FACTOR && stride <= t * STRIDE_RANGE_FACTOR {
+            let (t_min, t_max) = crate::frequency::stride_time_band_s(th.cycle_time_s);
+            if stride >= t_min && stride <= t_max {
                 self.stride_s = Some(stride);
             }
         }

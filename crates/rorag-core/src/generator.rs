@@ -49,12 +49,12 @@
 //! Work per call is bounded: at most `ceil(max_gap_s / max_step_s)` RK4
 //! sub-steps and one eq. 8 tick. No allocation, no clock, no panic.
 
-use crate::amplitude::{KneePiece, knee_ref_deg, thigh_ref_deg};
+use crate::amplitude::{KneePiece, knee_ref_deg, thigh_ref_centred_deg, thigh_ref_deg};
 use crate::config::Config;
 use crate::error::ConfigError;
 use crate::filter::LowPass;
 use crate::frequency::{FrequencyControl, SyncInput, SyncMode};
-use crate::gait_phase::GaitPhaseEstimator;
+use crate::gait_phase::{GaitPhaseEstimator, PhaseSample};
 use crate::gait_state::{GaitState, GaitStateDetector, GaitThresholds, Transition};
 use crate::input::{self, Rejection, TimeModel};
 use crate::knee_shape::{KneeShapeKind, stride_fraction};
@@ -419,12 +419,21 @@ impl Generator {
                     self.counters.gaits += 1;
                     dt_sync = self.timer.wearer_stance_onset(t_ns, half_cycle_ns);
                 }
+                let extension_ns = match event {
+                    Some(ThighEvent::SwingOnset { t_ns }) => Some(t_ns),
+                    _ => None,
+                };
                 self.gait_phase.update(
-                    wearer_phase_rad,
-                    self.portrait.duty(),
-                    self.portrait.stride_rad_s() / (2.0 * core::f64::consts::PI),
+                    &PhaseSample {
+                        t_ns: t_model_ns,
+                        wearer_phase_rad,
+                        extension_ns,
+                        duty: self.portrait.duty(),
+                        feed_forward_hz: self.portrait.stride_rad_s()
+                            / (2.0 * core::f64::consts::PI),
+                        dt_s,
+                    },
                     cfg.sync.lock_damping,
-                    dt_s,
                     (1.0 / t_max, 1.0 / t_min),
                 );
                 // The reference's phase is only read by the phase-lock mode.
@@ -468,7 +477,11 @@ impl Generator {
                 }
 
                 // SPEC 3: references.
-                let thigh_ref = thigh_ref_deg(&cfg.gait, self.cpg.th1());
+                let thigh_ref = if cfg.sync.mode == SyncMode::PhaseLock {
+                    thigh_ref_centred_deg(&cfg.gait, self.portrait.centre_deg(), self.cpg.th1())
+                } else {
+                    thigh_ref_deg(&cfg.gait, self.cpg.th1())
+                };
                 let knee_ref = knee_reference(cfg, &self.cpg, &self.frequencies);
                 // A transition makes the reference jump; the knee did not: no
                 // rate from the jump.

@@ -378,6 +378,11 @@ impl ThighPortrait {
         self.max_deg - self.min_deg
     }
 
+    /// Centre of the current swing, degrees.
+    pub fn centre_deg(&self) -> f64 {
+        0.5 * (self.max_deg + self.min_deg)
+    }
+
     /// Hysteresis for the turning-point detector: [`HYSTERESIS_FRACTION`]
     /// of the current swing, at least `floor_deg` (`sync.hysteresis_deg`,
     /// the noise floor).

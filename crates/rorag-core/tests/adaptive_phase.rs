@@ -313,3 +313,83 @@ fn heel_strike_phase_is_validated() {
         assert_eq!(err.field, "sync.heel_strike_phase");
     }
 }
+
+/// Issue 9 drift: the thigh's offset moves 10 deg after calibration. The
+/// phase lock's thigh reference follows the wearer's swing centre
+/// (`amplitude::thigh_ref_centred_deg`): its centre ends within 1 deg of
+/// the wearer's, and its cycle timing at SPEC 8's fixed mid-range level
+/// beats the calibrated centre's (which crosses the level at another point
+/// of the stride while the offset moves); the paper mode keeps eq. 7.
+#[test]
+fn phase_lock_thigh_reference_follows_the_wearers_swing_centre() {
+    let cfg = model_config();
+    let centre = 0.5 * 40.0 - 15.0;
+    // Offset +10 deg over 10-25 s, back over 25-40 s.
+    let offset = |t: f64| {
+        let x = ((t - 10.0) / 15.0).clamp(0.0, 2.0);
+        10.0 * if x <= 1.0 { x } else { 2.0 - x }
+    };
+    let s = synth(45.0, 500.0, |_| 1.1, |_| 40.0, |t| centre + offset(t));
+    let run = |mode: SyncMode| {
+        let mut c = cfg.clone();
+        c.sync.mode = mode;
+        let mut g = Generator::new(&c).unwrap();
+        let mut thigh_ref = Vec::new();
+        for i in 0..s.t_s.len() {
+            let o = g.process(Sample {
+                t_ns: (s.t_s[i] * 1e9) as u64,
+                thigh_deg: s.thigh_deg[i],
+                knee_deg: f64::NAN,
+            });
+            thigh_ref.push(o.thigh_ref_deg);
+        }
+        thigh_ref
+    };
+    let lock = run(SyncMode::PhaseLock);
+    // Centre over the strides around the largest offset (24-26 s).
+    let mid = |x: &[f64]| {
+        let w: Vec<f64> = s
+            .t_s
+            .iter()
+            .zip(x)
+            .filter(|(t, _)| (23.9..26.1).contains(*t))
+            .map(|(_, v)| *v)
+            .collect();
+        let (lo, hi) = w
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
+        0.5 * (lo + hi)
+    };
+    let (wearer_c, lock_c) = (mid(&s.thigh_deg), mid(&lock));
+    assert!(
+        (wearer_c - lock_c).abs() < 1.0,
+        "centre: wearer {wearer_c:.2}, reference {lock_c:.2}"
+    );
+    let paper = run(SyncMode::Paper);
+    assert!(
+        (mid(&paper) - centre).abs() < 1.5,
+        "the paper mode keeps eq. 7's calibrated centre: {}",
+        mid(&paper)
+    );
+    // The calibrated-centre reference with the same timing: eq. 7 on the
+    // phase lock's own phase (shift the centre back).
+    let calibrated: Vec<f64> = lock
+        .iter()
+        .zip(&s.thigh_deg)
+        .zip(&s.t_s)
+        .map(|((r, _), t)| r - offset(*t))
+        .collect();
+    let m = cycle_metrics(&s.t_s, &s.thigh_deg, &lock, 5.0, WARMUP_CYCLES);
+    let m_cal = cycle_metrics(&s.t_s, &s.thigh_deg, &calibrated, 5.0, WARMUP_CYCLES);
+    println!(
+        "centred {:.4} s, calibrated centre {:.4} s",
+        m.reference.rmse, m_cal.reference.rmse
+    );
+    assert_eq!(m.lost_cycles, 0);
+    assert!(
+        m.reference.rmse < 0.7 * m_cal.reference.rmse,
+        "{} vs {}",
+        m.reference.rmse,
+        m_cal.reference.rmse
+    );
+}

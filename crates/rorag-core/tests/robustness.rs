@@ -34,12 +34,21 @@ fn check(g: &Generator, o: &Output) -> Result<(), TestCaseError> {
 
 /// The default configuration's reference bounds: with the paper's CPG
 /// constants the amplitudes stay near 1, so the references stay within the
-/// calibrated ranges (1 deg of slack).
+/// calibrated ranges (1 deg of slack); the phase lock's thigh reference
+/// follows the wearer's swing centre up to half a swing beyond them
+/// (`amplitude::thigh_ref_centred_deg`).
 fn check_default_bounds(g: &Generator, o: &Output) -> Result<(), TestCaseError> {
     check(g, o)?;
     let gait = &g.config().gait;
-    prop_assert!(o.thigh_ref_deg >= -gait.thigh_offset_deg - 1.0);
-    prop_assert!(o.thigh_ref_deg <= gait.thigh_amplitude_deg - gait.thigh_offset_deg + 1.0);
+    let beyond = if g.config().sync.mode == SyncMode::PhaseLock {
+        0.5 * gait.thigh_amplitude_deg
+    } else {
+        0.0
+    };
+    prop_assert!(o.thigh_ref_deg >= -gait.thigh_offset_deg - beyond - 1.0);
+    prop_assert!(
+        o.thigh_ref_deg <= gait.thigh_amplitude_deg - gait.thigh_offset_deg + beyond + 1.0
+    );
     if g.config().knee.shape == KneeShapeKind::Paper {
         prop_assert!(o.knee_ref_deg >= gait.knee_offset_deg - 1.0);
         prop_assert!(o.knee_ref_deg <= gait.knee_offset_deg + gait.knee_swing_extension() + 1.0);
