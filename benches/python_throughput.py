@@ -3,8 +3,12 @@
 against a straightforward numpy/scipy implementation of the same model,
 written for this benchmark. Not a test: it prints numbers for the README.
 
-    pip install ./crates/rorag-py[bench]        # + scipy
-    python benches/python_throughput.py [--walk WALK.csv] [--seconds 2000]
+    pip install ./crates/rorag-py[bench]        # + scipy (for --numpy)
+    python benches/python_throughput.py [--walk WALK.csv] [--seconds 2000] [--all-modes] [--numpy]
+
+By default it times ``Generator.process`` with the configuration
+``rorag.calibrate`` writes for the walk (its default mode and knee shape,
+both printed), at 1 kHz and 200 Hz. ``--numpy`` adds the comparison below.
 
 The reference implementation (``NumpyRorag``) is what a researcher would
 write from SPEC.md: the input low-pass with ``scipy.signal.lfilter``
@@ -188,42 +192,54 @@ def main() -> int:
     ap = argparse.ArgumentParser(description="rorag Python throughput benchmark")
     ap.add_argument("--walk", type=Path, default=data / "nonan_gaitprint_middle_right.csv")
     ap.add_argument("--seconds", type=float, default=2000.0, help="walking time fed to the Rust core per rate")
-    ap.add_argument("--numpy-seconds", type=float, default=10.0, help="walking time fed to the numpy reference")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--all-modes", action="store_true", help="also time every other mode")
+    ap.add_argument("--numpy", action="store_true",
+                    help="also time the numpy/scipy reference (with the paper knee shape it implements)")
+    ap.add_argument("--numpy-seconds", type=float, default=10.0, help="walking time fed to the numpy reference")
     args = ap.parse_args()
 
     walk = rorag.read_walk(args.walk)
+    # The configuration `rorag calibrate` writes for this walk, unchanged:
+    # its mode and knee shape are what a user gets by default.
     cfg = rorag.calibrate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
-    if "knee" in cfg.to_dict():
-        # The reference implements the paper's knee shape (eq. 7); the Rust
-        # side runs the same (a learned template would only add work to it).
-        cfg["knee.shape"] = "paper"
-    ref_impl = NumpyRorag(cfg)
+    shape = cfg.to_dict().get("knee", {}).get("shape", "paper")
     print(f"rorag {rorag.__version__}, Python {platform.python_version()}, numpy {np.__version__}, "
           f"{platform.machine()}, {os.cpu_count()} CPUs; walk {args.walk.name}")
+    print(f"config: rorag.calibrate(walk) -- mode {cfg.mode!r}, knee shape {shape!r}; "
+          f"{args.seconds:g} s of walking per rate, best of {args.repeats}")
 
-    # Same model: open-loop references of the numpy implementation vs the core.
-    t, th, kn = resample(walk, 1000.0, 5.0)
-    py = ref_impl.run(t, th, kn, "open-loop")
-    core = rorag.Generator(cfg, "open-loop").process(t, th, kn)
-    for col in ("thigh_ref_deg", "knee_ref_deg", "thigh_filtered_deg"):
-        same = np.array_equal(py[col], core[col])
-        print(f"check: open-loop {col}: max |numpy - core| = {np.max(np.abs(py[col] - core[col])):.2e} deg"
-              f"{' (bit-identical)' if same else ''}")
-
-    print(f"\n{'rate':>7} {'mode':<15} {'rust core (pyo3) samples/s':>27} {'numpy/scipy samples/s':>22} {'speed-up':>9}")
+    modes = [cfg.mode] + ([m for m in rorag.MODES if m != cfg.mode] if args.all_modes else [])
+    print(f"\n{'rate':>7} {'mode':<15} {'samples/s (Generator.process)':>30} {'ns/sample':>10}")
     for rate in (1000.0, 200.0):
         t, th, kn = resample(walk, rate, args.seconds)
-        tn, thn, knn = t[: int(args.numpy_seconds * rate)], th[: int(args.numpy_seconds * rate)], kn[: int(args.numpy_seconds * rate)]
-        for mode in sorted(rorag.MODES, key=lambda m: m not in NUMPY_MODES):
+        for mode in modes:
             rust_s = best_of(lambda: rorag.Generator(cfg, mode).process(t, th, kn), args.repeats)
-            rust_rate = len(t) / rust_s
-            if mode not in NUMPY_MODES:
-                print(f"{rate:>5.0f}Hz {mode:<15} {rust_rate:>27,.0f} {'-':>22} {'-':>9}")
-                continue
-            np_s = best_of(lambda: ref_impl.run(tn, thn, knn, mode), 1)
-            np_rate = len(tn) / np_s
-            print(f"{rate:>5.0f}Hz {mode:<15} {rust_rate:>27,.0f} {np_rate:>22,.0f} {rust_rate / np_rate:>8.0f}x")
+            print(f"{rate:>5.0f}Hz {mode:<15} {len(t) / rust_s:>30,.0f} {1e9 * rust_s / len(t):>10.1f}"
+                  f"{'  (default)' if mode == cfg.mode else ''}")
+
+    if args.numpy:
+        paper = cfg.copy()
+        if "knee" in paper.to_dict():
+            # The reference implements the paper's knee shape (eq. 7).
+            paper["knee.shape"] = "paper"
+        ref_impl = NumpyRorag(paper)
+        t, th, kn = resample(walk, 1000.0, 5.0)
+        py = ref_impl.run(t, th, kn, "open-loop")
+        core = rorag.Generator(paper, "open-loop").process(t, th, kn)
+        for col in ("thigh_ref_deg", "knee_ref_deg", "thigh_filtered_deg"):
+            same = np.array_equal(py[col], core[col])
+            print(f"check: open-loop {col}: max |numpy - core| = {np.max(np.abs(py[col] - core[col])):.2e} deg"
+                  f"{' (bit-identical)' if same else ''}")
+        print(f"\n{'rate':>7} {'mode':<15} {'rust core (pyo3) samples/s':>27} {'numpy/scipy samples/s':>22} "
+              f"{'speed-up':>9}   (knee shape 'paper')")
+        for rate in (1000.0, 200.0):
+            t, th, kn = resample(walk, rate, args.seconds)
+            n = int(args.numpy_seconds * rate)
+            for mode in NUMPY_MODES:
+                rust_rate = len(t) / best_of(lambda: rorag.Generator(paper, mode).process(t, th, kn), args.repeats)
+                np_rate = n / best_of(lambda: ref_impl.run(t[:n], th[:n], kn[:n], mode), 1)
+                print(f"{rate:>5.0f}Hz {mode:<15} {rust_rate:>27,.0f} {np_rate:>22,.0f} {rust_rate / np_rate:>8.0f}x")
     return 0
 
 

@@ -163,6 +163,10 @@ pub struct KneeMetrics {
     pub lag_s: f64,
     /// Samples compared.
     pub samples: usize,
+    /// The best delay is the edge of the `+-max_lag_s` search (and the
+    /// search was not empty): the true delay may be larger, the errors
+    /// are then overstated.
+    pub lag_at_limit: bool,
 }
 
 /// Knee errors of `reference` against `knee` over the part from `from_s` on.
@@ -252,6 +256,7 @@ pub fn knee_metrics(
         },
         lag_s: shift as f64 * dt,
         samples: errors.len(),
+        lag_at_limit: max_shift > 0 && shift.abs() == max_shift,
     })
 }
 

@@ -293,6 +293,7 @@ pub fn knee_metrics<'py>(
     d.set_item("max_relative_pct", m.max_relative_pct)?;
     d.set_item("lag_s", m.lag_s)?;
     d.set_item("samples", m.samples)?;
+    d.set_item("lag_at_limit", m.lag_at_limit)?;
     Ok(Some(d))
 }
 
@@ -344,4 +345,54 @@ pub fn warp<'py>(
     d.set_item("knee_deg", w.knee_deg.into_pyarray(py))?;
     d.set_item("source_t_s", w.source_t_s.into_pyarray(py))?;
     Ok(d)
+}
+
+/// Gait-phase errors against heel strikes (SPEC section 8) or None.
+#[pyfunction]
+#[pyo3(signature = (t, phase, heel_strikes_s, from_s = 0.0))]
+pub fn gait_phase_metrics<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    phase: PyReadonlyArray1<'py, f64>,
+    heel_strikes_s: PyReadonlyArray1<'py, f64>,
+    from_s: f64,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let (t, p) = (slice(py, "t", &t)?, slice(py, "phase", &phase)?);
+    let h = slice(py, "heel_strikes_s", &heel_strikes_s)?;
+    same_length(py, &[("t", t.len()), ("phase", p.len())])?;
+    time_axis(py, t)?;
+    let Some(m) = py.detach(|| core_metrics::gait_phase_metrics(t, p, h, from_s)) else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("rms_pct", m.rms_pct)?;
+    d.set_item("max_abs_pct", m.max_abs_pct)?;
+    d.set_item("offset_cycles", m.offset_cycles)?;
+    d.set_item("strides", m.strides)?;
+    d.set_item("skipped_strides", m.skipped_strides)?;
+    d.set_item("samples", m.samples)?;
+    Ok(Some(d))
+}
+
+/// Seconds from `restart_s` to the first locked stride (SPEC section 8), or
+/// None when no stride locks.
+#[pyfunction]
+pub fn time_to_lock_s<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    wearer: PyReadonlyArray1<'py, f64>,
+    reference: PyReadonlyArray1<'py, f64>,
+    restart_s: f64,
+) -> PyResult<Option<f64>> {
+    let (t, w, r) = (
+        slice(py, "t", &t)?,
+        slice(py, "wearer", &wearer)?,
+        slice(py, "reference", &reference)?,
+    );
+    same_length(
+        py,
+        &[("t", t.len()), ("wearer", w.len()), ("reference", r.len())],
+    )?;
+    time_axis(py, t)?;
+    Ok(py.detach(|| core_metrics::time_to_lock_s(t, w, r, restart_s)))
 }

@@ -296,7 +296,10 @@ impl Config {
         self.clone()
     }
 
-    /// Synchronization mode (`"paper"`, `"previous-cycle"`, `"open-loop"`).
+    /// Synchronization mode: `"phase-lock"` (the default: continuous phase
+    /// lock to the wearer's thigh), `"paper"` (the paper's frequency control,
+    /// eqs. 8-10), `"previous-cycle"` (the last measured gait's `T, T2`) or
+    /// `"open-loop"` (nominal `T, T2`).
     #[getter]
     fn mode(&self) -> &'static str {
         self.file.sync.mode.name()

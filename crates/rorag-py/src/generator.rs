@@ -1,16 +1,17 @@
 //! `Generator`: the core [`rorag_core::Generator`] over numpy columns.
 //!
-//! Batch work goes through [`rorag_core::replay::replay`], the row loop of
-//! `rorag replay`, with the GIL released, so results are bit-identical to
-//! the command line.
+//! Batch work goes through [`rorag_core::replay::replay_each`], the row loop
+//! of `rorag replay`, with the GIL released, so results are bit-identical to
+//! the command line. The output columns are numpy arrays allocated once per
+//! call and written in place (no per-row Python object, no copy on return).
 
-use numpy::{IntoPyArray, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rorag_core::input::{Rejection, knee_usable};
 use rorag_core::replay::{replay_each, row_sample};
 use rorag_core::time::seconds_to_ns;
-use rorag_core::{Generator as CoreGenerator, Output, Status, SyncMode};
+use rorag_core::{Generator as CoreGenerator, Output, Sample, Status, SyncMode};
 
 use crate::config::{Config, parse_mode};
 use crate::errors::{from_core, input_error};
@@ -111,47 +112,123 @@ fn row_dict<'py>(
     Ok(d)
 }
 
-/// Columns of a batch.
-struct Columns {
-    thigh_ref_deg: Vec<f64>,
-    knee_ref_deg: Vec<f64>,
-    damper_current_a: Vec<f64>,
-    omega_rad_s: Vec<f64>,
-    thigh_filtered_deg: Vec<f64>,
-    phase_a: Vec<bool>,
-    phase_b: Vec<bool>,
-    status: Vec<u32>,
-    gait_state: Vec<u8>,
-    gait_phase: Vec<f64>,
+/// The output columns of a batch, allocated by numpy (so they are returned
+/// without a copy) and written in place while the GIL is released.
+struct OutArrays<'py> {
+    thigh_ref_deg: Bound<'py, PyArray1<f64>>,
+    knee_ref_deg: Bound<'py, PyArray1<f64>>,
+    damper_current_a: Bound<'py, PyArray1<f64>>,
+    omega_rad_s: Bound<'py, PyArray1<f64>>,
+    thigh_filtered_deg: Bound<'py, PyArray1<f64>>,
+    phase_a: Bound<'py, PyArray1<bool>>,
+    phase_b: Bound<'py, PyArray1<bool>>,
+    status: Bound<'py, PyArray1<u32>>,
+    gait_state: Bound<'py, PyArray1<u8>>,
+    gait_phase: Bound<'py, PyArray1<f64>>,
 }
 
-impl Columns {
-    fn with_capacity(n: usize) -> Self {
-        Columns {
-            thigh_ref_deg: Vec::with_capacity(n),
-            knee_ref_deg: Vec::with_capacity(n),
-            damper_current_a: Vec::with_capacity(n),
-            omega_rad_s: Vec::with_capacity(n),
-            thigh_filtered_deg: Vec::with_capacity(n),
-            phase_a: Vec::with_capacity(n),
-            phase_b: Vec::with_capacity(n),
-            status: Vec::with_capacity(n),
-            gait_state: Vec::with_capacity(n),
-            gait_phase: Vec::with_capacity(n),
+/// Mutable views of [`OutArrays`] (plain slices: `Send`, so they cross
+/// `py.detach`).
+struct OutSlices<'a> {
+    thigh_ref_deg: &'a mut [f64],
+    knee_ref_deg: &'a mut [f64],
+    damper_current_a: &'a mut [f64],
+    omega_rad_s: &'a mut [f64],
+    thigh_filtered_deg: &'a mut [f64],
+    phase_a: &'a mut [bool],
+    phase_b: &'a mut [bool],
+    status: &'a mut [u32],
+    gait_state: &'a mut [u8],
+    gait_phase: &'a mut [f64],
+}
+
+impl OutSlices<'_> {
+    /// Writes row `i` (`i` < the length the arrays were made with).
+    #[inline(always)]
+    fn set(&mut self, i: usize, o: &Output) {
+        self.thigh_ref_deg[i] = o.thigh_ref_deg;
+        self.knee_ref_deg[i] = o.knee_ref_deg;
+        self.damper_current_a[i] = o.damper_current_a;
+        self.omega_rad_s[i] = o.omega_rad_s;
+        self.thigh_filtered_deg[i] = o.thigh_filtered_deg;
+        self.phase_a[i] = o.phase_a;
+        self.phase_b[i] = o.phase_b;
+        self.status[i] = o.status.0;
+        self.gait_state[i] = o.gait_state.code();
+        self.gait_phase[i] = o.gait_phase;
+    }
+}
+
+impl<'py> OutArrays<'py> {
+    fn new(py: Python<'py>, n: usize) -> Self {
+        OutArrays {
+            thigh_ref_deg: PyArray1::zeros(py, n, false),
+            knee_ref_deg: PyArray1::zeros(py, n, false),
+            damper_current_a: PyArray1::zeros(py, n, false),
+            omega_rad_s: PyArray1::zeros(py, n, false),
+            thigh_filtered_deg: PyArray1::zeros(py, n, false),
+            phase_a: PyArray1::zeros(py, n, false),
+            phase_b: PyArray1::zeros(py, n, false),
+            status: PyArray1::zeros(py, n, false),
+            gait_state: PyArray1::zeros(py, n, false),
+            gait_phase: PyArray1::zeros(py, n, false),
         }
     }
 
-    fn push(&mut self, o: &Output) {
-        self.thigh_ref_deg.push(o.thigh_ref_deg);
-        self.knee_ref_deg.push(o.knee_ref_deg);
-        self.damper_current_a.push(o.damper_current_a);
-        self.omega_rad_s.push(o.omega_rad_s);
-        self.thigh_filtered_deg.push(o.thigh_filtered_deg);
-        self.phase_a.push(o.phase_a);
-        self.phase_b.push(o.phase_b);
-        self.status.push(o.status.0);
-        self.gait_state.push(o.gait_state.code());
-        self.gait_phase.push(o.gait_phase);
+    /// Runs `fill` on mutable views of every column (fresh arrays: the
+    /// borrows cannot fail) and returns its result.
+    fn fill<R>(&self, fill: impl FnOnce(OutSlices<'_>) -> R) -> PyResult<R> {
+        let (mut a, mut b, mut c, mut d, mut e) = (
+            self.thigh_ref_deg.readwrite(),
+            self.knee_ref_deg.readwrite(),
+            self.damper_current_a.readwrite(),
+            self.omega_rad_s.readwrite(),
+            self.thigh_filtered_deg.readwrite(),
+        );
+        let (mut f, mut g, mut h, mut i, mut j) = (
+            self.phase_a.readwrite(),
+            self.phase_b.readwrite(),
+            self.status.readwrite(),
+            self.gait_state.readwrite(),
+            self.gait_phase.readwrite(),
+        );
+        let view = OutSlices {
+            thigh_ref_deg: a.as_slice_mut()?,
+            knee_ref_deg: b.as_slice_mut()?,
+            damper_current_a: c.as_slice_mut()?,
+            omega_rad_s: d.as_slice_mut()?,
+            thigh_filtered_deg: e.as_slice_mut()?,
+            phase_a: f.as_slice_mut()?,
+            phase_b: g.as_slice_mut()?,
+            status: h.as_slice_mut()?,
+            gait_state: i.as_slice_mut()?,
+            gait_phase: j.as_slice_mut()?,
+        };
+        Ok(fill(view))
+    }
+
+    /// The result dict: `t_s`, `thigh_deg`, then these columns, in the
+    /// order of [`rorag_formats::replay::REPLAY_COLUMN_NAMES`].
+    fn into_dict(
+        self,
+        py: Python<'py>,
+        t_s: Bound<'py, PyAny>,
+        thigh_deg: Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("t_s", t_s)?;
+        d.set_item("thigh_deg", thigh_deg)?;
+        d.set_item("thigh_ref_deg", self.thigh_ref_deg)?;
+        d.set_item("knee_ref_deg", self.knee_ref_deg)?;
+        d.set_item("damper_current_a", self.damper_current_a)?;
+        d.set_item("omega_rad_s", self.omega_rad_s)?;
+        d.set_item("thigh_filtered_deg", self.thigh_filtered_deg)?;
+        d.set_item("phase_a", self.phase_a)?;
+        d.set_item("phase_b", self.phase_b)?;
+        d.set_item("status", self.status)?;
+        d.set_item("gait_state", self.gait_state)?;
+        d.set_item("gait_phase", self.gait_phase)?;
+        Ok(d)
     }
 }
 
@@ -206,55 +283,120 @@ impl Generator {
             ));
         }
         let inner = &mut self.inner;
-        let run = py.detach(|| {
-            // One pass: the core's row loop (and so the core's own input
-            // check) writes the columns directly. With `raise_invalid` the
-            // first refused row (REJECTED, or a knee angle the core cannot
-            // use) puts the generator back as it was and is explained.
-            let before = raise_invalid.then(|| inner.clone());
-            let limit = inner.config().filter.angle_limit_deg;
-            let mut c = Columns::with_capacity(t.len());
-            let mut first_bad = None;
-            let mut i = 0;
-            replay_each(inner, t, thigh, knee, |o| {
-                let knee_bad = knee.is_some_and(|k| !knee_usable(k[i], limit));
-                if first_bad.is_none() && (o.status.has(Status::REJECTED) || knee_bad) {
-                    first_bad = Some(i);
+        let out = OutArrays::new(py, t.len());
+        let run = out.fill(|mut cols| {
+            py.detach(|| {
+                // One pass: the core's row loop (and so the core's own input
+                // check) writes the columns in place. With `raise_invalid` the
+                // first refused row (REJECTED, or a knee angle the core cannot
+                // use) puts the generator back as it was and is explained.
+                let before = raise_invalid.then(|| inner.clone());
+                let limit = inner.config().filter.angle_limit_deg;
+                let mut first_bad = None;
+                let mut i = 0;
+                replay_each(inner, t, thigh, knee, |o| {
+                    if raise_invalid
+                        && first_bad.is_none()
+                        && (o.status.has(Status::REJECTED)
+                            || knee.is_some_and(|k| !knee_usable(k[i], limit)))
+                    {
+                        first_bad = Some(i);
+                    }
+                    cols.set(i, o);
+                    i += 1;
+                });
+                match (before, first_bad) {
+                    (Some(before), Some(bad)) => {
+                        let mut probe = before.clone();
+                        replay_each(
+                            &mut probe,
+                            &t[..bad],
+                            &thigh[..bad],
+                            knee.map(|k| &k[..bad]),
+                            |_| {},
+                        );
+                        *inner = before;
+                        Err((Self::explain(&probe, bad, t, thigh, knee), bad))
+                    }
+                    _ => Ok(()),
                 }
-                c.push(o);
-                i += 1;
-            });
-            match (before, first_bad) {
-                (Some(before), Some(bad)) => {
-                    let mut probe = before.clone();
-                    replay_each(
-                        &mut probe,
-                        &t[..bad],
-                        &thigh[..bad],
-                        knee.map(|k| &k[..bad]),
-                        |_| {},
-                    );
-                    *inner = before;
-                    Err((Self::explain(&probe, bad, t, thigh, knee), bad))
-                }
-                _ => Ok(c),
-            }
-        });
-        let c = run.map_err(|(m, i)| input_error(py, m, Some(i)))?;
-        let d = PyDict::new(py);
-        d.set_item("t_s", t.to_vec().into_pyarray(py))?;
-        d.set_item("thigh_deg", thigh.to_vec().into_pyarray(py))?;
-        d.set_item("thigh_ref_deg", c.thigh_ref_deg.into_pyarray(py))?;
-        d.set_item("knee_ref_deg", c.knee_ref_deg.into_pyarray(py))?;
-        d.set_item("damper_current_a", c.damper_current_a.into_pyarray(py))?;
-        d.set_item("omega_rad_s", c.omega_rad_s.into_pyarray(py))?;
-        d.set_item("thigh_filtered_deg", c.thigh_filtered_deg.into_pyarray(py))?;
-        d.set_item("phase_a", c.phase_a.into_pyarray(py))?;
-        d.set_item("phase_b", c.phase_b.into_pyarray(py))?;
-        d.set_item("status", c.status.into_pyarray(py))?;
-        d.set_item("gait_state", c.gait_state.into_pyarray(py))?;
-        d.set_item("gait_phase", c.gait_phase.into_pyarray(py))?;
-        Ok(d)
+            })
+        })?;
+        run.map_err(|(m, i)| input_error(py, m, Some(i)))?;
+        let t_s = PyArray1::from_slice(py, t).into_any();
+        let thigh_deg = PyArray1::from_slice(py, thigh).into_any();
+        out.into_dict(py, t_s, thigh_deg)
+    }
+
+    /// Replays recorded control-loop steps in order: `kinds[i]` 0 is the
+    /// sample `(t_ns[i], thigh[i], knee[i])` (integer nanoseconds, exactly as
+    /// recorded: no conversion through seconds), 1 a sensor timeout (its row
+    /// of `t_ns`/`thigh`/`knee` is ignored). Returns the columns of
+    /// `process`, one row per step (`t_s` of the output, `thigh_deg` NaN for
+    /// a timeout). Nothing is refused: rejected samples are flagged as in the
+    /// daemon.
+    fn replay_steps<'py>(
+        &mut self,
+        py: Python<'py>,
+        kinds: PyReadonlyArray1<'py, u8>,
+        t_ns: PyReadonlyArray1<'py, u64>,
+        thigh: PyReadonlyArray1<'py, f64>,
+        knee: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let contiguous =
+            |name: &str| input_error(py, format!("{name} must be a C-contiguous array"), None);
+        let kinds = kinds.as_slice().map_err(|_| contiguous("kinds"))?;
+        let t_ns = t_ns.as_slice().map_err(|_| contiguous("t_ns"))?;
+        let thigh = thigh.as_slice().map_err(|_| contiguous("thigh"))?;
+        let knee = knee.as_slice().map_err(|_| contiguous("knee"))?;
+        let n = kinds.len();
+        if [t_ns.len(), thigh.len(), knee.len()]
+            .iter()
+            .any(|&l| l != n)
+        {
+            return Err(input_error(
+                py,
+                "step columns differ in length".into(),
+                None,
+            ));
+        }
+        if let Some(i) = kinds.iter().position(|&k| k > 1) {
+            return Err(input_error(
+                py,
+                format!("kinds[{i}] = {} (0 sample, 1 timeout)", kinds[i]),
+                Some(i),
+            ));
+        }
+        let out = OutArrays::new(py, n);
+        let t_s = PyArray1::<f64>::zeros(py, n, false);
+        let thigh_deg = PyArray1::<f64>::zeros(py, n, false);
+        {
+            let (mut ts, mut th) = (t_s.readwrite(), thigh_deg.readwrite());
+            let (ts, th) = (ts.as_slice_mut()?, th.as_slice_mut()?);
+            let inner = &mut self.inner;
+            out.fill(|mut cols| {
+                py.detach(|| {
+                    for i in 0..n {
+                        let o = if kinds[i] == 0 {
+                            th[i] = thigh[i];
+                            ts[i] = rorag_core::time::ns_to_seconds(t_ns[i]);
+                            inner.process(Sample {
+                                t_ns: t_ns[i],
+                                thigh_deg: thigh[i],
+                                knee_deg: knee[i],
+                            })
+                        } else {
+                            let o = inner.sensor_timeout();
+                            th[i] = f64::NAN;
+                            ts[i] = rorag_core::time::ns_to_seconds(o.t_ns);
+                            o
+                        };
+                        cols.set(i, &o);
+                    }
+                })
+            })?;
+        }
+        out.into_dict(py, t_s.into_any(), thigh_deg.into_any())
     }
 
     /// One sample (`knee_deg` None = not measured). With `raise_invalid`, a

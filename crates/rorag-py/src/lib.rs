@@ -36,6 +36,8 @@ fn _rorag(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::cycle_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::cycle_metrics_from_events, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::knee_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::gait_phase_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::time_to_lock_s, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::warp, m)?)?;
     m.add_function(wrap_pyfunction!(config::load_config, m)?)?;
     m.add_function(wrap_pyfunction!(config::save_config, m)?)?;
@@ -43,6 +45,7 @@ fn _rorag(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(files::read_events, m)?)?;
     m.add("MODES", generator::mode_names())?;
     m.add("STATUS_BITS", generator::status_bits(py)?)?;
+    m.add("CORE_STATUS_MASK", rorag_core::Status::CORE_MASK)?;
     m.add(
         "COLUMNS",
         rorag_formats::replay::REPLAY_COLUMN_NAMES.to_vec(),

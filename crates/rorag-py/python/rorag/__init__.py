@@ -1,14 +1,20 @@
 """RORAG from Python: the Rayleigh-oscillator reference-angle generator of the
-prosthetic knee, on numpy arrays, computed by the same Rust core as the
-``rorag`` command (bit-identical to ``rorag replay``).
+prosthetic knee, on numpy arrays (or pandas DataFrames), computed by the same
+Rust core as the ``rorag`` command (bit-identical to ``rorag replay``).
 
 Quick start::
 
     import rorag
-    walk = rorag.read_walk("walk.csv")                 # t_s, thigh_deg, knee_deg
-    cfg = rorag.calibrate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
-    out = rorag.Generator(cfg, mode="paper").process(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
-    m = rorag.metrics.cycle_metrics(walk["t_s"], walk["thigh_deg"], out["thigh_ref_deg"])
+    walk = rorag.read_walk("walk.csv")                  # t_s, thigh_deg, knee_deg
+    cfg = rorag.calibrate(walk)                         # what `rorag calibrate` writes
+    out = rorag.Generator(cfg).process(walk)            # mode "phase-lock" (the default)
+    m = rorag.metrics.evaluate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], out)
+    table = rorag.study(["a.csv", "b.csv"], [cfg])      # walks x configs x modes -> DataFrame
+
+Modes (:data:`MODES`, :data:`Mode`): ``"phase-lock"`` (default; continuous
+phase lock to the wearer's thigh), ``"paper"`` (the paper's frequency
+control, eqs. 8-10), ``"previous-cycle"`` (the last gait's ``T, T2``: the
+paper's baseline) and ``"open-loop"`` (nominal ``T, T2``).
 
 Errors (all ``ValueError`` subclasses unless noted):
 
@@ -17,20 +23,37 @@ Errors (all ``ValueError`` subclasses unless noted):
 * :class:`InputError` -- arrays of different lengths, not 1-D, or (with
   ``on_invalid="raise"``, the default) a row the core would reject: NaN or
   infinite values, a time that does not increase, an angle beyond
-  ``filter.angle_limit_deg``. ``.index`` is the first offending row.
+  ``filter.angle_limit_deg``. ``.index`` is the first offending row. With
+  ``strict=True`` also input that looks like the wrong unit or precision.
 * :class:`CalibrationError` -- the walk cannot be calibrated (too few strides).
 * ``TypeError`` -- an array of a non-numeric dtype (str, object, complex, bool).
+
+Warnings (:class:`RoragWarning` subclasses): :class:`UnitWarning` (time in
+ms? angles in radians?), :class:`PrecisionWarning` (float32 input),
+:class:`LockWarning` (a run never locked), :class:`MetricWarning` (a metric
+scored nothing, or the knee lag hit its search limit).
 """
 
 from __future__ import annotations
 
-import os
-from typing import Any, Dict, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
+import os as _os
+from typing import Any as _Any
+from typing import Dict as _Dict
+from typing import List as _List
+from typing import Literal as _Literal
+from typing import Optional as _Optional
+from typing import Sequence as _Sequence
+from typing import Tuple as _Tuple
+from typing import Union as _Union
+from typing import cast as _cast
+from typing import overload as _overload
 
-import numpy as np
-import numpy.typing as npt
+import numpy as _np
+import numpy.typing as _npt
 
 from . import _rorag
+from ._checks import as_column, check_units as _check_units, scalar as _scalar
+from ._frames import is_table as _is_table, split_walk as _split_walk, to_frame as _to_frame
 from ._rorag import (
     COLUMNS,
     MODES,
@@ -41,64 +64,99 @@ from ._rorag import (
     InputError,
     __version__,
 )
+from ._types import MODE_NAMES as _MODE_NAMES
+from ._types import (
+    CalibrationInfo,
+    Counters,
+    Evaluation,
+    LockWarning,
+    MetricWarning,
+    Mode,
+    Output,
+    PrecisionWarning,
+    RoragWarning,
+    UnitWarning,
+)
 from . import metrics
 from .plotting import plot_walk
-from .recording import read_mcap
+from .recording import Recording, read_mcap
+from .study import study
 
 __all__ = [
     "COLUMNS",
     "MODES",
     "STATUS_BITS",
     "CalibrationError",
+    "CalibrationInfo",
     "Config",
     "ConfigError",
+    "Counters",
+    "Evaluation",
     "Generator",
     "InputError",
+    "LockWarning",
+    "MetricWarning",
+    "Mode",
+    "Output",
+    "PrecisionWarning",
+    "Recording",
+    "RoragWarning",
+    "UnitWarning",
     "__version__",
+    "as_column",
     "calibrate",
     "load_config",
     "metrics",
     "plot_walk",
-    "read_mcap",
     "read_events",
+    "read_mcap",
     "read_walk",
+    "run_modes",
     "save_config",
+    "status_names",
+    "study",
     "warp",
 ]
 
-ArrayLike = npt.ArrayLike
-FloatArray = npt.NDArray[np.float64]
-OnInvalid = Literal["raise", "flag"]
-PathLike = Union[str, "os.PathLike[str]"]
+ArrayLike = _npt.ArrayLike
+OnInvalid = _Literal["raise", "flag"]
+PathLike = _Union[str, "_os.PathLike[str]"]
+#: A walk: a table with columns ``t_s``, ``thigh_deg`` and optionally
+#: ``knee_deg`` (a ``pandas.DataFrame`` or a dict of arrays, as
+#: :func:`read_walk` returns), or the ``t`` array of ``(t, thigh, knee)``.
+WalkLike = _Any
 
 
-def as_column(name: str, values: ArrayLike) -> FloatArray:
-    """``values`` as a contiguous 1-D float64 array, or a clear error.
-
-    Integer and floating dtypes convert (exactly for every float dtype up to
-    float64). Other dtypes raise ``TypeError``; anything not 1-D raises
-    :class:`InputError`.
-    """
-    a = np.asarray(values)
-    if a.dtype.kind not in "fiu":
-        raise TypeError(f"{name}: expected real numbers (a float or int array), got dtype {a.dtype}")
-    if a.ndim != 1:
-        err = InputError(f"{name}: expected a 1-D array, got shape {a.shape}")
-        err.index = None
-        raise err
-    return np.ascontiguousarray(a, dtype=np.float64)
-
-
-def _scalar(name: str, value: Any) -> float:
-    if isinstance(value, (str, bytes, bool)) or not hasattr(value, "__float__"):
-        raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
-    return float(value)
+def __dir__() -> _List[str]:
+    return sorted(__all__)
 
 
 def _on_invalid(on_invalid: str) -> bool:
     if on_invalid not in ("raise", "flag"):
         raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
     return on_invalid == "raise"
+
+
+def _walk_arrays(
+    t: WalkLike, thigh: _Optional[ArrayLike], knee: _Optional[ArrayLike]
+) -> _Tuple[ArrayLike, ArrayLike, _Optional[ArrayLike]]:
+    """The three columns of a table, or the arrays as given."""
+    if _is_table(t):
+        return _split_walk(t, thigh, knee)
+    if thigh is None:
+        raise TypeError("thigh is missing: pass t, thigh[, knee] arrays or one table with t_s, thigh_deg[, knee_deg]")
+    return t, thigh, knee
+
+
+def _columns(
+    t: WalkLike, thigh: _Optional[ArrayLike], knee: _Optional[ArrayLike], strict: bool
+) -> _Tuple[_npt.NDArray[_np.float64], _npt.NDArray[_np.float64], _Optional[_npt.NDArray[_np.float64]]]:
+    t, thigh, knee = _walk_arrays(t, thigh, knee)
+    tt = as_column("t", t, strict=strict)
+    th = as_column("thigh", thigh, strict=strict)
+    kn = None if knee is None else as_column("knee", knee, strict=strict)
+    _check_units(tt, th, kn, strict=strict)
+    return tt, th, kn
 
 
 def load_config(path: PathLike) -> Config:
@@ -112,108 +170,116 @@ def load_config(path: PathLike) -> Config:
     names ``file:line:column`` (``field`` None, ``reason`` ``"parse"``); a
     value that breaks a rule names the field.
     """
-    return _rorag.load_config(os.fspath(path))
+    return _rorag.load_config(_os.fspath(path))
 
 
 def save_config(config: Config, path: PathLike) -> None:
     """Writes ``config`` as the commented TOML file ``rorag calibrate`` writes
     (``config.to_toml()``), readable by ``load_config``, ``rorag replay
     --config`` and the daemon."""
-    _rorag.save_config(config, os.fspath(path))
+    _rorag.save_config(config, _os.fspath(path))
 
 
-def read_walk(path: PathLike) -> Dict[str, FloatArray]:
+def read_walk(path: PathLike) -> _Dict[str, _npt.NDArray[_np.float64]]:
     """Reads a walk CSV with the same reader as ``rorag replay``: header
     ``t_s,thigh_deg[,knee_deg]`` (any order, other columns ignored), one row a
     line. Returns float64 arrays ``t_s``, ``thigh_deg`` and, when the file has
     that column, ``knee_deg`` (an empty knee cell is NaN: not measured).
+    ``pandas.DataFrame(rorag.read_walk(p))`` makes it a table.
 
     Raises :class:`InputError` naming ``file:line`` for a missing column, a
     row with another number of cells than the header, an empty or
     non-numeric ``t_s``/``thigh_deg`` cell, or a file without data rows;
     ``OSError`` if the file cannot be read.
     """
-    return _rorag.read_walk(os.fspath(path))
+    return _rorag.read_walk(_os.fspath(path))
 
 
-def read_events(path: PathLike) -> Dict[str, FloatArray]:
+def read_events(path: PathLike) -> _Dict[str, _npt.NDArray[_np.float64]]:
     """Reads a gait-event CSV (``t_s,event``; events ``heel_strike`` and
     ``toe_off`` in time order) into ``{"heel_strike": t_s, "toe_off": t_s}``
     float64 arrays. Errors as :func:`read_walk`."""
-    return _rorag.read_events(os.fspath(path))
+    return _rorag.read_events(_os.fspath(path))
 
 
-@overload
+@_overload
 def calibrate(
-    t: ArrayLike,
-    thigh: ArrayLike,
-    knee: Optional[ArrayLike] = ...,
+    t: WalkLike,
+    thigh: _Optional[ArrayLike] = ...,
+    knee: _Optional[ArrayLike] = ...,
     *,
-    knee_from: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = ...,
-    heel_strikes_s: Optional[ArrayLike] = ...,
-    return_info: Literal[False] = ...,
+    knee_from: _Optional[_Any] = ...,
+    heel_strikes_s: _Optional[ArrayLike] = ...,
+    return_info: _Literal[False] = ...,
+    strict: bool = ...,
 ) -> Config: ...
-@overload
+@_overload
 def calibrate(
-    t: ArrayLike,
-    thigh: ArrayLike,
-    knee: Optional[ArrayLike] = ...,
+    t: WalkLike,
+    thigh: _Optional[ArrayLike] = ...,
+    knee: _Optional[ArrayLike] = ...,
     *,
-    knee_from: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = ...,
-    heel_strikes_s: Optional[ArrayLike] = ...,
-    return_info: Literal[True],
-) -> Tuple[Config, Dict[str, Any]]: ...
+    knee_from: _Optional[_Any] = ...,
+    heel_strikes_s: _Optional[ArrayLike] = ...,
+    return_info: _Literal[True],
+    strict: bool = ...,
+) -> _Tuple[Config, CalibrationInfo]: ...
 def calibrate(
-    t: ArrayLike,
-    thigh: ArrayLike,
-    knee: Optional[ArrayLike] = None,
+    t: WalkLike,
+    thigh: _Optional[ArrayLike] = None,
+    knee: _Optional[ArrayLike] = None,
     *,
-    knee_from: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = None,
-    heel_strikes_s: Optional[ArrayLike] = None,
+    knee_from: _Optional[_Any] = None,
+    heel_strikes_s: _Optional[ArrayLike] = None,
     return_info: bool = False,
-) -> Union[Config, Tuple[Config, Dict[str, Any]]]:
+    strict: bool = False,
+) -> _Union[Config, _Tuple[Config, CalibrationInfo]]:
     """Calibrates gait parameters on a recorded walk (SPEC section 1) and
     returns the complete :class:`Config` that ``rorag calibrate`` writes.
 
-    ``knee`` None calibrates a thigh-only walk: the knee shape then comes from
-    ``knee_from`` (a ``(t, thigh, knee)`` walk of the sound leg or another
-    person) or else from the population defaults. Rows with NaN are dropped
-    by the core; ``t`` must increase (:class:`InputError` otherwise).
-    Standing, starting and stopping are found and skipped (the walking
-    parts are used). ``heel_strikes_s`` (the walk's heel-strike times, e.g.
-    ``rorag.read_events(path)``) calibrates the gait phase's heel-strike
-    offset, as ``rorag calibrate`` does with an events file.
-    With ``return_info`` also returns ``{"strides": {"onset_s", "cycle_s",
-    "stance_s"}, "dropped_strides", "knee_source", "strides_used",
-    "start_stop_strides", "standing_s", "heel_strike_phase"}``.
+    The walk is ``t, thigh[, knee]`` arrays or one table (DataFrame or dict)
+    with columns ``t_s``, ``thigh_deg`` and optionally ``knee_deg``.
+    Without a knee the knee shape comes from ``knee_from`` (a ``(t, thigh,
+    knee)`` tuple or a table of the sound leg or another person) or else
+    from the population defaults. Rows with NaN are dropped by the core;
+    ``t`` must increase (:class:`InputError` otherwise). Standing, starting
+    and stopping are found and skipped. ``heel_strikes_s`` (the walk's
+    heel-strike times, e.g. ``rorag.read_events(path)["heel_strike"]``)
+    calibrates the gait phase's heel-strike offset, as ``rorag calibrate``
+    does with an events file. With ``return_info`` also returns
+    :class:`CalibrationInfo`. Unit and precision checks as
+    :meth:`Generator.process` (``strict`` raises).
 
     Raises :class:`CalibrationError` for too few strides (< 5) or no motion.
     """
-    tt = as_column("t", t)
-    th = as_column("thigh", thigh)
-    kn = None if knee is None else as_column("knee", knee)
+    tt, th, kn = _columns(t, thigh, knee, strict)
     other = None
     if knee_from is not None:
+        if _is_table(knee_from):
+            ot, oth, okn = _split_walk(knee_from, None, None)
+            if okn is None:
+                raise InputError("knee_from: the table has no knee_deg column")
+            knee_from = (ot, oth, okn)
         if len(knee_from) != 3:
-            raise TypeError("knee_from must be a (t, thigh, knee) tuple")
+            raise TypeError("knee_from must be a (t, thigh, knee) tuple or a table with a knee_deg column")
         other = (
-            as_column("knee_from t", knee_from[0]),
-            as_column("knee_from thigh", knee_from[1]),
-            as_column("knee_from knee", knee_from[2]),
+            as_column("knee_from t", knee_from[0], strict=strict),
+            as_column("knee_from thigh", knee_from[1], strict=strict),
+            as_column("knee_from knee", knee_from[2], strict=strict),
         )
     hs = None if heel_strikes_s is None else as_column("heel_strikes_s", heel_strikes_s)
     config, info = _rorag.calibrate(tt, th, kn, other, hs)
-    return (config, info) if return_info else config
+    return (config, info) if return_info else config  # type: ignore[return-value]
 
 
 def warp(
     t: ArrayLike,
     thigh: ArrayLike,
-    knee: Optional[ArrayLike] = None,
+    knee: _Optional[ArrayLike] = None,
     *,
     profile: str = "constant:1",
-    rate_hz: Optional[float] = None,
-) -> Dict[str, FloatArray]:
+    rate_hz: _Optional[float] = None,
+) -> _Dict[str, _npt.NDArray[_np.float64]]:
     """Time-warps a walk to test speed changes on real strides (the core's
     ``warp``, as ``rorag sim --speed`` uses it): the walk resampled at
     ``rate_hz`` (None: the walk's own rate, 1 / its median sample interval,
@@ -230,38 +296,82 @@ def warp(
     return _rorag.warp(as_column("t", t), as_column("thigh", thigh), kn, str(profile), rate)
 
 
+#: One entry of a generator's input log (what it needs to pickle its state).
+_LogEntry = _Tuple[_Any, ...]
+
+
 class Generator:
     """The RORAG reference generator (the core's ``Generator``) on numpy arrays.
 
-    ``Generator(config, mode=None)``: ``mode`` (``"paper"``,
-    ``"previous-cycle"``, ``"open-loop"``) overrides ``config.mode``. The
-    generator is stateful: successive ``process``/``step`` calls continue one
-    walk (``reset()`` starts over).
+    ``Generator(config, mode=None)``: ``mode`` overrides ``config.mode``; one
+    of ``"phase-lock"`` (the default of a calibrated config: continuous phase
+    lock to the wearer's thigh), ``"paper"`` (the paper's frequency control,
+    eqs. 8-10), ``"previous-cycle"`` (the last measured gait's ``T, T2``; the
+    paper's baseline) or ``"open-loop"`` (nominal ``T, T2``). The generator
+    is stateful: successive ``process``/``step`` calls continue one walk
+    (``reset()`` starts over).
+
+    A generator pickles with its state (so it can travel to a worker
+    process): the pickle holds the configuration and the inputs since the
+    last ``reset()``, and unpickling replays them through the core, which is
+    deterministic, so the copy continues bit-identically. The inputs are
+    kept as float64 copies (24 bytes a sample); ``reset()`` frees them.
     """
 
-    def __init__(self, config: Config, mode: Optional[str] = None) -> None:
+    def __init__(self, config: Config, mode: _Optional[Mode] = None) -> None:
         if not isinstance(config, Config):
             raise TypeError(f"config must be a rorag.Config, got {type(config).__name__}")
         self._native = _rorag.Generator(config, mode)
+        self._start: _Tuple[Config, str] = (config.copy(), self._native.mode)
+        self._log: _List[_LogEntry] = []
 
+    @_overload
     def process(
         self,
-        t: ArrayLike,
-        thigh: ArrayLike,
-        knee: Optional[ArrayLike] = None,
+        t: WalkLike,
+        thigh: _Optional[ArrayLike] = ...,
+        knee: _Optional[ArrayLike] = ...,
+        *,
+        on_invalid: OnInvalid = ...,
+        as_frame: _Literal[False] = ...,
+        strict: bool = ...,
+    ) -> Output: ...
+    @_overload
+    def process(
+        self,
+        t: WalkLike,
+        thigh: _Optional[ArrayLike] = ...,
+        knee: _Optional[ArrayLike] = ...,
+        *,
+        on_invalid: OnInvalid = ...,
+        as_frame: _Literal[True],
+        strict: bool = ...,
+    ) -> _Any: ...
+    def process(
+        self,
+        t: WalkLike,
+        thigh: _Optional[ArrayLike] = None,
+        knee: _Optional[ArrayLike] = None,
         *,
         on_invalid: OnInvalid = "raise",
-    ) -> Dict[str, npt.NDArray[Any]]:
+        as_frame: bool = False,
+        strict: bool = False,
+    ) -> _Any:
         """Runs every row through the core, exactly as ``rorag replay`` does,
-        with the GIL released.
+        with the GIL released, into numpy arrays allocated once.
 
-        ``t`` in seconds (converted to integer ns as the CLI does), angles in
-        degrees; ``knee`` None for a thigh-only walk. Returns one array per
-        ``rorag replay`` column (:data:`COLUMNS`), one entry per input row:
-        float64 except ``phase_a``/``phase_b`` (bool), ``status`` (uint32,
-        bits in :data:`STATUS_BITS`) and ``gait_state`` (uint8: 0 standing,
-        1 starting, 2 walking); ``gait_phase`` is the continuous gait phase
-        in ``[0, 1)``, 0 at the wearer's heel strike.
+        Input: ``t, thigh[, knee]`` arrays (``t`` in seconds, converted to
+        integer ns as the CLI does; angles in degrees; ``knee`` None for a
+        thigh-only walk), or one table (``pandas.DataFrame`` or dict) with
+        columns ``t_s``, ``thigh_deg`` and optionally ``knee_deg``.
+
+        Returns one array per ``rorag replay`` column (:data:`COLUMNS`), one
+        entry per input row: float64 except ``phase_a``/``phase_b`` (bool),
+        ``status`` (uint32, bits in :data:`STATUS_BITS`) and ``gait_state``
+        (uint8: 0 standing, 1 starting, 2 walking); ``gait_phase`` is the
+        continuous gait phase in ``[0, 1)``, 0 at the wearer's heel strike.
+        ``as_frame=True`` returns a ``pandas.DataFrame`` of the same columns
+        and dtypes (needs pandas).
 
         ``on_invalid="raise"`` (default): if any row would be rejected by the
         core's input check (non-finite or out-of-range angle, NaN/negative
@@ -271,45 +381,62 @@ class Generator:
         the CLI and the daemon handle them -- rejected rows repeat the last
         output with the ``REJECTED`` status bit, a missing knee angle gives
         ``KNEE_MISSING`` and the safe current.
+
+        Input checks: a median time step >= 0.5 s (milliseconds?) or angles
+        that look like radians give a :class:`UnitWarning`; float32/float16
+        input is converted exactly to float64 with a
+        :class:`PrecisionWarning`. ``strict=True`` raises :class:`InputError`
+        for both instead.
         """
         raise_invalid = _on_invalid(on_invalid)
-        tt = as_column("t", t)
-        th = as_column("thigh", thigh)
-        kn = None if knee is None else as_column("knee", knee)
-        return self._native.process(tt, th, kn, raise_invalid)
+        source = _walk_arrays(t, thigh, knee)
+        tt, th, kn = _columns(*source, strict)
+        out: Output = self._native.process(tt, th, kn, raise_invalid)
+        self._log.append(("process", _private(tt, source), _private(th, source),
+                          None if kn is None else _private(kn, source), raise_invalid))
+        return _to_frame(out) if as_frame else out
 
     def step(
         self,
         t_s: float,
         thigh_deg: float,
-        knee_deg: Optional[float] = None,
+        knee_deg: _Optional[float] = None,
         *,
         on_invalid: OnInvalid = "raise",
-    ) -> Dict[str, Any]:
+    ) -> _Dict[str, _Any]:
         """One sample (``knee_deg`` None = not measured); returns the row as a
         dict of Python scalars with the keys of :data:`COLUMNS`. ``on_invalid``
         as for :meth:`process` (with "raise", a bad sample changes nothing)."""
         raise_invalid = _on_invalid(on_invalid)
         knee = None if knee_deg is None else _scalar("knee_deg", knee_deg)
-        return self._native.step(_scalar("t_s", t_s), _scalar("thigh_deg", thigh_deg), knee, raise_invalid)
+        t, th = _scalar("t_s", t_s), _scalar("thigh_deg", thigh_deg)
+        row: _Dict[str, _Any] = self._native.step(t, th, knee, raise_invalid)
+        self._log.append(("step", t, th, knee, raise_invalid))
+        return row
 
     def reset(self) -> None:
         """Back to the state of a new generator (same configuration and mode)."""
         self._native.reset()
+        self._start = (self._native.config, self._native.mode)
+        self._log = []
 
-    def sensor_timeout(self) -> Dict[str, Any]:
+    def sensor_timeout(self) -> _Dict[str, _Any]:
         """Tells the generator the sensor went stale: returns the last
         references with the safe-state current (``SAFE_STATE | SENSOR_STALE``)."""
-        return self._native.sensor_timeout()
+        self._log.append(("timeout",))
+        row: _Dict[str, _Any] = self._native.sensor_timeout()
+        return row
 
     @property
-    def mode(self) -> str:
-        """Synchronization mode in force; assign to switch between two steps."""
-        return self._native.mode
+    def mode(self) -> Mode:
+        """Synchronization mode in force (one of :data:`MODES`); assign to
+        switch between two steps (the frequency unit keeps what it learned)."""
+        return _cast(Mode, self._native.mode)
 
     @mode.setter
-    def mode(self, mode: str) -> None:
+    def mode(self, mode: Mode) -> None:
         self._native.mode = mode
+        self._log.append(("mode", self._native.mode))
 
     @property
     def config(self) -> Config:
@@ -319,17 +446,74 @@ class Generator:
     def set_config(self, config: Config) -> None:
         """Replaces the configuration between two steps (validated; state kept)."""
         self._native.set_config(config)
+        self._log.append(("config", config.copy()))
 
     @property
-    def counters(self) -> Dict[str, int]:
+    def counters(self) -> Counters:
         """``accepted``, ``rejected``, ``consecutive_rejected``, ``gaits``."""
-        return self._native.counters
+        return _cast(Counters, self._native.counters)
+
+    def replay_steps(
+        self,
+        kinds: ArrayLike,
+        t_ns: ArrayLike,
+        thigh: ArrayLike,
+        knee: ArrayLike,
+    ) -> Output:
+        """Replays recorded control-loop steps in order (what
+        :meth:`Recording.replay` uses): ``kinds`` 0 = the sample ``(t_ns,
+        thigh, knee)`` with its time in integer nanoseconds as recorded, 1 =
+        a sensor timeout. Rejected samples are flagged, never raised.
+        Returns the :data:`COLUMNS` arrays, one row per step."""
+        k = _np.require(kinds, dtype=_np.uint8, requirements=["C_CONTIGUOUS", "ALIGNED"])
+        tn = _np.require(t_ns, dtype=_np.uint64, requirements=["C_CONTIGUOUS", "ALIGNED"])
+        th, kn = as_column("thigh", thigh), as_column("knee", knee)
+        out: Output = self._native.replay_steps(k, tn, th, kn)
+        self._log.append(("steps", k.copy(), tn.copy(), th.copy(), kn.copy()))
+        return out
+
+    def __getstate__(self) -> _Dict[str, _Any]:
+        return {"start": self._start, "log": self._log}
+
+    def __setstate__(self, state: _Dict[str, _Any]) -> None:
+        config, mode = state["start"]
+        self._native = _rorag.Generator(config, mode)
+        self._start = (config, mode)
+        self._log = []
+        for entry in state["log"]:
+            kind = entry[0]
+            if kind == "process":
+                self._native.process(entry[1], entry[2], entry[3], entry[4])
+            elif kind == "step":
+                self._native.step(entry[1], entry[2], entry[3], entry[4])
+            elif kind == "timeout":
+                self._native.sensor_timeout()
+            elif kind == "mode":
+                self._native.mode = entry[1]
+            elif kind == "config":
+                self._native.set_config(entry[1])
+            elif kind == "steps":
+                self._native.replay_steps(entry[1], entry[2], entry[3], entry[4])
+            else:  # pragma: no cover - a pickle of another version
+                raise ValueError(f"unknown generator log entry {kind!r}")
+        self._log = list(state["log"])
 
     def __repr__(self) -> str:
         return repr(self._native)
 
 
-def status_names(status: int) -> Sequence[str]:
+def _private(a: _npt.NDArray[_np.float64], source: _Tuple[_Any, ...]) -> _npt.NDArray[_np.float64]:
+    """``a`` itself when it is a fresh conversion, else a copy (the log must
+    not see later changes to the caller's arrays)."""
+    for s in source:
+        if isinstance(s, (list, tuple)) or s is None:
+            continue  # converted into a new array
+        if _np.may_share_memory(a, s):
+            return a.copy()
+    return a
+
+
+def status_names(status: int) -> _Sequence[str]:
     """Names of the bits set in one ``status`` value (core and daemon bits,
     from the core's one table of names), in bit order."""
     return [name for name, bit in STATUS_BITS.items() if status & bit]
@@ -337,16 +521,15 @@ def status_names(status: int) -> Sequence[str]:
 
 def run_modes(
     config: Config,
-    t: ArrayLike,
-    thigh: ArrayLike,
-    knee: Optional[ArrayLike] = None,
+    t: WalkLike,
+    thigh: _Optional[ArrayLike] = None,
+    knee: _Optional[ArrayLike] = None,
     *,
-    modes: Optional[Sequence[str]] = None,
+    modes: _Optional[_Sequence[Mode]] = None,
     on_invalid: OnInvalid = "raise",
-) -> Mapping[str, Dict[str, npt.NDArray[Any]]]:
+) -> _Dict[str, Output]:
     """``Generator(config, mode).process(t, thigh, knee)`` for every mode
-    (default :data:`MODES`), each from a fresh generator."""
-    return {m: Generator(config, m).process(t, thigh, knee, on_invalid=on_invalid) for m in (modes or MODES)}
-
-
-__all__ += ["as_column", "run_modes", "status_names"]
+    (default :data:`MODES`: phase-lock, paper, previous-cycle, open-loop),
+    each from a fresh generator."""
+    return {m: Generator(config, m).process(t, thigh, knee, on_invalid=on_invalid)
+            for m in (modes or _MODE_NAMES)}

@@ -5,12 +5,13 @@ from typing import Any, Dict, Final, List, Optional, Tuple, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COLUMNS", "CalibrationError", "Config", "ConfigError", "Generator", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "warp"]
+__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "time_to_lock_s", "warp"]
 
 __version__: Final[str]
 MODES: Final[List[str]]
 STATUS_BITS: Final[Dict[str, int]]
 COLUMNS: Final[List[str]]
+CORE_STATUS_MASK: Final[int]
 
 class ConfigError(ValueError):
     field: Optional[str]
@@ -101,6 +102,13 @@ class Generator:
         knee_deg: Optional[float] = None,
         raise_invalid: bool = True,
     ) -> Dict[str, Any]: ...
+    def replay_steps(
+        self,
+        kinds: npt.NDArray[np.uint8],
+        t_ns: npt.NDArray[np.uint64],
+        thigh: _F64,
+        knee: _F64,
+    ) -> Dict[str, npt.NDArray[Any]]: ...
     def reset(self) -> None: ...
     def sensor_timeout(self) -> Dict[str, Any]: ...
     @property
@@ -130,6 +138,10 @@ def cycle_metrics_from_events(
 def knee_metrics(
     t: _F64, knee: _F64, reference: _F64, from_s: float = 0.0, max_lag_s: float = 0.3
 ) -> Optional[Dict[str, Any]]: ...
+def gait_phase_metrics(
+    t: _F64, phase: _F64, heel_strikes_s: _F64, from_s: float = 0.0
+) -> Optional[Dict[str, Any]]: ...
+def time_to_lock_s(t: _F64, wearer: _F64, reference: _F64, restart_s: float) -> Optional[float]: ...
 def warp(
     t: _F64, thigh: _F64, knee: Optional[_F64], profile: str, rate_hz: Optional[float]
 ) -> Dict[str, _F64]: ...

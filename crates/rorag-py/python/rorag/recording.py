@@ -1,11 +1,15 @@
 """Reading ``rorag`` MCAP recordings into numpy arrays (needs the ``mcap``
 package: ``pip install rorag[mcap]``).
 
-The daemon records JSON-encoded channels (sensor, command, status, timing)
-with scalar fields and log time = sample time. :func:`read_mcap` returns one
-dict of arrays per topic; it reads the file in one forward pass, so a file
-cut short by a crash (no summary section) still yields every complete
-message before the damage (``recovered`` in :func:`read_mcap_info`).
+The daemon records JSON-encoded channels (sensor, command, status, timing,
+params) with scalar fields and log time = sample time (the daemon's
+``CLOCK_MONOTONIC``). :func:`read_mcap` returns a :class:`Recording`: one
+dict of arrays per topic, times also relative to the first sample, the
+columns of ``Generator.process`` in its dtypes, the recorded configuration
+as a :class:`rorag.Config`, and :meth:`Recording.verify` to replay the
+recording through the core and compare every command. It reads the file in
+one forward pass, so a file cut short by a crash (no summary section) still
+yields every complete message before the damage (``recovered``).
 """
 
 from __future__ import annotations
@@ -13,15 +17,45 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from typing import IO, Any, Dict, Iterable, List, Optional, Tuple, Union
+from typing import IO, Any, Dict, Iterable, List, Optional, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["read_mcap", "read_mcap_info"]
+from . import _rorag
+from ._checks import input_error
+
+__all__ = ["MCAP_MAGIC", "Recording", "Verification", "read_mcap", "read_mcap_info"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 Records = Tuple[Dict[str, List[Dict[str, Any]]], Dict[str, List[int]], Dict[str, Dict[str, str]], bool, str]
+
+#: The first bytes of every MCAP file.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: ``rorag_protocol::SENSOR_FLAG_NO_KNEE``: the sample carries no knee angle
+#: (the control loop then feeds the core NaN). :meth:`Recording.verify`
+#: would report every such sample as a mismatch if this ever disagreed.
+SENSOR_FLAG_NO_KNEE = 1
+
+#: Topics of a daemon recording (``rorag_record::topic``).
+SENSOR, COMMAND, STATUS, TIMING, PARAMS = (
+    "/rorag/sensor", "/rorag/command", "/rorag/status", "/rorag/timing", "/rorag/params")
+
+#: Dtypes of the ``Generator.process`` columns a command carries.
+_PROCESS_DTYPES = {"phase_a": np.bool_, "phase_b": np.bool_, "status": np.uint32, "gait_state": np.uint8}
+
+
+class Verification(TypedDict):
+    """:meth:`Recording.verify`: the replayed commands against the recorded
+    ones (``rorag verify-recording``'s figures)."""
+
+    steps: int
+    compared: int
+    mismatches: int
+    missing: int
+    first_mismatch_step: Optional[int]
+    #: Columns that differ somewhere (empty when ``mismatches`` is 0).
+    differing_columns: List[str]
 
 
 def _import_mcap() -> Any:
@@ -42,10 +76,18 @@ def _flatten(prefix: str, value: Any, out: Dict[str, Any]) -> None:
         out[prefix] = value
 
 
-def _scan(stream: IO[bytes], topics: Optional[Iterable[str]]) -> Records:
+def _check_magic(stream: IO[bytes], name: str) -> None:
+    head = stream.read(len(MCAP_MAGIC))
+    stream.seek(0)
+    if head != MCAP_MAGIC:
+        raise input_error(f"{name}: not an MCAP file (it starts with {head!r}, an MCAP file with {MCAP_MAGIC!r})")
+
+
+def _scan(stream: IO[bytes], topics: Optional[Iterable[str]], name: str) -> Records:
     StreamReader = _import_mcap()
     from mcap.records import Channel, Message, Metadata
 
+    _check_magic(stream, name)
     wanted = None if topics is None else set(topics)
     channels: Dict[int, Any] = {}
     rows: Dict[str, List[Dict[str, Any]]] = {}
@@ -90,47 +132,223 @@ def _column(values: List[Any]) -> npt.NDArray[Any]:
     return np.asarray(values, dtype=object)
 
 
-def read_mcap(path: PathLike, topics: Optional[Iterable[str]] = None) -> Dict[str, Dict[str, npt.NDArray[Any]]]:
-    """Reads a ``rorag`` MCAP recording: ``{topic: {field: array}}``.
+def _typed(name: str, col: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    """The dtype ``process`` gives a column of that name; nanosecond stamps,
+    steps and sequence numbers as uint64 (they never go negative)."""
+    if name in _PROCESS_DTYPES and col.dtype.kind in "biu":
+        return col.astype(_PROCESS_DTYPES[name])
+    if (name.endswith("_ns") or name in ("step", "sequence", "flags")) and col.dtype.kind in "iu" \
+            and (col.size == 0 or col.min() >= 0):
+        return col.astype(np.uint32 if name == "flags" else np.uint64)
+    return col
 
-    Every topic also gets ``log_time_ns`` (uint64). Nested JSON objects are
-    flattened with dots (``"flags.a"``). Integer fields become int64, floats
-    float64 (JSON numbers are parsed by Python's correctly rounded parser:
-    bit-exact for the round-trip form the recorder writes), booleans bool,
-    anything else an object array; a field missing from some messages is NaN
-    (numeric) or None. Messages of a topic are sorted by log time (stable).
-    Only JSON channels are read. A truncated file yields what precedes the
-    damage, with a ``RuntimeWarning``.
+
+class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
+    """A ``rorag`` recording: ``{topic: {field: array}}`` plus what the
+    daemon wrote about it.
+
+    Every topic has ``log_time_ns`` (uint64, the raw stamp) and
+    ``log_time_s`` (float64, seconds since :attr:`t0_ns`); a topic with
+    ``t_ns`` (sensor, command) also gets ``t_s`` (seconds since
+    :attr:`t0_ns`, the first sensor sample), so plots start at 0 whatever
+    the daemon's clock read. The ``Generator.process`` columns of a command
+    have its dtypes (``phase_a``/``phase_b`` bool, ``status`` uint32,
+    ``gait_state`` uint8, the rest float64); ``step``, ``sequence`` and
+    ``*_ns`` are uint64.
     """
+
+    def __init__(self, topics: Dict[str, Dict[str, npt.NDArray[Any]]], metadata: Dict[str, Dict[str, str]],
+                 t0_ns: int, recovered: bool, problem: str, path: str) -> None:
+        super().__init__(topics)
+        #: Metadata records, ``{name: {key: value}}`` (``config``, ``rorag``).
+        self.metadata = metadata
+        #: The raw stamp that relative times count from, ns.
+        self.t0_ns = t0_ns
+        #: The file was damaged or unfinished; ``problem`` says how.
+        self.recovered = recovered
+        self.problem = problem
+        self.path = path
+
+    @property
+    def config(self) -> _rorag.Config:
+        """The configuration the daemon ran with, as a :class:`rorag.Config`
+        (its whole file when recorded, else the core tables). Raises
+        ``KeyError`` for a file without the ``config`` metadata."""
+        meta = self.metadata.get("config")
+        if not meta or not (meta.get("file_toml") or meta.get("core_toml")):
+            raise KeyError(f"{self.path}: no `config` metadata (not written by rorag run?)")
+        text = meta.get("file_toml") or meta["core_toml"]
+        try:
+            return _rorag.Config.from_toml(text)
+        except _rorag.ConfigError:
+            if meta.get("core_toml") and text != meta["core_toml"]:
+                return _rorag.Config.from_toml(meta["core_toml"])
+            raise
+
+    def status_flags(self, topic: str = COMMAND) -> Dict[str, npt.NDArray[np.bool_]]:
+        """One bool array per status bit of ``topic``'s ``status`` column,
+        named from the extension's table (:data:`rorag.STATUS_BITS`, the
+        core's ``Status::NAMES``)."""
+        status = self[topic]["status"].astype(np.uint32)
+        return {name: (status & np.uint32(bit)) != 0 for name, bit in _rorag.STATUS_BITS.items()}
+
+    def frame(self, topic: str = COMMAND) -> Any:
+        """``topic``'s columns as a ``pandas.DataFrame`` (needs pandas)."""
+        from ._frames import import_pandas
+
+        return import_pandas().DataFrame(self[topic])
+
+    def _steps(self) -> Tuple[npt.NDArray[np.uint64], npt.NDArray[np.uint8], npt.NDArray[np.uint64],
+                              npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        if PARAMS in self and len(self[PARAMS].get("step", ())):
+            raise NotImplementedError(f"{self.path}: the recording changes parameters; replay it with "
+                                      "`rorag verify-recording` (the daemon's control loop)")
+        s = self.get(SENSOR)
+        c = self.get(COMMAND, {})
+        if s is None or "step" not in s:
+            raise KeyError(f"{self.path}: no {SENSOR} messages to replay")
+        answered = ~s["dropped"].astype(bool) if "dropped" in s else np.ones(len(s["step"]), dtype=bool)
+        timeouts = c["timeout"].astype(bool) if "timeout" in c else np.zeros(0, dtype=bool)
+        steps = np.concatenate([s["step"][answered], c["step"][timeouts] if timeouts.size else np.zeros(0, np.uint64)])
+        kinds = np.concatenate([np.zeros(int(answered.sum()), np.uint8), np.ones(int(timeouts.sum()), np.uint8)])
+        knee = s["knee_deg"].astype(np.float64)
+        if "flags" in s:
+            knee = np.where((s["flags"] & SENSOR_FLAG_NO_KNEE) != 0, np.nan, knee)
+        pad = np.zeros(int(timeouts.sum()))
+        t_ns = np.concatenate([s["t_ns"][answered], pad.astype(np.uint64)])
+        thigh = np.concatenate([s["thigh_deg"][answered].astype(np.float64), pad])
+        knee = np.concatenate([knee[answered], pad])
+        order = np.argsort(steps, kind="stable")
+        return (steps[order].astype(np.uint64), kinds[order], t_ns[order], thigh[order], knee[order])
+
+    def replay(self) -> Dict[str, npt.NDArray[Any]]:
+        """Replays the recorded samples and sensor timeouts, in step order,
+        through a fresh core generator built from :attr:`config` (what the
+        daemon's control loop does with them): the :data:`rorag.COLUMNS`
+        arrays plus ``step``, one row per replayed step. Raises
+        ``NotImplementedError`` for a recording with parameter changes."""
+        from . import Generator
+
+        steps, kinds, t_ns, thigh, knee = self._steps()
+        out = Generator(self.config).replay_steps(kinds, t_ns, thigh, knee)
+        out["step"] = steps
+        out["t_s"] = np.asarray(out["t_s"], dtype=np.float64) - self.t0_ns * 1e-9  # relative, as the topics' t_s
+        return out
+
+    def verify(self) -> Verification:
+        """Replays the recording (:meth:`replay`) and compares every command
+        with the recorded one, bit for bit (NaN equals NaN; status on the
+        core's bits, ``rorag.CORE_STATUS_MASK``): ``{"steps", "compared",
+        "mismatches", "missing", "first_mismatch_step",
+        "differing_columns"}``. A faithful recording gives 0 mismatches."""
+        out = self.replay()
+        c = self[COMMAND]
+        index = {int(step): i for i, step in enumerate(c["step"])}
+        rows = np.array([index.get(int(s), -1) for s in out["step"]], dtype=np.int64)
+        have = rows >= 0
+        r = rows[have]
+        bad = np.zeros(int(have.sum()), dtype=bool)
+        differing = []
+        mask = np.uint32(_rorag.CORE_STATUS_MASK)
+        for col in ("thigh_ref_deg", "knee_ref_deg", "damper_current_a", "omega_rad_s", "thigh_filtered_deg",
+                    "gait_phase"):
+            a = out[col][have].view(np.uint64)
+            b = c[col][r].astype(np.float64)
+            b_bits = b.view(np.uint64)
+            both_nan = np.isnan(out[col][have]) & np.isnan(b)
+            d = (a != b_bits) & ~both_nan
+            if d.any():
+                differing.append(col)
+            bad |= d
+        for col in ("phase_a", "phase_b", "gait_state"):
+            d = out[col][have].astype(np.int64) != c[col][r].astype(np.int64)
+            if d.any():
+                differing.append(col)
+            bad |= d
+        d = (out["status"][have] & mask) != (c["status"][r].astype(np.uint32) & mask)
+        if d.any():
+            differing.append("status")
+        bad |= d
+        first = int(out["step"][have][bad][0]) if bad.any() else None
+        return {
+            "steps": int(len(out["step"])),
+            "compared": int(have.sum()),
+            "mismatches": int(bad.sum()),
+            "missing": int((~have).sum()),
+            "first_mismatch_step": first,
+            "differing_columns": differing,
+        }
+
+
+def read_mcap(path: PathLike, topics: Optional[Iterable[str]] = None) -> Recording:
+    """Reads a ``rorag`` MCAP recording into a :class:`Recording`
+    (``{topic: {field: array}}`` with ``.config``, ``.metadata``,
+    ``.verify()``).
+
+    Nested JSON objects are flattened with dots (``"flags.a"``). Integer
+    fields become int64 (uint64/uint32/uint8/bool for the stamps, counters
+    and ``process`` columns, see :class:`Recording`), floats float64 (JSON
+    numbers are parsed by Python's correctly rounded parser: bit-exact for
+    the round-trip form the recorder writes), booleans bool, anything else
+    an object array; a field missing from some messages is NaN (numeric) or
+    None. Messages of a topic are sorted by log time (stable). Only JSON
+    channels are read. A truncated file yields what precedes the damage,
+    with a ``RuntimeWarning``. A file that is not MCAP raises
+    :class:`rorag.InputError`; one that cannot be read ``OSError``.
+    """
+    name = os.fspath(path)
     with open(path, "rb") as f:
-        rows, times, _, recovered, problem = _scan(f, topics)
+        rows, times, metadata, recovered, problem = _scan(f, topics, name)
     if recovered:
-        warnings.warn(f"{os.fspath(path)}: recording is damaged or unfinished ({problem}); "
+        warnings.warn(f"{name}: recording is damaged or unfinished ({problem}); "
                       "returning the messages before the damage", RuntimeWarning, stacklevel=2)
     result: Dict[str, Dict[str, npt.NDArray[Any]]] = {}
     for topic, messages in rows.items():
-        order = np.argsort(np.asarray(times[topic], dtype=np.uint64), kind="stable")
+        stamps = np.asarray(times[topic], dtype=np.uint64)
+        order = np.argsort(stamps, kind="stable")
         names: List[str] = []
         for m in messages:
             for k in m:
                 if k not in names:
                     names.append(k)
-        cols: Dict[str, npt.NDArray[Any]] = {"log_time_ns": np.asarray(times[topic], dtype=np.uint64)[order]}
-        for name in names:
-            cols[name] = _column([m.get(name) for m in messages])[order]
+        cols: Dict[str, npt.NDArray[Any]] = {"log_time_ns": stamps[order]}
+        for field in names:
+            cols[field] = _typed(field, _column([m.get(field) for m in messages])[order])
         result[topic] = cols
-    return result
+    t0 = _first_stamp(result)
+    for cols in result.values():
+        cols["log_time_s"] = _relative(cols["log_time_ns"], t0)
+        if "t_ns" in cols and cols["t_ns"].dtype.kind in "iu":
+            cols["t_s"] = _relative(cols["t_ns"], t0)
+    return Recording(result, metadata, t0, recovered, problem, name)
+
+
+def _first_stamp(topics: Dict[str, Dict[str, npt.NDArray[Any]]]) -> int:
+    """The first sensor sample's ``t_ns`` (else the earliest log time)."""
+    s = topics.get(SENSOR)
+    if s is not None and "t_ns" in s and len(s["t_ns"]) and s["t_ns"].dtype.kind in "iu":
+        return int(s["t_ns"].min())
+    firsts = [int(c["log_time_ns"].min()) for c in topics.values() if len(c["log_time_ns"])]
+    return min(firsts) if firsts else 0
+
+
+def _relative(ns: npt.NDArray[Any], t0: int) -> npt.NDArray[np.float64]:
+    """Seconds since ``t0`` (exact integer difference, then one rounding)."""
+    return (ns.astype(np.int64) - np.int64(t0)).astype(np.float64) * 1e-9 if len(ns) else np.zeros(0)
 
 
 def read_mcap_info(path: PathLike) -> Dict[str, Any]:
     """Metadata records (``{name: {key: value}}``, e.g. the config and the
     version the daemon wrote), message counts per topic, and whether the file
-    had to be recovered (``recovered``, ``problem``)."""
+    had to be recovered (``recovered``, ``problem``). :func:`read_mcap`
+    gives the same on its :class:`Recording`."""
+    name = os.fspath(path)
     with open(path, "rb") as f:
-        rows, _, metadata, recovered, problem = _scan(f, None)
+        rows, _, metadata, recovered, problem = _scan(f, None, name)
     return {
         "metadata": metadata,
         "message_counts": {k: len(v) for k, v in rows.items()},
         "recovered": recovered,
         "problem": problem,
     }
+

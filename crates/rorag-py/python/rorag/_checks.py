@@ -1,0 +1,104 @@
+"""Input checks of the public functions: dtypes and shapes, and warnings for
+likely unit mistakes. None of this changes a number the core computes; it
+only refuses or warns before the core runs."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any, Optional
+
+import numpy as np
+import numpy.typing as npt
+
+from ._rorag import InputError
+from ._types import FloatArray, PrecisionWarning, UnitWarning
+
+__all__ = ["as_column", "check_units"]
+
+#: A median sample interval at or above this many "seconds" means the time
+#: axis is almost surely in milliseconds (gait data are sampled at >= 50 Hz).
+MS_SUSPECT_DT_S = 0.5
+#: A thigh whose 1st-99th percentile span is below this many "degrees" while
+#: every value is within +-pi: almost surely radians (a walking thigh swings
+#: 30-60 deg; radians give 0.5-1).
+RAD_SUSPECT_SPAN = 3.5
+#: The radians check needs this many samples (a short chunk may be a stand).
+RAD_CHECK_MIN_SAMPLES = 200
+
+
+def input_error(message: str, index: Optional[int] = None) -> InputError:
+    """An :class:`InputError` with its ``index``."""
+    err = InputError(message)
+    err.index = index
+    return err
+
+
+def as_column(name: str, values: npt.ArrayLike, *, strict: bool = False) -> FloatArray:
+    """``values`` as a contiguous 1-D float64 array, or a clear error.
+
+    Integer dtypes and float64 convert exactly. float32/float16 also convert
+    exactly, but such samples already lost digits (a float32 thigh angle is
+    off by up to ~1e-6 deg, which moves ``thigh_ref`` by ~0.07 deg through
+    the oscillator): a :class:`PrecisionWarning`, or with ``strict`` an
+    :class:`InputError`. Other dtypes raise ``TypeError``; anything not 1-D
+    raises :class:`InputError`. The result is contiguous and aligned (a
+    copy only when needed).
+    """
+    a = np.asarray(values)
+    if a.dtype.kind not in "fiu":
+        raise TypeError(f"{name}: expected real numbers (a float or int array), got dtype {a.dtype}")
+    if a.ndim != 1:
+        raise input_error(f"{name}: expected a 1-D array, got shape {a.shape}")
+    if a.dtype.kind == "f" and a.dtype.itemsize < 8:
+        msg = (f"{name} is {a.dtype} ({np.finfo(a.dtype).precision} significant digits): converted to float64, "
+               "but the outputs differ from those of a float64 recording of the same walk; pass float64")
+        if strict:
+            raise input_error(msg)
+        warnings.warn(msg, PrecisionWarning, stacklevel=3)
+    # Aligned too: arrays unpickled from a byte stream (Dask moves data that
+    # way) can start at an odd address, which the native module refuses.
+    return np.require(a, dtype=np.float64, requirements=["C_CONTIGUOUS", "ALIGNED"])
+
+
+def _warn_or_raise(message: str, strict: bool) -> None:
+    if strict:
+        raise input_error(message)
+    warnings.warn(message, UnitWarning, stacklevel=4)
+
+
+def check_units(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *, strict: bool) -> None:
+    """Warns (:class:`UnitWarning`) or, with ``strict``, raises
+    :class:`InputError` for input that looks like the wrong unit: a median
+    time step >= 0.5 s (``t`` in milliseconds?) or angles that stay within
+    +-pi with a span of a few units (radians?). Cheap: one pass over
+    (a subsample of) the columns."""
+    n = len(t)
+    if n < 3:
+        return
+    step = max(1, n // 20_000)
+    dt = np.diff(t[::step]) / step if step > 1 else np.diff(t)
+    finite = dt[np.isfinite(dt)]
+    if finite.size and float(np.median(finite)) >= MS_SUSPECT_DT_S:
+        _warn_or_raise(f"the median time step is {float(np.median(finite)):g} s "
+                       f"({1.0 / float(np.median(finite)):.3g} Hz): is t in milliseconds? t must be in seconds",
+                       strict)
+    if n < RAD_CHECK_MIN_SAMPLES:
+        return  # a short chunk (streaming) may well be a quiet stand
+    for name, x in (("thigh", thigh), ("knee", knee)):
+        if x is None:
+            continue
+        v = x[::step]
+        v = v[np.isfinite(v)]
+        if v.size < 3:
+            continue
+        lo, hi = np.percentile(v, [1.0, 99.0])
+        if float(np.max(np.abs(v))) <= np.pi and 0.0 < hi - lo < RAD_SUSPECT_SPAN:
+            _warn_or_raise(f"{name} spans only {hi - lo:.3g} (1st-99th percentile) and stays within +-pi: "
+                           f"is it in radians? angles must be in degrees", strict)
+
+
+def scalar(name: str, value: Any) -> float:
+    """A real number as float, or ``TypeError``."""
+    if isinstance(value, (str, bytes, bool)) or not hasattr(value, "__float__"):
+        raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
+    return float(value)

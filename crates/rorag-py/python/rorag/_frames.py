@@ -1,0 +1,57 @@
+"""pandas interop (optional: ``pip install rorag[study]``). pandas is
+imported only when a DataFrame is asked for or given."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+from ._checks import input_error
+
+__all__ = ["WALK_COLUMNS", "import_pandas", "is_table", "split_walk", "to_frame"]
+
+#: The walk columns ``process``/``calibrate`` take from a table (the header
+#: of a walk CSV); ``knee_deg`` is optional.
+WALK_COLUMNS = ("t_s", "thigh_deg", "knee_deg")
+
+
+def import_pandas() -> Any:
+    """The pandas module, or an ImportError with the install hint."""
+    try:
+        import pandas
+    except ImportError as e:
+        raise ImportError("this needs pandas: pip install pandas  (or pip install rorag[study])") from e
+    return pandas
+
+
+def is_table(obj: Any) -> bool:
+    """A DataFrame-like or a mapping of columns (a ``read_walk`` dict): has
+    string column keys, not an array."""
+    if isinstance(obj, Mapping):
+        return True
+    return hasattr(obj, "columns") and hasattr(obj, "__getitem__") and not isinstance(obj, np.ndarray)
+
+
+def split_walk(
+    table: Any, thigh: Any, knee: Any
+) -> Tuple[npt.ArrayLike, npt.ArrayLike, Optional[npt.ArrayLike]]:
+    """``(t, thigh, knee)`` of a table with the walk columns (``knee_deg``
+    optional); ``thigh``/``knee`` must not be given as well."""
+    if thigh is not None or knee is not None:
+        raise TypeError("pass either a table with t_s, thigh_deg[, knee_deg] columns or arrays t, thigh[, knee]")
+    columns = list(table.keys()) if isinstance(table, Mapping) else list(table.columns)
+    missing = [c for c in WALK_COLUMNS[:2] if c not in columns]
+    if missing:
+        raise input_error(f"the table has no column {', '.join(map(repr, missing))} "
+                          f"(expected t_s, thigh_deg[, knee_deg]; it has {columns})")
+    return table["t_s"], table["thigh_deg"], table["knee_deg"] if "knee_deg" in columns else None
+
+
+def to_frame(output: Mapping[str, npt.NDArray[Any]]) -> Any:
+    """A ``pandas.DataFrame`` of a ``Generator.process`` output: the columns
+    of ``rorag replay`` in its order, the arrays' dtypes kept (no copy of the
+    data where pandas allows)."""
+    pd = import_pandas()
+    return pd.DataFrame(dict(output), copy=False)

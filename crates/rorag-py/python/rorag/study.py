@@ -1,0 +1,317 @@
+"""Studies: walks x configs x modes in one call, as a tidy table
+(``pip install rorag[study]``: pandas and tqdm; Dask optional).
+
+Every run is ``Generator(config, mode).process(walk)`` from a fresh
+generator and the SPEC 8 metrics of :func:`rorag.metrics.evaluate`, all
+computed by the Rust core. Runs go to a thread pool by default (the core
+releases the GIL, so threads use every core) or, given a
+``dask.distributed.Client``, to its workers -- the same study on a laptop
+(``LocalCluster``) or on a cluster (``dask_jobqueue.SLURMCluster``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _rorag
+from ._checks import check_units, input_error
+from ._frames import import_pandas, is_table, split_walk
+from ._types import MODE_NAMES, LockWarning, Mode
+
+__all__ = ["METRIC_COLUMNS", "PARAMETER_COLUMNS", "study"]
+
+#: Gait parameters copied into every row (SPEC 1; ``Config.gait_params()``).
+PARAMETER_COLUMNS = (
+    "cycle_time_s",
+    "stance_time_s",
+    "thigh_amplitude_deg",
+    "thigh_offset_deg",
+    "knee_stance_flexion_deg",
+    "knee_stance_extension_deg",
+    "knee_swing_flexion_deg",
+    "knee_swing_extension_deg",
+    "knee_offset_deg",
+)
+
+#: The metric columns of a study row, in order (SPEC 8).
+METRIC_COLUMNS = (
+    "cycle_rmse_s",
+    "cycle_max_abs_s",
+    "cycle_cumulative_s",
+    "cycle_count",
+    "baseline_rmse_s",
+    "baseline_max_abs_s",
+    "baseline_cumulative_s",
+    "wearer_cycles",
+    "lost_cycles",
+    "cycle_reason",
+    "knee_rmse_deg",
+    "knee_max_abs_deg",
+    "knee_max_relative_pct",
+    "knee_lag_s",
+    "knee_lag_at_limit",
+    "knee_samples",
+    "knee_reason",
+    "phase_rms_pct",
+    "phase_max_abs_pct",
+    "phase_offset_cycles",
+    "phase_strides",
+    "time_to_lock_s",
+    "samples",
+    "rejected",
+)
+
+WalkSpec = Union[str, "os.PathLike[str]", Any]
+ConfigSpec = Union[str, "os.PathLike[str]", _rorag.Config]
+
+
+def _named(items: Any, kind: str, name_of: Any) -> List[Tuple[str, Any]]:
+    """``[(name, item)]`` of a mapping (its keys) or a sequence (names from
+    ``name_of``, made unique with ``#i``)."""
+    if isinstance(items, Mapping) and not (kind == "walk" and is_table(items) and "t_s" in items):
+        pairs = [(str(k), v) for k, v in items.items()]
+    else:
+        if isinstance(items, (str, os.PathLike)) or is_table(items) or isinstance(items, _rorag.Config):
+            items = [items]
+        pairs = [(name_of(i, v), v) for i, v in enumerate(items)]
+    seen: Dict[str, int] = {}
+    unique = []
+    for name, v in pairs:
+        if name in seen:
+            seen[name] += 1
+            name = f"{name}#{seen[name]}"
+        else:
+            seen[name] = 0
+        unique.append((name, v))
+    if not unique:
+        raise ValueError(f"study: no {kind}s given")
+    return unique
+
+
+def _walk_name(i: int, w: Any) -> str:
+    if isinstance(w, (str, os.PathLike)):
+        return Path(w).stem
+    attrs = getattr(w, "attrs", None)
+    if isinstance(attrs, Mapping) and "name" in attrs:
+        return str(attrs["name"])
+    return f"walk{i}"
+
+
+def _config_name(i: int, c: Any) -> str:
+    return Path(c).stem if isinstance(c, (str, os.PathLike)) else f"config{i}"
+
+
+def _load_walk(spec: Any) -> Dict[str, Any]:
+    """A walk as ``{"t_s", "thigh_deg", "knee_deg" (or None), "heel_strikes_s"
+    (or None)}`` float64 arrays. A CSV's heel strikes come from its
+    ``<stem>_events.csv`` sibling when there is one; a table may carry
+    them in ``attrs["heel_strikes_s"]`` (or a dict key)."""
+    from . import as_column, read_events, read_walk
+
+    heel = None
+    if isinstance(spec, (str, os.PathLike)):
+        path = Path(spec)
+        table: Any = read_walk(path)
+        events = path.with_name(path.stem + "_events.csv")
+        if events.is_file():
+            heel = read_events(events)["heel_strike"]
+    elif is_table(spec):
+        table = spec
+        attrs = getattr(spec, "attrs", None)
+        if isinstance(spec, Mapping) and "heel_strikes_s" in spec:
+            heel = spec["heel_strikes_s"]
+        elif isinstance(attrs, Mapping) and "heel_strikes_s" in attrs:
+            heel = attrs["heel_strikes_s"]
+    else:
+        raise TypeError(f"a walk must be a CSV path or a table with t_s, thigh_deg[, knee_deg], got {type(spec).__name__}")
+    t, thigh, knee = split_walk(table, None, None)
+    return {
+        "t_s": as_column("t_s", t),
+        "thigh_deg": as_column("thigh_deg", thigh),
+        "knee_deg": None if knee is None else as_column("knee_deg", knee),
+        "heel_strikes_s": None if heel is None else as_column("heel_strikes_s", heel),
+    }
+
+
+def _load_config(spec: Any) -> _rorag.Config:
+    if isinstance(spec, _rorag.Config):
+        return spec
+    if isinstance(spec, (str, os.PathLike)):
+        return _rorag.load_config(os.fspath(spec))
+    raise TypeError(f"a config must be a rorag.Config or a TOML path, got {type(spec).__name__}")
+
+
+def _nan_if_none(x: Optional[float]) -> float:
+    return math.nan if x is None else float(x)
+
+
+def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: Mapping[str, Any]) -> Dict[str, Any]:
+    """One run of a study: the metric columns (:data:`METRIC_COLUMNS`).
+    Module-level and pure, so Dask can ship it to a worker."""
+    from . import Generator
+    from .metrics import evaluate
+
+    g = Generator(config, mode)  # type: ignore[arg-type]
+    out = g.process(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], on_invalid=options["on_invalid"])
+    m = evaluate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], out, from_s=options["from_s"],
+                 warmup=options["warmup"], max_lag_s=options["max_lag_s"],
+                 heel_strikes_s=walk["heel_strikes_s"], quiet=True)
+    c, k, p = m["cycle"], m["knee"], m["gait_phase"]
+    nan = math.nan
+    return {
+        "cycle_rmse_s": c["reference"]["rmse"],
+        "cycle_max_abs_s": c["reference"]["max_abs"],
+        "cycle_cumulative_s": c["reference"]["cumulative"],
+        "cycle_count": c["reference"]["count"],
+        "baseline_rmse_s": c["baseline"]["rmse"],
+        "baseline_max_abs_s": c["baseline"]["max_abs"],
+        "baseline_cumulative_s": c["baseline"]["cumulative"],
+        "wearer_cycles": c["wearer_cycles"],
+        "lost_cycles": c["lost_cycles"],
+        "cycle_reason": c["reason"],
+        "knee_rmse_deg": nan if k is None else k["rmse_deg"],
+        "knee_max_abs_deg": nan if k is None else k["max_abs_deg"],
+        "knee_max_relative_pct": nan if k is None else k["max_relative_pct"],
+        "knee_lag_s": nan if k is None else k["lag_s"],
+        "knee_lag_at_limit": False if k is None else k["lag_at_limit"],
+        "knee_samples": 0 if k is None else k["samples"],
+        "knee_reason": m["knee_reason"],
+        "phase_rms_pct": nan if p is None else p["rms_pct"],
+        "phase_max_abs_pct": nan if p is None else p["max_abs_pct"],
+        "phase_offset_cycles": nan if p is None else p["offset_cycles"],
+        "phase_strides": 0 if p is None else p["strides"],
+        "time_to_lock_s": _nan_if_none(m["time_to_lock_s"]),
+        "samples": len(walk["t_s"]),
+        "rejected": g.counters["rejected"],
+    }
+
+
+def _progress(total: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # documented: no bar without tqdm
+        return None
+    return tqdm(total=total, desc="rorag.study", unit="run")
+
+
+def study(
+    walks: Union[WalkSpec, Sequence[WalkSpec], Mapping[str, WalkSpec]],
+    configs: Union[ConfigSpec, Sequence[ConfigSpec], Mapping[str, ConfigSpec]],
+    modes: Optional[Iterable[Mode]] = None,
+    *,
+    client: Any = None,
+    progress: bool = True,
+    from_s: float = 0.0,
+    warmup: int = 3,
+    max_lag_s: float = 0.3,
+    on_invalid: str = "raise",
+    strict: bool = False,
+    max_workers: Optional[int] = None,
+) -> Any:
+    """Runs every walk x config x mode and returns a tidy ``pandas.DataFrame``,
+    one row per run.
+
+    ``walks``: CSV paths or tables (``pandas.DataFrame`` / dicts with
+    ``t_s``, ``thigh_deg`` and optionally ``knee_deg``), a single one, or a
+    mapping ``{name: walk}``. A path's name is its stem, and its heel strikes
+    come from ``<stem>_events.csv`` next to it (for the gait-phase metric);
+    a DataFrame is named by ``df.attrs["name"]`` and may carry
+    ``attrs["heel_strikes_s"]``. ``configs``: :class:`rorag.Config`\\ s or
+    TOML paths (or ``{name: config}``). ``modes``: mode names, default all
+    four (``phase-lock``, ``paper``, ``previous-cycle``, ``open-loop``).
+
+    Columns: ``walk``, ``config``, ``mode``, the gait parameters of the
+    config (:data:`PARAMETER_COLUMNS`), then every SPEC 8 metric
+    (:data:`METRIC_COLUMNS`: cycle-time RMSE / max / cumulative and count,
+    the previous-cycle baseline, wearer and lost cycles, knee RMSE / max /
+    relative max / lag (with ``knee_lag_at_limit``), gait-phase RMS,
+    ``time_to_lock_s``, samples and rejected rows). A metric that scored
+    nothing is NaN, its ``*_reason`` column says why. Metrics score
+    ``t >= from_s`` after ``warmup`` cycles; the knee lag is searched within
+    ``+-max_lag_s``. Rows are sorted by walk, config and mode order.
+
+    ``client`` None: a thread pool of ``max_workers`` (default: the CPU
+    count) threads. A ``dask.distributed.Client``: the walks are scattered
+    to its workers once and every run is a task (configs pickle); the
+    results equal the threaded ones bit for bit. ``progress``: a tqdm bar
+    (when tqdm is installed). Walks are checked for unit mistakes first
+    (:class:`rorag.UnitWarning`; ``strict`` raises); runs that never lock
+    are summed up in one :class:`rorag.LockWarning`.
+    """
+    pd = import_pandas()
+    mode_list: List[str] = list(modes) if modes is not None else list(MODE_NAMES)
+    for m in mode_list:
+        if m not in _rorag.MODES:
+            raise ValueError(f"unknown mode {m!r}; valid modes: {', '.join(_rorag.MODES)}")
+    if not mode_list:
+        raise ValueError("study: no modes given")
+    if on_invalid not in ("raise", "flag"):
+        raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
+    walk_items = [(name, _load_walk(w)) for name, w in _named(walks, "walk", _walk_name)]
+    config_items = [(name, _load_config(c)) for name, c in _named(configs, "config", _config_name)]
+    for name, w in walk_items:
+        try:
+            check_units(w["t_s"], w["thigh_deg"], w["knee_deg"], strict=strict)
+        except _rorag.InputError as e:
+            raise input_error(f"walk {name!r}: {e}") from e
+    options = {"from_s": float(from_s), "warmup": int(warmup), "max_lag_s": float(max_lag_s),
+               "on_invalid": on_invalid}
+    jobs = [(wi, ci, mi) for wi in range(len(walk_items)) for ci in range(len(config_items))
+            for mi in range(len(mode_list))]
+    bar = _progress(len(jobs), progress)
+    results: Dict[Tuple[int, int, int], Dict[str, Any]] = {}
+    try:
+        if client is None:
+            with ThreadPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) as pool:
+                futures = {pool.submit(run_one, walk_items[wi][1], config_items[ci][1], mode_list[mi], options):
+                           (wi, ci, mi) for wi, ci, mi in jobs}
+                for f in as_completed(futures):
+                    results[futures[f]] = f.result()
+                    if bar is not None:
+                        bar.update(1)
+        else:
+            import importlib
+
+            distributed: Any = importlib.import_module("distributed")  # the [dask] extra
+
+            # One future per walk (a dict given to scatter directly would be
+            # scattered per key, under the same names for every walk).
+            scattered = client.scatter([w for _, w in walk_items], hash=False)
+            submitted = []
+            job_of: Dict[Any, Tuple[int, int, int]] = {}
+            for wi, ci, mi in jobs:
+                fut = client.submit(run_one, scattered[wi], config_items[ci][1], mode_list[mi], options, pure=False)
+                submitted.append(fut)
+                job_of[fut.key] = (wi, ci, mi)
+            for fut in distributed.as_completed(submitted):
+                results[job_of[fut.key]] = fut.result()
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    rows = []
+    for wi, ci, mi in jobs:
+        params = config_items[ci][1].gait_params()
+        row: Dict[str, Any] = {"walk": walk_items[wi][0], "config": config_items[ci][0], "mode": mode_list[mi]}
+        row.update({p: float(params[p]) for p in PARAMETER_COLUMNS})
+        row.update(results[(wi, ci, mi)])
+        rows.append(row)
+    table = pd.DataFrame(rows, columns=["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS])
+    never = table[table["time_to_lock_s"].isna()]
+    if len(never):
+        shown = ", ".join(f"{r.walk}/{r.config}/{r.mode}" for r in never.head(5).itertuples())
+        warnings.warn(f"{len(never)} of {len(table)} runs never locked (time_to_lock_s NaN): {shown}"
+                      f"{' ...' if len(never) > 5 else ''}", LockWarning, stacklevel=2)
+    return table
+

@@ -1,0 +1,124 @@
+"""rorag.study: walks x configs x modes -> one tidy DataFrame, on threads
+and on a real Dask LocalCluster (2 worker processes), with equal results."""
+
+from __future__ import annotations
+
+import math
+import pickle
+from pathlib import Path
+from typing import Dict, List
+
+import numpy as np
+import pytest
+
+import rorag
+from rorag.study import METRIC_COLUMNS, PARAMETER_COLUMNS
+
+pd = pytest.importorskip("pandas")
+
+
+@pytest.fixture(scope="module")
+def configs(walks: Dict[str, Dict[str, np.ndarray]]) -> Dict[str, rorag.Config]:
+    return {name: rorag.calibrate(w) for name, w in list(walks.items())[:2]}
+
+
+@pytest.fixture(scope="module")
+def threaded(walk_paths: List[Path], configs: Dict[str, rorag.Config]) -> "pd.DataFrame":
+    return rorag.study(walk_paths, configs, progress=False)
+
+
+def test_tidy_table_of_every_run(threaded: "pd.DataFrame", walk_paths: List[Path],
+                                 configs: Dict[str, rorag.Config]) -> None:
+    n = len(walk_paths) * len(configs) * len(rorag.MODES)
+    assert len(threaded) == n
+    assert list(threaded.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS]
+    assert set(threaded["mode"]) == set(rorag.MODES) == {"phase-lock", "paper", "previous-cycle", "open-loop"}
+    assert set(threaded["walk"]) == {p.stem for p in walk_paths}
+    assert set(threaded["config"]) == set(configs)
+    for name, cfg in configs.items():
+        rows = threaded[threaded["config"] == name]
+        assert (rows["cycle_time_s"] == cfg.cycle_time_s).all() and (rows["stance_time_s"] == cfg["T2"]).all()
+    # Every walk has knee and events: everything scored, nothing NaN.
+    for col in ("cycle_rmse_s", "baseline_rmse_s", "knee_rmse_deg", "phase_rms_pct"):
+        assert threaded[col].notna().all(), col
+    own = threaded[(threaded["walk"] == threaded["config"]) & (threaded["mode"] == "phase-lock")]
+    assert len(own) == len(configs) and own["time_to_lock_s"].notna().all()
+    assert threaded["cycle_reason"].isna().all() and threaded["knee_reason"].isna().all()
+
+
+def test_a_row_is_the_single_run(threaded: "pd.DataFrame", walk_paths: List[Path],
+                                 configs: Dict[str, rorag.Config]) -> None:
+    """A study row is exactly Generator.process + metrics.evaluate of that run."""
+    path = walk_paths[0]
+    name, cfg = next(iter(configs.items()))
+    w = rorag.read_walk(path)
+    events = rorag.read_events(path.with_name(path.stem + "_events.csv"))
+    out = rorag.Generator(cfg, "paper").process(w)
+    m = rorag.metrics.evaluate(w["t_s"], w["thigh_deg"], w["knee_deg"], out,
+                               heel_strikes_s=events["heel_strike"], quiet=True)
+    row = threaded[(threaded["walk"] == path.stem) & (threaded["config"] == name) & (threaded["mode"] == "paper")]
+    assert len(row) == 1
+    r = row.iloc[0]
+    assert r["cycle_rmse_s"] == m["cycle"]["reference"]["rmse"]
+    assert r["baseline_max_abs_s"] == m["cycle"]["baseline"]["max_abs"]
+    assert r["knee_rmse_deg"] == m["knee"]["rmse_deg"]  # type: ignore[index]
+    assert r["phase_rms_pct"] == m["gait_phase"]["rms_pct"]  # type: ignore[index]
+    assert r["samples"] == len(w["t_s"])
+
+
+def test_study_on_a_dask_local_cluster_equals_threads(threaded: "pd.DataFrame", walk_paths: List[Path],
+                                                      configs: Dict[str, rorag.Config]) -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster, distributed.Client(cluster) as client:
+        on_dask = rorag.study(walk_paths, configs, client=client, progress=False)
+        workers = client.run(lambda: __import__("os").getpid())
+    assert len(set(workers.values())) == 2
+    pd.testing.assert_frame_equal(on_dask, threaded)
+
+
+def test_tables_config_paths_and_mode_subset(walks: Dict[str, Dict[str, np.ndarray]], tmp_path: Path,
+                                             configs: Dict[str, rorag.Config]) -> None:
+    name, w = next(iter(walks.items()))
+    df = pd.DataFrame(w)
+    df.attrs["name"] = "mine"
+    cfg_path = tmp_path / "calibrated.toml"
+    rorag.save_config(configs[name], cfg_path)
+    table = rorag.study([df], [cfg_path], modes=["open-loop", "phase-lock"], progress=False)
+    assert list(table["mode"]) == ["open-loop", "phase-lock"]
+    assert set(table["walk"]) == {"mine"} and set(table["config"]) == {"calibrated"}
+    assert table["phase_rms_pct"].isna().all()  # no heel strikes given for a table
+    with pytest.raises(ValueError, match="unknown mode 'fast'.*phase-lock"):
+        rorag.study([df], [cfg_path], modes=["fast"], progress=False)  # type: ignore[list-item]
+
+
+def test_nothing_scored_is_nan_with_a_reason(walks: Dict[str, Dict[str, np.ndarray]],
+                                              configs: Dict[str, rorag.Config]) -> None:
+    name, w = next(iter(walks.items()))
+    short = {k: v[:2000] for k, v in w.items()}  # 10 s
+    table = rorag.study({"short": short}, {name: configs[name]}, modes=["paper"], from_s=100.0, progress=False)
+    r = table.iloc[0]
+    assert math.isnan(r["cycle_rmse_s"]) and r["cycle_count"] == 0
+    assert "after the end of the walk" in r["cycle_reason"]
+    assert math.isnan(r["knee_rmse_deg"]) and "fewer than 10" in r["knee_reason"]
+
+
+def test_configs_and_generator_state_pickle(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    assert pickle.loads(pickle.dumps(walk_config)) == walk_config
+    n = len(walk["t_s"]) // 2
+    whole = rorag.Generator(walk_config).process(walk)
+    g = rorag.Generator(walk_config, "paper")
+    g.mode = "phase-lock"
+    g.process(walk["t_s"][:n], walk["thigh_deg"][:n], walk["knee_deg"][:n])
+    copy = pickle.loads(pickle.dumps(g))
+    assert copy.counters == g.counters and copy.mode == g.mode
+    rest = copy.process(walk["t_s"][n:], walk["thigh_deg"][n:], walk["knee_deg"][n:])
+    for col in rorag.COLUMNS:
+        assert np.array_equal(rest[col], whole[col][n:], equal_nan=col not in ("phase_a", "phase_b")), col
+    # Later changes to the caller's arrays do not reach the pickled state.
+    t = walk["t_s"][:n].copy()
+    g2 = rorag.Generator(walk_config)
+    g2.process(t, walk["thigh_deg"][:n], walk["knee_deg"][:n])
+    t[:] = 0.0
+    c2 = pickle.loads(pickle.dumps(g2))
+    assert c2.counters == g2.counters
