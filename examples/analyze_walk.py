@@ -50,7 +50,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("walk", type=Path, help="walk CSV: t_s,thigh_deg[,knee_deg]")
     ap.add_argument("--config", type=Path, help="config TOML (default: calibrate on the walk)")
-    ap.add_argument("--png", type=Path, default=Path("analyze_walk.png"), help="figure to write")
+    ap.add_argument("--png", type=Path, default=None,
+                    help="figure to write (default: none; nothing is written unless asked)")
     ap.add_argument("--modes", nargs="+", default=list(rorag.MODES), choices=list(rorag.MODES))
     ap.add_argument("--plot-mode", default=None, help="mode shown in the figure (default: first of --modes)")
     ap.add_argument("--calibrate-until-s", type=float, default=15.0,
@@ -125,6 +126,9 @@ def main(argv: Optional[List[str]] = None) -> int:
           f"searched within +-{rorag.metrics.MAX_LAG_S} s).")
 
     plot_mode = args.plot_mode or args.modes[0]
+    if args.png is None:
+        print("no figure written (pass --png walk.png)")
+        return 0
     try:
         span = (t[0] + 5.0, t[0] + 15.0) if t[-1] - t[0] > 20.0 else None
         fig = rorag.plot_walk(outputs[plot_mode], knee, title=f"{args.walk.name}: mode {plot_mode}",

@@ -30,9 +30,12 @@ vpy="$venv/bin/python"
 echo "== rorag-py: pip install ./crates/rorag-py[test] (maturin, release, abi3)"
 # The same command the README gives users; maturin builds the wheel from
 # this checkout (workspace Cargo.lock) and pip installs it.
-CARGO_TARGET_DIR="${RORAG_PY_TARGET_DIR:-$root/target/py}" \
-    "$vpy" -m pip install --quiet --force-reinstall --no-deps "$here"
-"$vpy" -m pip install --quiet "$here[test]"
+# The same target dir for both installs: pip builds the wheel again for the
+# second (extras) install, which is then a no-op for cargo instead of a
+# second full release build in <repo>/target/release.
+py_target="${RORAG_PY_TARGET_DIR:-$root/target/py}"
+CARGO_TARGET_DIR="$py_target" "$vpy" -m pip install --quiet --force-reinstall --no-deps "$here"
+CARGO_TARGET_DIR="$py_target" "$vpy" -m pip install --quiet "$here[test]"
 "$vpy" -c "import rorag, sys; print('rorag', rorag.__version__, 'on Python', sys.version.split()[0])"
 
 if [ -z "${RORAG_BIN:-}" ]; then

@@ -79,7 +79,8 @@ def test_missing_mcap_package_is_a_clear_import_error(tmp_path: Path, monkeypatc
 
 def test_read_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
     """A real `rorag demo` recording (daemon + simulator over iceoryx2) reads
-    back with every sequence number, and its recorded config loads."""
+    back with every sequence number, relative times and its recorded
+    Config, and verifies in one call with no mismatch."""
     probe = subprocess.run([str(rorag_bin), "demo", "--help"], capture_output=True, text=True)
     if probe.returncode != 0:
         pytest.skip("this rorag has no `demo`")
@@ -97,3 +98,8 @@ def test_read_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
     info = rorag.recording.read_mcap_info(out)
     cfg = rorag.Config.from_toml(info["metadata"]["config"]["core_toml"])
     assert cfg.cycle_time_s > 0
+    assert isinstance(rec.config, rorag.Config) and rec.config.cycle_time_s == cfg.cycle_time_s
+    assert sensor["t_s"][0] == 0.0 and sensor["t_ns"].dtype == np.uint64
+    assert command["status"].dtype == np.uint32 and command["phase_a"].dtype == bool
+    v = rec.verify()
+    assert v["compared"] >= 11000 and v["mismatches"] == 0 and v["missing"] == 0, v

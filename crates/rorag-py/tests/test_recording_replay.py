@@ -4,7 +4,6 @@ the recorded Config, one-call replay/verify, and refusal of non-MCAP files."""
 from __future__ import annotations
 
 import json
-import subprocess
 from pathlib import Path
 from typing import Dict
 
@@ -106,18 +105,3 @@ def test_not_an_mcap_file_raises(tmp_path: Path, walk_paths: list) -> None:  # t
     with pytest.raises(rorag.InputError, match="not an MCAP file"):
         rorag.recording.read_mcap_info(empty)
 
-
-def test_verify_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
-    """A real `rorag demo` recording verifies with no mismatch in one call."""
-    probe = subprocess.run([str(rorag_bin), "demo", "--help"], capture_output=True, text=True)
-    if probe.returncode != 0:
-        pytest.skip("this rorag has no `demo`")
-    out = tmp_path / "demo.mcap"
-    res = subprocess.run([str(rorag_bin), "demo", "--output", str(out), "--duration-s", "6"],
-                         capture_output=True, text=True, cwd=tmp_path, timeout=300)
-    assert res.returncode == 0, res.stderr[-2000:]
-    rec = rorag.read_mcap(out)
-    assert rec["/rorag/sensor"]["t_s"][0] == 0.0
-    assert isinstance(rec.config, rorag.Config)
-    v = rec.verify()
-    assert v["compared"] >= 5000 and v["mismatches"] == 0, v
