@@ -59,6 +59,25 @@ fn time_axis(py: Python<'_>, t: &[f64]) -> PyResult<()> {
     Ok(())
 }
 
+/// Columns of a metric over time: contiguous float64 slices of equal length,
+/// the first (`t`) finite and strictly increasing (`InputError` otherwise).
+fn timed<'a, const N: usize>(
+    py: Python<'_>,
+    columns: [(&str, &'a PyReadonlyArray1<'_, f64>); N],
+) -> PyResult<[&'a [f64]; N]> {
+    let mut out: [&'a [f64]; N] = [&[]; N];
+    let mut lengths = Vec::with_capacity(N);
+    for (i, (name, a)) in columns.into_iter().enumerate() {
+        out[i] = slice(py, name, a)?;
+        lengths.push((name, out[i].len()));
+    }
+    same_length(py, &lengths)?;
+    if let Some(t) = out.first() {
+        time_axis(py, t)?;
+    }
+    Ok(out)
+}
+
 fn calibration_error(py: Python<'_>, e: &CoreCalibrationError, which: &str) -> PyErr {
     match e {
         CoreCalibrationError::LengthMismatch { .. } => {
@@ -210,9 +229,7 @@ pub fn cycle_events<'py>(
     t: PyReadonlyArray1<'py, f64>,
     x: PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-    let (t, x) = (slice(py, "t", &t)?, slice(py, "x", &x)?);
-    same_length(py, &[("t", t.len()), ("x", x.len())])?;
-    time_axis(py, t)?;
+    let [t, x] = timed(py, [("t", &t), ("x", &x)])?;
     Ok(py
         .detach(|| core_metrics::cycle_events(t, x))
         .into_pyarray(py))
@@ -229,16 +246,10 @@ pub fn cycle_metrics<'py>(
     from_s: f64,
     warmup: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (t, w, r) = (
-        slice(py, "t", &t)?,
-        slice(py, "wearer", &wearer)?,
-        slice(py, "reference", &reference)?,
-    );
-    same_length(
+    let [t, w, r] = timed(
         py,
-        &[("t", t.len()), ("wearer", w.len()), ("reference", r.len())],
+        [("t", &t), ("wearer", &wearer), ("reference", &reference)],
     )?;
-    time_axis(py, t)?;
     let m = py.detach(|| core_metrics::cycle_metrics(t, w, r, from_s, warmup));
     cycle_dict(py, m)
 }
@@ -269,16 +280,7 @@ pub fn knee_metrics<'py>(
     from_s: f64,
     max_lag_s: f64,
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
-    let (t, k, r) = (
-        slice(py, "t", &t)?,
-        slice(py, "knee", &knee)?,
-        slice(py, "reference", &reference)?,
-    );
-    same_length(
-        py,
-        &[("t", t.len()), ("knee", k.len()), ("reference", r.len())],
-    )?;
-    time_axis(py, t)?;
+    let [t, k, r] = timed(py, [("t", &t), ("knee", &knee), ("reference", &reference)])?;
     if !(max_lag_s.is_finite() && max_lag_s >= 0.0) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
             "max_lag_s must be finite and >= 0, got {max_lag_s}"
@@ -357,10 +359,8 @@ pub fn gait_phase_metrics<'py>(
     heel_strikes_s: PyReadonlyArray1<'py, f64>,
     from_s: f64,
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
-    let (t, p) = (slice(py, "t", &t)?, slice(py, "phase", &phase)?);
+    let [t, p] = timed(py, [("t", &t), ("phase", &phase)])?;
     let h = slice(py, "heel_strikes_s", &heel_strikes_s)?;
-    same_length(py, &[("t", t.len()), ("phase", p.len())])?;
-    time_axis(py, t)?;
     let Some(m) = py.detach(|| core_metrics::gait_phase_metrics(t, p, h, from_s)) else {
         return Ok(None);
     };
@@ -384,15 +384,9 @@ pub fn time_to_lock_s<'py>(
     reference: PyReadonlyArray1<'py, f64>,
     restart_s: f64,
 ) -> PyResult<Option<f64>> {
-    let (t, w, r) = (
-        slice(py, "t", &t)?,
-        slice(py, "wearer", &wearer)?,
-        slice(py, "reference", &reference)?,
-    );
-    same_length(
+    let [t, w, r] = timed(
         py,
-        &[("t", t.len()), ("wearer", w.len()), ("reference", r.len())],
+        [("t", &t), ("wearer", &wearer), ("reference", &reference)],
     )?;
-    time_axis(py, t)?;
     Ok(py.detach(|| core_metrics::time_to_lock_s(t, w, r, restart_s)))
 }

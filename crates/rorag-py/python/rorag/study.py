@@ -28,18 +28,9 @@ from ._types import MODE_NAMES, LockWarning, Mode
 
 __all__ = ["METRIC_COLUMNS", "PARAMETER_COLUMNS", "study"]
 
-#: Gait parameters copied into every row (SPEC 1; ``Config.gait_params()``).
-PARAMETER_COLUMNS = (
-    "cycle_time_s",
-    "stance_time_s",
-    "thigh_amplitude_deg",
-    "thigh_offset_deg",
-    "knee_stance_flexion_deg",
-    "knee_stance_extension_deg",
-    "knee_swing_flexion_deg",
-    "knee_swing_extension_deg",
-    "knee_offset_deg",
-)
+#: Gait parameters copied into every row (SPEC 1): the keys of
+#: ``Config.gait_params()``, from the native module's one list of fields.
+PARAMETER_COLUMNS = tuple(_rorag.Config().gait_params())
 
 #: The metric columns of a study row, in order (SPEC 8).
 METRIC_COLUMNS = (
