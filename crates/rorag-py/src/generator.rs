@@ -2,10 +2,10 @@
 //!
 //! Batch work goes through [`rorag_core::replay::replay_each`], the row loop
 //! of `rorag replay`, with the GIL released, so results are bit-identical to
-//! the command line. The output columns are numpy arrays allocated once per
-//! call and written in place (no per-row Python object, no copy on return).
+//! the command line. The output columns are allocated once per call, written
+//! in place and handed to numpy without a copy (no per-row Python object).
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rorag_core::input::{Rejection, knee_usable};
@@ -112,104 +112,57 @@ fn row_dict<'py>(
     Ok(d)
 }
 
-/// The output columns of a batch, allocated by numpy (so they are returned
-/// without a copy) and written in place while the GIL is released.
-struct OutArrays<'py> {
-    thigh_ref_deg: Bound<'py, PyArray1<f64>>,
-    knee_ref_deg: Bound<'py, PyArray1<f64>>,
-    damper_current_a: Bound<'py, PyArray1<f64>>,
-    omega_rad_s: Bound<'py, PyArray1<f64>>,
-    thigh_filtered_deg: Bound<'py, PyArray1<f64>>,
-    phase_a: Bound<'py, PyArray1<bool>>,
-    phase_b: Bound<'py, PyArray1<bool>>,
-    status: Bound<'py, PyArray1<u32>>,
-    gait_state: Bound<'py, PyArray1<u8>>,
-    gait_phase: Bound<'py, PyArray1<f64>>,
+/// The output columns of a batch: vectors allocated once at their final
+/// size (not zeroed: zeroing reused heap memory costs more than the pushes,
+/// callgrind says), filled while the GIL is released, then handed to numpy
+/// without a copy.
+struct OutColumns {
+    thigh_ref_deg: Vec<f64>,
+    knee_ref_deg: Vec<f64>,
+    damper_current_a: Vec<f64>,
+    omega_rad_s: Vec<f64>,
+    thigh_filtered_deg: Vec<f64>,
+    phase_a: Vec<bool>,
+    phase_b: Vec<bool>,
+    status: Vec<u32>,
+    gait_state: Vec<u8>,
+    gait_phase: Vec<f64>,
 }
 
-/// Mutable views of [`OutArrays`] (plain slices: `Send`, so they cross
-/// `py.detach`).
-struct OutSlices<'a> {
-    thigh_ref_deg: &'a mut [f64],
-    knee_ref_deg: &'a mut [f64],
-    damper_current_a: &'a mut [f64],
-    omega_rad_s: &'a mut [f64],
-    thigh_filtered_deg: &'a mut [f64],
-    phase_a: &'a mut [bool],
-    phase_b: &'a mut [bool],
-    status: &'a mut [u32],
-    gait_state: &'a mut [u8],
-    gait_phase: &'a mut [f64],
-}
-
-impl OutSlices<'_> {
-    /// Writes row `i` (`i` < the length the arrays were made with).
-    #[inline(always)]
-    fn set(&mut self, i: usize, o: &Output) {
-        self.thigh_ref_deg[i] = o.thigh_ref_deg;
-        self.knee_ref_deg[i] = o.knee_ref_deg;
-        self.damper_current_a[i] = o.damper_current_a;
-        self.omega_rad_s[i] = o.omega_rad_s;
-        self.thigh_filtered_deg[i] = o.thigh_filtered_deg;
-        self.phase_a[i] = o.phase_a;
-        self.phase_b[i] = o.phase_b;
-        self.status[i] = o.status.0;
-        self.gait_state[i] = o.gait_state.code();
-        self.gait_phase[i] = o.gait_phase;
-    }
-}
-
-impl<'py> OutArrays<'py> {
-    fn new(py: Python<'py>, n: usize) -> Self {
-        OutArrays {
-            thigh_ref_deg: PyArray1::zeros(py, n, false),
-            knee_ref_deg: PyArray1::zeros(py, n, false),
-            damper_current_a: PyArray1::zeros(py, n, false),
-            omega_rad_s: PyArray1::zeros(py, n, false),
-            thigh_filtered_deg: PyArray1::zeros(py, n, false),
-            phase_a: PyArray1::zeros(py, n, false),
-            phase_b: PyArray1::zeros(py, n, false),
-            status: PyArray1::zeros(py, n, false),
-            gait_state: PyArray1::zeros(py, n, false),
-            gait_phase: PyArray1::zeros(py, n, false),
+impl OutColumns {
+    fn with_capacity(n: usize) -> Self {
+        OutColumns {
+            thigh_ref_deg: Vec::with_capacity(n),
+            knee_ref_deg: Vec::with_capacity(n),
+            damper_current_a: Vec::with_capacity(n),
+            omega_rad_s: Vec::with_capacity(n),
+            thigh_filtered_deg: Vec::with_capacity(n),
+            phase_a: Vec::with_capacity(n),
+            phase_b: Vec::with_capacity(n),
+            status: Vec::with_capacity(n),
+            gait_state: Vec::with_capacity(n),
+            gait_phase: Vec::with_capacity(n),
         }
     }
 
-    /// Runs `fill` on mutable views of every column (fresh arrays: the
-    /// borrows cannot fail) and returns its result.
-    fn fill<R>(&self, fill: impl FnOnce(OutSlices<'_>) -> R) -> PyResult<R> {
-        let (mut a, mut b, mut c, mut d, mut e) = (
-            self.thigh_ref_deg.readwrite(),
-            self.knee_ref_deg.readwrite(),
-            self.damper_current_a.readwrite(),
-            self.omega_rad_s.readwrite(),
-            self.thigh_filtered_deg.readwrite(),
-        );
-        let (mut f, mut g, mut h, mut i, mut j) = (
-            self.phase_a.readwrite(),
-            self.phase_b.readwrite(),
-            self.status.readwrite(),
-            self.gait_state.readwrite(),
-            self.gait_phase.readwrite(),
-        );
-        let view = OutSlices {
-            thigh_ref_deg: a.as_slice_mut()?,
-            knee_ref_deg: b.as_slice_mut()?,
-            damper_current_a: c.as_slice_mut()?,
-            omega_rad_s: d.as_slice_mut()?,
-            thigh_filtered_deg: e.as_slice_mut()?,
-            phase_a: f.as_slice_mut()?,
-            phase_b: g.as_slice_mut()?,
-            status: h.as_slice_mut()?,
-            gait_state: i.as_slice_mut()?,
-            gait_phase: j.as_slice_mut()?,
-        };
-        Ok(fill(view))
+    /// Appends one row.
+    #[inline(always)]
+    fn push(&mut self, o: &Output) {
+        self.thigh_ref_deg.push(o.thigh_ref_deg);
+        self.knee_ref_deg.push(o.knee_ref_deg);
+        self.damper_current_a.push(o.damper_current_a);
+        self.omega_rad_s.push(o.omega_rad_s);
+        self.thigh_filtered_deg.push(o.thigh_filtered_deg);
+        self.phase_a.push(o.phase_a);
+        self.phase_b.push(o.phase_b);
+        self.status.push(o.status.0);
+        self.gait_state.push(o.gait_state.code());
+        self.gait_phase.push(o.gait_phase);
     }
 
     /// The result dict: `t_s`, `thigh_deg`, then these columns, in the
     /// order of [`rorag_formats::replay::REPLAY_COLUMN_NAMES`].
-    fn into_dict(
+    fn into_dict<'py>(
         self,
         py: Python<'py>,
         t_s: Bound<'py, PyAny>,
@@ -218,16 +171,19 @@ impl<'py> OutArrays<'py> {
         let d = PyDict::new(py);
         d.set_item("t_s", t_s)?;
         d.set_item("thigh_deg", thigh_deg)?;
-        d.set_item("thigh_ref_deg", self.thigh_ref_deg)?;
-        d.set_item("knee_ref_deg", self.knee_ref_deg)?;
-        d.set_item("damper_current_a", self.damper_current_a)?;
-        d.set_item("omega_rad_s", self.omega_rad_s)?;
-        d.set_item("thigh_filtered_deg", self.thigh_filtered_deg)?;
-        d.set_item("phase_a", self.phase_a)?;
-        d.set_item("phase_b", self.phase_b)?;
-        d.set_item("status", self.status)?;
-        d.set_item("gait_state", self.gait_state)?;
-        d.set_item("gait_phase", self.gait_phase)?;
+        d.set_item("thigh_ref_deg", self.thigh_ref_deg.into_pyarray(py))?;
+        d.set_item("knee_ref_deg", self.knee_ref_deg.into_pyarray(py))?;
+        d.set_item("damper_current_a", self.damper_current_a.into_pyarray(py))?;
+        d.set_item("omega_rad_s", self.omega_rad_s.into_pyarray(py))?;
+        d.set_item(
+            "thigh_filtered_deg",
+            self.thigh_filtered_deg.into_pyarray(py),
+        )?;
+        d.set_item("phase_a", self.phase_a.into_pyarray(py))?;
+        d.set_item("phase_b", self.phase_b.into_pyarray(py))?;
+        d.set_item("status", self.status.into_pyarray(py))?;
+        d.set_item("gait_state", self.gait_state.into_pyarray(py))?;
+        d.set_item("gait_phase", self.gait_phase.into_pyarray(py))?;
         Ok(d)
     }
 }
@@ -283,8 +239,9 @@ impl Generator {
             ));
         }
         let inner = &mut self.inner;
-        let out = OutArrays::new(py, t.len());
-        let run = out.fill(|mut cols| {
+        let mut cols = OutColumns::with_capacity(t.len());
+        let run = {
+            let cols = &mut cols;
             py.detach(|| {
                 // One pass: the core's row loop (and so the core's own input
                 // check) writes the columns in place. With `raise_invalid` the
@@ -302,7 +259,7 @@ impl Generator {
                     {
                         first_bad = Some(i);
                     }
-                    cols.set(i, o);
+                    cols.push(o);
                     i += 1;
                 });
                 match (before, first_bad) {
@@ -321,11 +278,11 @@ impl Generator {
                     _ => Ok(()),
                 }
             })
-        })?;
+        };
         run.map_err(|(m, i)| input_error(py, m, Some(i)))?;
         let t_s = PyArray1::from_slice(py, t).into_any();
         let thigh_deg = PyArray1::from_slice(py, thigh).into_any();
-        out.into_dict(py, t_s, thigh_deg)
+        cols.into_dict(py, t_s, thigh_deg)
     }
 
     /// Replays recorded control-loop steps in order: `kinds[i]` 0 is the
@@ -367,19 +324,17 @@ impl Generator {
                 Some(i),
             ));
         }
-        let out = OutArrays::new(py, n);
-        let t_s = PyArray1::<f64>::zeros(py, n, false);
-        let thigh_deg = PyArray1::<f64>::zeros(py, n, false);
+        let mut cols = OutColumns::with_capacity(n);
+        let (mut ts, mut th) = (Vec::with_capacity(n), Vec::with_capacity(n));
         {
-            let (mut ts, mut th) = (t_s.readwrite(), thigh_deg.readwrite());
-            let (ts, th) = (ts.as_slice_mut()?, th.as_slice_mut()?);
             let inner = &mut self.inner;
-            out.fill(|mut cols| {
+            let (cols, ts, th) = (&mut cols, &mut ts, &mut th);
+            {
                 py.detach(|| {
                     for i in 0..n {
                         let o = if kinds[i] == 0 {
-                            th[i] = thigh[i];
-                            ts[i] = rorag_core::time::ns_to_seconds(t_ns[i]);
+                            th.push(thigh[i]);
+                            ts.push(rorag_core::time::ns_to_seconds(t_ns[i]));
                             inner.process(Sample {
                                 t_ns: t_ns[i],
                                 thigh_deg: thigh[i],
@@ -387,16 +342,20 @@ impl Generator {
                             })
                         } else {
                             let o = inner.sensor_timeout();
-                            th[i] = f64::NAN;
-                            ts[i] = rorag_core::time::ns_to_seconds(o.t_ns);
+                            th.push(f64::NAN);
+                            ts.push(rorag_core::time::ns_to_seconds(o.t_ns));
                             o
                         };
-                        cols.set(i, &o);
+                        cols.push(&o);
                     }
                 })
-            })?;
+            }
         }
-        out.into_dict(py, t_s.into_any(), thigh_deg.into_any())
+        cols.into_dict(
+            py,
+            ts.into_pyarray(py).into_any(),
+            th.into_pyarray(py).into_any(),
+        )
     }
 
     /// One sample (`knee_deg` None = not measured). With `raise_invalid`, a
