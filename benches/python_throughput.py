@@ -197,7 +197,18 @@ def main() -> int:
     ap.add_argument("--numpy", action="store_true",
                     help="also time the numpy/scipy reference (with the paper knee shape it implements)")
     ap.add_argument("--numpy-seconds", type=float, default=10.0, help="walking time fed to the numpy reference")
+    ap.add_argument("--profile", type=int, metavar="N", default=None,
+                    help="only run N process calls at --rate (default mode, --seconds of walking) and print "
+                         "nothing: for `valgrind --tool=callgrind`; (I[N=3] - I[N=1]) / 2 is one call")
+    ap.add_argument("--rate", type=float, default=1000.0, help="input rate of --profile, Hz")
     args = ap.parse_args()
+    if args.profile is not None:
+        walk = rorag.read_walk(args.walk)
+        cfg = rorag.calibrate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"])
+        t, th, kn = resample(walk, args.rate, args.seconds)
+        for _ in range(args.profile):
+            rorag.Generator(cfg).process(t, th, kn)
+        return 0
 
     walk = rorag.read_walk(args.walk)
     # The configuration `rorag calibrate` writes for this walk, unchanged:

@@ -556,6 +556,29 @@ mod gait_tests {
     use crate::scenario::StandingInterval;
 
     #[test]
+    fn knee_lag_at_the_search_limit_is_flagged() {
+        let t: Vec<f64> = (0..4000).map(|k| k as f64 * 0.005).collect();
+        let wave = |d: f64| -> Vec<f64> {
+            t.iter()
+                .map(|&t| 30.0 + 30.0 * libm::sin(2.0 * core::f64::consts::PI * (t - d) / 1.1))
+                .collect()
+        };
+        let (knee, late) = (wave(0.0), wave(0.2));
+        let found = knee_metrics(&t, &knee, &late, 0.0, 0.3).expect("scored");
+        assert!(
+            (found.lag_s - 0.2).abs() < 1e-9 && !found.lag_at_limit,
+            "{found:?}"
+        );
+        let capped = knee_metrics(&t, &knee, &late, 0.0, 0.05).expect("scored");
+        assert!(
+            (capped.lag_s - 0.05).abs() < 1e-9 && capped.lag_at_limit,
+            "{capped:?}"
+        );
+        let none = knee_metrics(&t, &knee, &late, 0.0, 0.0).expect("scored");
+        assert!(!none.lag_at_limit, "no search, no limit: {none:?}");
+    }
+
+    #[test]
     fn reversals_count_with_hysteresis() {
         let t: Vec<f64> = (0..1000).map(|k| k as f64 * 0.001).collect();
         // A square wave 0 <-> 2 A every 10 ms: 100 edges per second.
