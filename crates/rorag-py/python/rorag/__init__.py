@@ -431,7 +431,7 @@ class Generator:
     def mode(self) -> Mode:
         """Synchronization mode in force (one of :data:`MODES`); assign to
         switch between two steps (the frequency unit keeps what it learned)."""
-        return _cast(Mode, self._native.mode)
+        return self._native.mode
 
     @mode.setter
     def mode(self, mode: Mode) -> None:
