@@ -163,6 +163,10 @@ pub struct KneeMetrics {
     pub lag_s: f64,
     /// Samples compared.
     pub samples: usize,
+    /// The best delay is the edge of the `+-max_lag_s` search (and the
+    /// search was not empty): the true delay may be larger, the errors
+    /// are then overstated.
+    pub lag_at_limit: bool,
 }
 
 /// Knee errors of `reference` against `knee` over the part from `from_s` on.
@@ -252,6 +256,7 @@ pub fn knee_metrics(
         },
         lag_s: shift as f64 * dt,
         samples: errors.len(),
+        lag_at_limit: max_shift > 0 && shift.abs() == max_shift,
     })
 }
 
@@ -549,6 +554,29 @@ pub fn gait_phase_metrics(
 mod gait_tests {
     use super::*;
     use crate::scenario::StandingInterval;
+
+    #[test]
+    fn knee_lag_at_the_search_limit_is_flagged() {
+        let t: Vec<f64> = (0..4000).map(|k| k as f64 * 0.005).collect();
+        let wave = |d: f64| -> Vec<f64> {
+            t.iter()
+                .map(|&t| 30.0 + 30.0 * libm::sin(2.0 * core::f64::consts::PI * (t - d) / 1.1))
+                .collect()
+        };
+        let (knee, late) = (wave(0.0), wave(0.2));
+        let found = knee_metrics(&t, &knee, &late, 0.0, 0.3).expect("scored");
+        assert!(
+            (found.lag_s - 0.2).abs() < 1e-9 && !found.lag_at_limit,
+            "{found:?}"
+        );
+        let capped = knee_metrics(&t, &knee, &late, 0.0, 0.05).expect("scored");
+        assert!(
+            (capped.lag_s - 0.05).abs() < 1e-9 && capped.lag_at_limit,
+            "{capped:?}"
+        );
+        let none = knee_metrics(&t, &knee, &late, 0.0, 0.0).expect("scored");
+        assert!(!none.lag_at_limit, "no search, no limit: {none:?}");
+    }
 
     #[test]
     fn reversals_count_with_hysteresis() {

@@ -1,16 +1,17 @@
 //! `Generator`: the core [`rorag_core::Generator`] over numpy columns.
 //!
-//! Batch work goes through [`rorag_core::replay::replay`], the row loop of
-//! `rorag replay`, with the GIL released, so results are bit-identical to
-//! the command line.
+//! Batch work goes through [`rorag_core::replay::replay_each`], the row loop
+//! of `rorag replay`, with the GIL released, so results are bit-identical to
+//! the command line. The output columns are allocated once per call, written
+//! in place and handed to numpy without a copy (no per-row Python object).
 
-use numpy::{IntoPyArray, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rorag_core::input::{Rejection, knee_usable};
 use rorag_core::replay::{replay_each, row_sample};
 use rorag_core::time::seconds_to_ns;
-use rorag_core::{Generator as CoreGenerator, Output, Status, SyncMode};
+use rorag_core::{Generator as CoreGenerator, Output, Sample, Status, SyncMode};
 
 use crate::config::{Config, parse_mode};
 use crate::errors::{from_core, input_error};
@@ -111,8 +112,11 @@ fn row_dict<'py>(
     Ok(d)
 }
 
-/// Columns of a batch.
-struct Columns {
+/// The output columns of a batch: vectors allocated once at their final
+/// size (not zeroed: zeroing reused heap memory costs more than the pushes,
+/// callgrind says), filled while the GIL is released, then handed to numpy
+/// without a copy.
+struct OutColumns {
     thigh_ref_deg: Vec<f64>,
     knee_ref_deg: Vec<f64>,
     damper_current_a: Vec<f64>,
@@ -125,9 +129,9 @@ struct Columns {
     gait_phase: Vec<f64>,
 }
 
-impl Columns {
+impl OutColumns {
     fn with_capacity(n: usize) -> Self {
-        Columns {
+        OutColumns {
             thigh_ref_deg: Vec::with_capacity(n),
             knee_ref_deg: Vec::with_capacity(n),
             damper_current_a: Vec::with_capacity(n),
@@ -141,6 +145,8 @@ impl Columns {
         }
     }
 
+    /// Appends one row.
+    #[inline(always)]
     fn push(&mut self, o: &Output) {
         self.thigh_ref_deg.push(o.thigh_ref_deg);
         self.knee_ref_deg.push(o.knee_ref_deg);
@@ -152,6 +158,33 @@ impl Columns {
         self.status.push(o.status.0);
         self.gait_state.push(o.gait_state.code());
         self.gait_phase.push(o.gait_phase);
+    }
+
+    /// The result dict: `t_s`, `thigh_deg`, then these columns, in the
+    /// order of [`rorag_formats::replay::REPLAY_COLUMN_NAMES`].
+    fn into_dict<'py>(
+        self,
+        py: Python<'py>,
+        t_s: Bound<'py, PyAny>,
+        thigh_deg: Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("t_s", t_s)?;
+        d.set_item("thigh_deg", thigh_deg)?;
+        d.set_item("thigh_ref_deg", self.thigh_ref_deg.into_pyarray(py))?;
+        d.set_item("knee_ref_deg", self.knee_ref_deg.into_pyarray(py))?;
+        d.set_item("damper_current_a", self.damper_current_a.into_pyarray(py))?;
+        d.set_item("omega_rad_s", self.omega_rad_s.into_pyarray(py))?;
+        d.set_item(
+            "thigh_filtered_deg",
+            self.thigh_filtered_deg.into_pyarray(py),
+        )?;
+        d.set_item("phase_a", self.phase_a.into_pyarray(py))?;
+        d.set_item("phase_b", self.phase_b.into_pyarray(py))?;
+        d.set_item("status", self.status.into_pyarray(py))?;
+        d.set_item("gait_state", self.gait_state.into_pyarray(py))?;
+        d.set_item("gait_phase", self.gait_phase.into_pyarray(py))?;
+        Ok(d)
     }
 }
 
@@ -206,55 +239,123 @@ impl Generator {
             ));
         }
         let inner = &mut self.inner;
-        let run = py.detach(|| {
-            // One pass: the core's row loop (and so the core's own input
-            // check) writes the columns directly. With `raise_invalid` the
-            // first refused row (REJECTED, or a knee angle the core cannot
-            // use) puts the generator back as it was and is explained.
-            let before = raise_invalid.then(|| inner.clone());
-            let limit = inner.config().filter.angle_limit_deg;
-            let mut c = Columns::with_capacity(t.len());
-            let mut first_bad = None;
-            let mut i = 0;
-            replay_each(inner, t, thigh, knee, |o| {
-                let knee_bad = knee.is_some_and(|k| !knee_usable(k[i], limit));
-                if first_bad.is_none() && (o.status.has(Status::REJECTED) || knee_bad) {
-                    first_bad = Some(i);
+        let mut cols = OutColumns::with_capacity(t.len());
+        let run = {
+            let cols = &mut cols;
+            py.detach(|| {
+                // One pass: the core's row loop (and so the core's own input
+                // check) writes the columns in place. With `raise_invalid` the
+                // first refused row (REJECTED, or a knee angle the core cannot
+                // use) puts the generator back as it was and is explained.
+                let before = raise_invalid.then(|| inner.clone());
+                let limit = inner.config().filter.angle_limit_deg;
+                let mut first_bad = None;
+                let mut i = 0;
+                replay_each(inner, t, thigh, knee, |o| {
+                    if raise_invalid
+                        && first_bad.is_none()
+                        && (o.status.has(Status::REJECTED)
+                            || knee.is_some_and(|k| !knee_usable(k[i], limit)))
+                    {
+                        first_bad = Some(i);
+                    }
+                    cols.push(o);
+                    i += 1;
+                });
+                match (before, first_bad) {
+                    (Some(before), Some(bad)) => {
+                        let mut probe = before.clone();
+                        replay_each(
+                            &mut probe,
+                            &t[..bad],
+                            &thigh[..bad],
+                            knee.map(|k| &k[..bad]),
+                            |_| {},
+                        );
+                        *inner = before;
+                        Err((Self::explain(&probe, bad, t, thigh, knee), bad))
+                    }
+                    _ => Ok(()),
                 }
-                c.push(o);
-                i += 1;
-            });
-            match (before, first_bad) {
-                (Some(before), Some(bad)) => {
-                    let mut probe = before.clone();
-                    replay_each(
-                        &mut probe,
-                        &t[..bad],
-                        &thigh[..bad],
-                        knee.map(|k| &k[..bad]),
-                        |_| {},
-                    );
-                    *inner = before;
-                    Err((Self::explain(&probe, bad, t, thigh, knee), bad))
-                }
-                _ => Ok(c),
+            })
+        };
+        run.map_err(|(m, i)| input_error(py, m, Some(i)))?;
+        let t_s = PyArray1::from_slice(py, t).into_any();
+        let thigh_deg = PyArray1::from_slice(py, thigh).into_any();
+        cols.into_dict(py, t_s, thigh_deg)
+    }
+
+    /// Replays recorded control-loop steps in order: `kinds[i]` 0 is the
+    /// sample `(t_ns[i], thigh[i], knee[i])` (integer nanoseconds, exactly as
+    /// recorded: no conversion through seconds), 1 a sensor timeout (its row
+    /// of `t_ns`/`thigh`/`knee` is ignored). Returns the columns of
+    /// `process`, one row per step (`t_s` of the output, `thigh_deg` NaN for
+    /// a timeout). Nothing is refused: rejected samples are flagged as in the
+    /// daemon.
+    fn replay_steps<'py>(
+        &mut self,
+        py: Python<'py>,
+        kinds: PyReadonlyArray1<'py, u8>,
+        t_ns: PyReadonlyArray1<'py, u64>,
+        thigh: PyReadonlyArray1<'py, f64>,
+        knee: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let contiguous =
+            |name: &str| input_error(py, format!("{name} must be a C-contiguous array"), None);
+        let kinds = kinds.as_slice().map_err(|_| contiguous("kinds"))?;
+        let t_ns = t_ns.as_slice().map_err(|_| contiguous("t_ns"))?;
+        let thigh = thigh.as_slice().map_err(|_| contiguous("thigh"))?;
+        let knee = knee.as_slice().map_err(|_| contiguous("knee"))?;
+        let n = kinds.len();
+        if [t_ns.len(), thigh.len(), knee.len()]
+            .iter()
+            .any(|&l| l != n)
+        {
+            return Err(input_error(
+                py,
+                "step columns differ in length".into(),
+                None,
+            ));
+        }
+        if let Some(i) = kinds.iter().position(|&k| k > 1) {
+            return Err(input_error(
+                py,
+                format!("kinds[{i}] = {} (0 sample, 1 timeout)", kinds[i]),
+                Some(i),
+            ));
+        }
+        let mut cols = OutColumns::with_capacity(n);
+        let (mut ts, mut th) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        {
+            let inner = &mut self.inner;
+            let (cols, ts, th) = (&mut cols, &mut ts, &mut th);
+            {
+                py.detach(|| {
+                    for i in 0..n {
+                        let o = if kinds[i] == 0 {
+                            th.push(thigh[i]);
+                            ts.push(rorag_core::time::ns_to_seconds(t_ns[i]));
+                            inner.process(Sample {
+                                t_ns: t_ns[i],
+                                thigh_deg: thigh[i],
+                                knee_deg: knee[i],
+                            })
+                        } else {
+                            let o = inner.sensor_timeout();
+                            th.push(f64::NAN);
+                            ts.push(rorag_core::time::ns_to_seconds(o.t_ns));
+                            o
+                        };
+                        cols.push(&o);
+                    }
+                })
             }
-        });
-        let c = run.map_err(|(m, i)| input_error(py, m, Some(i)))?;
-        let d = PyDict::new(py);
-        d.set_item("t_s", t.to_vec().into_pyarray(py))?;
-        d.set_item("thigh_deg", thigh.to_vec().into_pyarray(py))?;
-        d.set_item("thigh_ref_deg", c.thigh_ref_deg.into_pyarray(py))?;
-        d.set_item("knee_ref_deg", c.knee_ref_deg.into_pyarray(py))?;
-        d.set_item("damper_current_a", c.damper_current_a.into_pyarray(py))?;
-        d.set_item("omega_rad_s", c.omega_rad_s.into_pyarray(py))?;
-        d.set_item("thigh_filtered_deg", c.thigh_filtered_deg.into_pyarray(py))?;
-        d.set_item("phase_a", c.phase_a.into_pyarray(py))?;
-        d.set_item("phase_b", c.phase_b.into_pyarray(py))?;
-        d.set_item("status", c.status.into_pyarray(py))?;
-        d.set_item("gait_state", c.gait_state.into_pyarray(py))?;
-        d.set_item("gait_phase", c.gait_phase.into_pyarray(py))?;
-        Ok(d)
+        }
+        cols.into_dict(
+            py,
+            ts.into_pyarray(py).into_any(),
+            th.into_pyarray(py).into_any(),
+        )
     }
 
     /// One sample (`knee_deg` None = not measured). With `raise_invalid`, a

@@ -1,16 +1,17 @@
 """Type stubs of the native module ``rorag._rorag`` (checked by mypy stubtest)."""
 
-from typing import Any, Dict, Final, List, Optional, Tuple, final
+from typing import Any, Dict, Final, List, Literal, Optional, Tuple, final
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COLUMNS", "CalibrationError", "Config", "ConfigError", "Generator", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "warp"]
+__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "time_to_lock_s", "warp"]
 
 __version__: Final[str]
 MODES: Final[List[str]]
 STATUS_BITS: Final[Dict[str, int]]
 COLUMNS: Final[List[str]]
+CORE_STATUS_MASK: Final[int]
 
 class ConfigError(ValueError):
     field: Optional[str]
@@ -23,6 +24,7 @@ class InputError(ValueError):
 class CalibrationError(ValueError): ...
 
 _F64 = npt.NDArray[np.float64]
+_Mode = Literal["phase-lock", "paper", "previous-cycle", "open-loop"]
 
 @final
 class Config:
@@ -45,9 +47,9 @@ class Config:
     def __copy__(self) -> "Config": ...
     def __deepcopy__(self, memo: Any) -> "Config": ...
     @property
-    def mode(self) -> str: ...
+    def mode(self) -> _Mode: ...
     @mode.setter
-    def mode(self, mode: str) -> None: ...
+    def mode(self, mode: _Mode) -> None: ...
     @property
     def thigh_amplitude_deg(self) -> float: ...
     @thigh_amplitude_deg.setter
@@ -86,7 +88,7 @@ class Config:
 
 @final
 class Generator:
-    def __new__(cls, config: Config, mode: Optional[str] = None) -> "Generator": ...
+    def __new__(cls, config: Config, mode: Optional[_Mode] = None) -> "Generator": ...
     def process(
         self,
         t: _F64,
@@ -101,12 +103,19 @@ class Generator:
         knee_deg: Optional[float] = None,
         raise_invalid: bool = True,
     ) -> Dict[str, Any]: ...
+    def replay_steps(
+        self,
+        kinds: npt.NDArray[np.uint8],
+        t_ns: npt.NDArray[np.uint64],
+        thigh: _F64,
+        knee: _F64,
+    ) -> Dict[str, npt.NDArray[Any]]: ...
     def reset(self) -> None: ...
     def sensor_timeout(self) -> Dict[str, Any]: ...
     @property
-    def mode(self) -> str: ...
+    def mode(self) -> _Mode: ...
     @mode.setter
-    def mode(self, mode: str) -> None: ...
+    def mode(self, mode: _Mode) -> None: ...
     @property
     def config(self) -> Config: ...
     def set_config(self, config: Config) -> None: ...
@@ -130,6 +139,10 @@ def cycle_metrics_from_events(
 def knee_metrics(
     t: _F64, knee: _F64, reference: _F64, from_s: float = 0.0, max_lag_s: float = 0.3
 ) -> Optional[Dict[str, Any]]: ...
+def gait_phase_metrics(
+    t: _F64, phase: _F64, heel_strikes_s: _F64, from_s: float = 0.0
+) -> Optional[Dict[str, Any]]: ...
+def time_to_lock_s(t: _F64, wearer: _F64, reference: _F64, restart_s: float) -> Optional[float]: ...
 def warp(
     t: _F64, thigh: _F64, knee: Optional[_F64], profile: str, rate_hz: Optional[float]
 ) -> Dict[str, _F64]: ...
