@@ -10,7 +10,8 @@
 //! columns, `gait_state` and `gait_phase`) and issue 13 (the time model and
 //! the internal-fault check), re-recorded at the merge of those branches; and again by issue 9's
 //! second part (the gait phase's learned shape map and half-stride loop,
-//! the phase lock's thigh reference about the wearer's swing centre).
+//! the phase lock's thigh reference about the wearer's swing centre, the
+//! phase lock as a type-3 loop).
 //! The core is libm-only, so the figures are the same on every host.
 
 use std::process::Command;
@@ -22,62 +23,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "0faa5178ed6bc31a0b863f440c5d828c5afe9ddc71104d414e7f77d685d28cb6",
+        "cfa5b7c9a72a7baab8cda0b4e9c0f91a7c936b793b1a58cc663ff8cc90cf45e8",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "eef6683f590af995c4a4560722160dc817c713096bf2a5e52ac06eb5947b27d7",
+        "e8407d90838f55682c0a177ea39c51909536510e0e45301659a4aacbe67e4eeb",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "38d7c699ac8ef9f9329271c8104d49473e1525648ef1bbc2181bfd50b2f48cb8",
+        "9cee747490614b25794d4f10ee657d5485803f666265cd36cada12cfe0118198",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "9a2f77a18fd37c5b8bf8f8b27fca702878736beabb1131ef73c13bb5d21e0bba",
+        "03fbc29f97fc4290dead9831acd15e2d06614dc77b9db74eaf7aea31a148acbe",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "cdbb4e6062304103d0adb5d9ff4707ac1e6993307e98a4cc13af029afba17264",
+        "56a36b66716071dc859c1690e62d80b2164d046e3940d07f4e0c388fe1d13bbf",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "4c76d166581db6e9ef995796e3b0e979143dafbff2791e4313fa0e2032747012",
+        "6600871d785d9cfeb9e0e847c7ad21f6dfc342b6f5802bed3c3b12a9ea938b7e",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "e45a66215215d9b5f8a3f4e475fb65cf16430a321ab849e3ef858d63495222df",
+        "eeded0e76886972189798bee2557aa85ffe827d9ccb70557368c4db6af16ae2c",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "3b7138c7718b7b9d1d546c013d1da119188d18c216dd8b91062099e54d296b64",
+        "c8508938ba61d0bf723da9527fcb9f46ff08b09e98b732da2b7d1c3fcf663ab6",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "cac0893579a748737b09160408b8585aebb12dfb90451f4ee4cceabcbcc591d9",
+        "5c3a3ef8ceac493b860625455ff9cbe4472a46dd7697721bafc53d5783091f24",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "21ac098d42c440f15e3f24bfb523720ffd0ef47ed2a07293a58aef29f84d668b",
+        "3c4630f5d883bdac46bece23378728ac5ddab087fa84e28d65b73372fa54ae9f",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "485dee496aafbd8bc1147504d8c3be67b6edf2fe329b0b7ee39bb8aa5644c02d",
+        "d3de51a5c34cff81df41f26bd5626c373c0115fbc57c84fdcae6859fb31d3b10",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "5dc8382e55de0d240cae3140262e72d4c6f9473e12bf7c52afa5afff19eaa286",
+        "fdc59cff7e497bf4a68f4dd6d3e391d35c89798c206f3c27823bc03d09a58f58",
     ),
 ];
 

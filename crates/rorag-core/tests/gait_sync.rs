@@ -319,19 +319,20 @@ const MIN_SCORED_CYCLES: usize = 10;
 /// deg, gait phase RMS %). The issue-9 targets (0.5 / 0.7, 3 deg, 3 %)
 /// where they are reached; where they are not (see the report), the bound
 /// asserted is what is reached with a margin, and the target is not met:
-/// - `cadence-0.6-1.5`: the knee lags the fast ramps (the phase lock is a
-///   type-2 loop, which lags a cadence ramp by `nu' / wn^2`; 3.0-3.9 deg),
-///   and so does the gait phase on the slow Fukuchi walk (3.8 %);
-/// - `cadence-0.78-1.1`: gait phase on the slow Fukuchi walk (3.2 %).
+/// - `cadence-0.6-1.5` and `cadence-0.78-1.1`: the gait phase on the slow
+///   Fukuchi walk (3.8 % and 3.2 %).
 ///
-/// `offset-10` meets the 0.7 ratio since the phase lock's thigh reference
-/// follows the wearer's swing centre (`amplitude::thigh_ref_centred_deg`):
-/// SPEC 8's cycle event is a fixed level for the whole walk, so a drifting
-/// offset moves the wearer's event, and a reference about the calibrated
-/// centre did not move with it (ratio 0.8 before).
+/// The knee meets 3 deg in the cadence sweep since the phase lock became a
+/// type-3 loop (2.1-2.8 deg; 3.0-3.9 as a type-2 loop, which lags a
+/// cadence ramp by `nu' / wn^2`). `offset-10` meets the 0.7 ratio since the
+/// phase lock's thigh reference follows the wearer's swing centre
+/// (`amplitude::thigh_ref_centred_deg`): SPEC 8's cycle event is a fixed
+/// level for the whole walk, so a drifting offset moves the wearer's event,
+/// and a reference about the calibrated centre did not move with it (ratio
+/// 0.8 before).
 fn limits(scenario: &str) -> (f64, f64, f64) {
     match scenario {
-        "cadence-0.6-1.5" => (0.5, 4.5, 4.5),
+        "cadence-0.6-1.5" => (0.5, 3.0, 4.5),
         "cadence-0.78-1.1" => (0.5, 3.0, 3.5),
         _ => (0.7, 3.0, 3.0),
     }
