@@ -20,6 +20,7 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use rorag_core::{Config, Generator, Sample, SyncMode};
 use rorag_daemon::synth::{SynthSettings, synthesize};
 use rorag_suite::alloc_count::{CountingAllocator, count_allocations};
+use rorag_suite::machine;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -132,9 +133,11 @@ fn main() {
     let mut json = String::from("{");
     let mut md = format!(
         "## Core step (`cargo bench --bench core_step`)\n\n\
+         Command: `{}cargo bench --bench core_step`. \
          One `Generator::process` per 1 kHz sample of a synthetic walk; {steps} consecutive steps per mode, \
          each timed with `Instant` (its ~25 ns overhead included). Machine: {}.\n\n\
          | mode | p50 ns | p99 ns | p99.9 ns | max ns | allocations |\n|---|---|---|---|---|---|\n",
+        if quick { "RORAG_BENCH_QUICK=1 " } else { "" },
         machine()
     );
     for (k, mode) in SyncMode::ALL.into_iter().enumerate() {
@@ -196,18 +199,4 @@ fn main() {
     }
     group.finish();
     c.final_summary();
-}
-
-/// One line on the machine the numbers come from.
-fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    format!("{cpu}, {cores} cores")
 }

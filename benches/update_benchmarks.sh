@@ -5,8 +5,11 @@
 #                speed variants and the issue-9 real-life scenarios; traces
 #                of both for the PNGs)
 #   core_step -> cargo bench --bench core_step
+#   step_instructions -> cargo bench --bench step_instructions (valgrind;
+#                the Python figures with RORAG_PYTHON or target/py-venv)
 #   latency   -> cargo bench --bench loop_latency (when present)
-# Needs RORAG_DATA_DIR (default ../shared/data) and, for the PNGs, matplotlib
+# Set RORAG_MACHINE to name the machine in the sections (e.g. "polyglot VM").
+# Needs RORAG_DATA_DIR (default ../shared/data), valgrind and, for the PNGs, matplotlib
 # (the venv of crates/rorag-py/ci.sh if present, else $PYTHON or python3).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -19,6 +22,8 @@ py="${PYTHON:-python3}"; [ -x target/py-venv/bin/python ] && py=target/py-venv/b
 "$py" benches/plot_accuracy.py "$traces" docs/accuracy || echo "update_benchmarks: PNGs skipped" >&2
 echo "== core step (cargo bench --bench core_step)" >&2
 RORAG_BENCHMARKS_MD="$root/BENCHMARKS.md" cargo bench --locked --bench core_step
+echo "== step instructions (cargo bench --bench step_instructions, callgrind)" >&2
+RORAG_BENCHMARKS_MD="$root/BENCHMARKS.md" cargo bench --locked --bench step_instructions
 if [ -f benches/loop_latency.rs ]; then
     echo "== loop latency (cargo bench --bench loop_latency)" >&2
     RORAG_BENCHMARKS_MD="$root/BENCHMARKS.md" cargo bench --locked --bench loop_latency

@@ -65,8 +65,12 @@ pub(crate) fn machine(settings: &Settings) -> String {
     } else {
         "default scheduler (no SCHED_FIFO, no mlockall)".into()
     };
+    let name = std::env::var("RORAG_MACHINE")
+        .ok()
+        .filter(|n| !n.trim().is_empty())
+        .unwrap_or_else(|| "unnamed machine (set RORAG_MACHINE)".into());
     format!(
-        "{cpus} CPUs ({model}), Linux {kernel}, load average {load} at start; {pinning}; {sched}"
+        "{name}: {cpus} CPUs ({model}), Linux {kernel}, load average {load} at start; {pinning}; {sched}"
     )
 }
 

@@ -97,3 +97,23 @@ pub fn rorag_bin() -> PathBuf {
     })
     .clone()
 }
+
+/// One line on the machine a benchmark ran on, for its report: the name
+/// given in `RORAG_MACHINE` (e.g. the VM kind or the board; every figure
+/// must name its machine), then the CPU model and the online core count.
+pub fn machine() -> String {
+    let name = std::env::var("RORAG_MACHINE")
+        .ok()
+        .filter(|n| !n.trim().is_empty())
+        .unwrap_or_else(|| "unnamed machine (set RORAG_MACHINE)".into());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{name}: {cpu}, {cores} cores")
+}
