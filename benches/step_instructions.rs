@@ -15,7 +15,9 @@
 //!    step. Every measured sample must be accepted and make 0 heap
 //!    allocations (asserted).
 //! 2. A full `rorag replay` of the walk (the release binary, every row, CSV
-//!    in and out): the whole process's count, and per row.
+//!    in and out): the whole process's count, and per row; run with an
+//!    environment of `PATH` only, since the start-up code's share depends
+//!    on the environment's size.
 //! 3. The Python `Generator.process` (and `step`) per sample, when
 //!    `RORAG_PYTHON` names an interpreter with the `rorag` package (default
 //!    `target/py-venv/bin/python` when it exists): python under callgrind
@@ -138,13 +140,22 @@ fn callgrind(out_dir: &Path, tag: &str, extra: &[&str], cmd: &mut Command) -> (C
     let program = cmd.get_program().to_owned();
     let args: Vec<_> = cmd.get_args().map(|a| a.to_owned()).collect();
     let mut vg = Command::new("valgrind");
+    if cmd
+        .get_envs()
+        .any(|(k, v)| k == "RORAG_STEP_CLEAN_ENV" && v.is_some())
+    {
+        // A whole-process count depends on the environment's size (the
+        // start-up code walks it): give the process the same small one
+        // whoever starts the bench (cargo adds dozens of variables).
+        vg.env_clear().env("PATH", "/usr/local/bin:/usr/bin:/bin");
+    }
     vg.arg("--tool=callgrind")
         .arg("--cache-sim=yes")
         .arg(format!("--callgrind-out-file={}", out_file.display()))
         .args(extra)
         .arg(program)
         .args(args);
-    for (k, v) in cmd.get_envs() {
+    for (k, v) in cmd.get_envs().filter(|(k, _)| *k != "RORAG_STEP_CLEAN_ENV") {
         match v {
             Some(v) => vg.env(k, v),
             None => vg.env_remove(k),
@@ -333,7 +344,8 @@ fn main() {
     let mut replay_runs = [Counts::default(); 2];
     for (r, slot) in replay_runs.iter_mut().enumerate().take(repeats) {
         let mut cmd = Command::new(&bin);
-        cmd.arg("replay")
+        cmd.env("RORAG_STEP_CLEAN_ENV", "1")
+            .arg("replay")
             .arg("--config")
             .arg(&config)
             .arg("--input")
