@@ -77,3 +77,79 @@ fn another_user_cannot_publish_samples_to_the_daemon() {
     );
     daemon.terminate();
 }
+
+/// The entries under `dir` (recursively) whose inode changed at or after
+/// `since_s` (ctime, seconds) and whose name starts with `prefix`.
+fn changed_since(
+    dir: &std::path::Path,
+    since_s: i64,
+    prefix: &str,
+    out: &mut Vec<std::path::PathBuf>,
+) {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.filter_map(Result::ok) {
+        let path = e.path();
+        let Ok(meta) = std::fs::symlink_metadata(&path) else {
+            continue;
+        };
+        let named = e.file_name().to_string_lossy().starts_with(prefix);
+        if named && meta.ctime() >= since_s {
+            out.push(path.clone());
+        }
+        if meta.is_dir() {
+            changed_since(&path, since_s, "", out);
+        }
+    }
+}
+
+/// Issue 13.7: iceoryx2 0.10 `fchmod`s its global management segment
+/// (`/dev/shm/iox2_<hash>_node.<version>.global_mgmt`, the node counter) to 0666
+/// whatever the umask; the daemon makes it owner-only at start-up. Every
+/// entry the daemon created or changed in `/dev/shm` (iceoryx2's `iox2_`
+/// files) and under `/tmp/iceoryx2`, and the global segment itself, is
+/// then not writable by group or others.
+#[test]
+fn the_daemons_shared_memory_and_iceoryx2_files_are_not_writable_by_group_or_others() {
+    use std::os::unix::fs::MetadataExt;
+    let since_s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("clock")
+        .as_secs() as i64
+        - 1;
+    let dir = temp_dir("daemon-shm-modes");
+    let inst = instance("shmmodes");
+    let cfg = write_config(&dir, &inst, "[loop]\nstatus_interval_ms = 20.0\n");
+    let mut daemon = start_daemon(&cfg, &[], &[], dir.join("daemon.log"), &inst);
+    let client = Client::new(&inst);
+    client
+        .status(Duration::from_secs(2))
+        .expect("the daemon runs");
+
+    let shm = std::path::Path::new(rorag_protocol::services::SHM_DIR);
+    let global = rorag_protocol::services::global_segment_files(shm);
+    assert!(
+        !global.is_empty(),
+        "iceoryx2's global segment is in {}",
+        shm.display()
+    );
+    let mut entries = global.clone();
+    changed_since(shm, since_s, "iox2_", &mut entries);
+    let root = std::path::Path::new(rorag_daemon::instance_lock::ICEORYX2_ROOT);
+    changed_since(root, since_s, "", &mut entries);
+    assert!(
+        entries.len() > global.len(),
+        "the daemon's own entries: {entries:?}"
+    );
+    let open: Vec<String> = entries
+        .iter()
+        .filter_map(|p| {
+            let mode = std::fs::symlink_metadata(p).ok()?.mode();
+            (mode & 0o022 != 0).then(|| format!("{} {:o}", p.display(), mode & 0o7777))
+        })
+        .collect();
+    daemon.terminate();
+    assert!(open.is_empty(), "group/other-writable: {open:#?}");
+}

@@ -148,6 +148,10 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
 
     // iceoryx2: node (after dead-node cleanup), services, ports.
     let (node, dead_nodes_cleaned) = ipc::create_node("rorag-daemon")?;
+    // iceoryx2 makes its global management segment writable by everyone;
+    // owner-only before any service opens (issue 13.7).
+    let secured = ipc::secure_global_segment(std::path::Path::new(ipc::SHM_DIR))?;
+    tracing::debug!(files = ?secured, "iceoryx2 global management segment owner-only");
     if dead_nodes_cleaned > 0 {
         tracing::info!(
             count = dead_nodes_cleaned,
@@ -180,6 +184,10 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
     };
     let (mut rec, recorder_thread) = recorder::spawn(setup, notifier.try_clone())?;
     let applied = crate::realtime::apply(&d.realtime);
+    // The deadline's timer to the nanosecond: no 50 us default slack.
+    if let Err(error) = crate::realtime::set_timer_slack_ns(1) {
+        tracing::warn!(%error, "PR_SET_TIMERSLACK refused; the deadline may wake up to 50 us late");
+    }
 
     tracing::info!(
         instance = %instance,
@@ -230,6 +238,21 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
             ipc::wait_until(&wake, lp.next_deadline_ns().min(next_status));
         }
 
+        // The deadline first, right after the wake-up: a loop that wakes on
+        // (or late for) the deadline sends the safe state before any other
+        // work, and one that was stalled answers with it before it looks at
+        // what queued up meanwhile.
+        let now = monotonic_ns();
+        if lp.deadline_due(now) {
+            let command = lp.on_deadline(now);
+            lp.note_command(ipc::send(&command_pub, command));
+            ipc::notify(&command_event, EVENT_COMMAND);
+            rec.push(Record::Timeout {
+                command,
+                at_ns: now,
+            });
+        }
+
         // Parameter changes, between two steps.
         while let Ok(Some(sample)) = params.receive() {
             let request = *sample.payload();
@@ -242,19 +265,6 @@ pub fn run(options: RunOptions) -> Result<RunSummary, RunError> {
                 request,
                 ack,
                 at_ns: monotonic_ns(),
-            });
-        }
-
-        // The deadline first: a loop that wakes late (stalled) answers with
-        // the safe state before it looks at what queued up meanwhile.
-        let now = monotonic_ns();
-        if lp.deadline_due(now) {
-            let command = lp.on_deadline(now);
-            lp.note_command(ipc::send(&command_pub, command));
-            ipc::notify(&command_event, EVENT_COMMAND);
-            rec.push(Record::Timeout {
-                command,
-                at_ns: now,
             });
         }
 

@@ -99,6 +99,91 @@ pub fn create_node(name: &str) -> Result<(Node<Ipc>, u64), IpcError> {
     Ok((node, cleaned.cleanups))
 }
 
+/// Where POSIX shared memory lives on Linux (`shm_open` names).
+pub const SHM_DIR: &str = "/dev/shm";
+
+/// The files of iceoryx2's global management segment in `shm_dir`:
+/// `<global.prefix><hash>_node.<version><global.node.global_mgmt_suffix>`
+/// (`/dev/shm/iox2_9204dd…_node.0_10_0.global_mgmt` with the defaults),
+/// one per iceoryx2 version.
+pub fn global_segment_files(shm_dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let global = &iceoryx2::config::Config::global_config().global;
+    let start = global.prefix.to_string();
+    let end = global.node.global_mgmt_suffix.to_string();
+    let Ok(entries) = std::fs::read_dir(shm_dir) else {
+        return Vec::new();
+    };
+    let mut files: Vec<_> = entries
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(&start) && n.contains("node.") && n.ends_with(&end))
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// Makes iceoryx2's global management segment owner-only (issue 13.7).
+///
+/// iceoryx2 0.10 creates it (`node/global_management_segment.rs`:
+/// `enable_global_access(true)`) and then `fchmod`s it to 0666, whatever
+/// the umask, so that every user's nodes can take their id from its node
+/// counter: any local user could write that counter. Called once the node
+/// exists (the segment is created with the first node, kept after the
+/// last), this `fchmod`s each such file that belongs to the calling user
+/// to 0600 (opened with `O_NOFOLLOW`, checked through the open descriptor,
+/// so a link planted in the sticky `/dev/shm` is refused, never followed),
+/// and refuses one that belongs to another user or is no regular file
+/// (that user chose the counter this daemon's node took its id from).
+/// The price: another user's iceoryx2 nodes (same prefix) can no longer
+/// be created on this machine while the file exists; the daemon's own
+/// clients run as its user. Returns the files now owner-only.
+pub fn secure_global_segment(
+    shm_dir: &std::path::Path,
+) -> Result<Vec<std::path::PathBuf>, IpcError> {
+    use std::os::unix::fs::{MetadataExt, OpenOptionsExt, PermissionsExt};
+    let refuse = |path: &std::path::Path, detail: String| IpcError {
+        what: "iceoryx2's global management segment is not ours alone",
+        name: Some(path.display().to_string()),
+        detail,
+    };
+    // SAFETY: plain getter.
+    let uid = unsafe { libc::geteuid() };
+    let mut secured = Vec::new();
+    for path in global_segment_files(shm_dir) {
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+            .open(&path)
+            .map_err(|e| refuse(&path, format!("cannot open it: {e}")))?;
+        let meta = file
+            .metadata()
+            .map_err(|e| refuse(&path, format!("cannot stat it: {e}")))?;
+        if !meta.is_file() {
+            return Err(refuse(&path, "not a regular file".into()));
+        }
+        if meta.uid() != uid {
+            return Err(refuse(
+                &path,
+                format!(
+                    "it belongs to uid {}, this daemon runs as uid {uid}; remove it (no iceoryx2 \
+                     process running) and start again",
+                    meta.uid()
+                ),
+            ));
+        }
+        if meta.mode() & 0o077 != 0 {
+            file.set_permissions(std::fs::Permissions::from_mode(0o600))
+                .map_err(|e| refuse(&path, format!("cannot make it owner-only: {e}")))?;
+        }
+        secured.push(path);
+    }
+    Ok(secured)
+}
+
 /// iceoryx2 logs (through `tracing`) at warning level about routine
 /// things: no config file found (its defaults are what we want), a
 /// connection to a just-killed peer. Only its errors are shown, unless
@@ -285,7 +370,8 @@ pub fn socket_timeout(timeout: Duration) -> Duration {
 ///
 /// Waits with `ppoll(2)` on the listener's socket: its timeout is a
 /// high-resolution timer (nanoseconds, plus the thread's timer slack, 50 us
-/// by default and 0 under `SCHED_FIFO`), where the socket's own receive
+/// by default, 1 ns in the daemon, which sets it, and 0 under
+/// `SCHED_FIFO`), computed from the clock read just before the call, where the socket's own receive
 /// timeout (`SO_RCVTIMEO`, what [`wait`] uses) is rounded up to kernel ticks
 /// and woke the daemon 2.8-6.6 ms after a 20 ms deadline.
 pub fn wait_until(listener: &Listener<Ipc>, deadline_ns: u64) {
@@ -304,7 +390,11 @@ pub fn wait_until(listener: &Listener<Ipc>, deadline_ns: u64) {
             revents: 0,
         };
         // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
-        unsafe { libc::ppoll(&mut pfd, 1, &timeout, core::ptr::null()) };
+        if unsafe { libc::ppoll(&mut pfd, 1, &timeout, core::ptr::null()) } == 0 {
+            // Woken by the deadline: nothing to drain; the caller's
+            // deadline work comes first.
+            return;
+        }
     }
     drain(listener);
 }
@@ -319,6 +409,45 @@ pub fn wait(listener: &Listener<Ipc>, timeout: Duration) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_global_segment_is_made_owner_only_and_a_foreign_or_linked_one_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("rorag-gmgmt-unit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let name = "iox2_9204dd183d1c4d8e1ff592a30766ffa6765aa8b5_node.0_10_0.global_mgmt";
+        let file = dir.join(name);
+        std::fs::write(&file, [0u8; 8]).unwrap();
+        std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o666)).unwrap();
+        std::fs::write(dir.join("iox2_other.service"), b"").unwrap();
+        assert_eq!(global_segment_files(&dir), [file.clone()]);
+        assert_eq!(secure_global_segment(&dir).unwrap(), [file.clone()]);
+        let mode = std::fs::metadata(&file).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o600);
+
+        // A link planted under the segment's name is refused, not followed.
+        std::fs::remove_file(&file).unwrap();
+        let target = dir.join("target");
+        std::fs::write(&target, b"").unwrap();
+        std::fs::set_permissions(&target, std::fs::Permissions::from_mode(0o666)).unwrap();
+        std::os::unix::fs::symlink(&target, &file).unwrap();
+        let err = secure_global_segment(&dir).unwrap_err();
+        assert!(err.to_string().contains(name), "{err}");
+        let mode = std::fs::metadata(&target).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o666, "the link's target is untouched");
+
+        // Another user's segment (needs root to make one).
+        // SAFETY: plain getter.
+        if unsafe { libc::geteuid() } == 0 {
+            std::fs::remove_file(&file).unwrap();
+            std::fs::write(&file, [0u8; 8]).unwrap();
+            std::os::unix::fs::chown(&file, Some(65534), None).unwrap();
+            let err = secure_global_segment(&dir).unwrap_err();
+            assert!(err.to_string().contains("belongs to uid 65534"), "{err}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn socket_timeouts_never_round_to_zero() {
