@@ -35,14 +35,15 @@ pub enum RecordingError {
         /// The JSON error.
         source: serde_json::Error,
     },
-    /// The MCAP reader failed on malformed data (it panicked: a crafted
-    /// chunk can overflow its length arithmetic in mcap 0.26); caught here,
-    /// so a bad file is an error, never a crash.
+    /// Malformed MCAP data: a chunk whose lengths do not hold together
+    /// ([`sound_prefix`], checked before the `mcap` crate, whose 0.26
+    /// reader would panic on them), or, should the reader still panic, its
+    /// caught panic: a bad file is an error, never a crash.
     #[error("{path}: malformed MCAP data (the reader gave up: {detail})")]
     Corrupt {
         /// The file.
         path: PathBuf,
-        /// The reader's panic message.
+        /// What is malformed, and where.
         detail: String,
     },
     /// No `config` metadata: not written by `rorag run`.
@@ -73,6 +74,140 @@ pub struct Recording {
 
 /// The 8 bytes every MCAP file starts with.
 pub const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// Opcode of an MCAP Chunk record.
+const OP_CHUNK: u8 = 0x06;
+/// Opcode of an MCAP Footer record (the last record, before the end magic).
+const OP_FOOTER: u8 = 0x02;
+/// Opcode byte and `u64` length that start every MCAP record.
+const RECORD_HEADER: usize = 9;
+/// The largest chunk (uncompressed) accepted: above the writer's largest
+/// `recorder.chunk_size_bytes` (1 GiB) plus the record that filled it.
+pub const MAX_CHUNK_BYTES: u64 = 2 << 30;
+
+/// How much of an MCAP file is structurally sound, checked before the bytes
+/// reach the `mcap` crate: its 0.26 linear reader trusts the lengths in the
+/// file and panics on some (`fuzz/io/known/`: a record in an uncompressed
+/// chunk longer than what is left of the chunk underflows
+/// `compressed_remaining`; a top-level length near `u64::MAX` overflows
+/// `9 + len`; in release builds the wrapped sum then indexes out of range).
+///
+/// Walks the records after the magic, up to the Footer: every record must
+/// fit in the file, and every Chunk must hold its fields (times, sizes,
+/// CRC, compression name, records length within the record) and records
+/// that exactly tile its records area (uncompressed, or zstd-decompressed
+/// to exactly its `uncompressed_size`, at most [`MAX_CHUNK_BYTES`]; no
+/// other compression: RORAG writes zstd and the `mcap` build here reads
+/// nothing else).
+///
+/// `Ok(len)`: the first `len` bytes are sound; `len < bytes.len()` when a
+/// record runs past the end of the file (a file cut short, as `kill -9`
+/// leaves it; the readers stop there and report the damage). `Err`: a
+/// malformed chunk, with its byte offset: corrupt, not merely cut short.
+pub fn sound_prefix(bytes: &[u8]) -> Result<usize, String> {
+    let mut pos = MCAP_MAGIC.len().min(bytes.len());
+    while bytes.len() - pos >= RECORD_HEADER {
+        let opcode = bytes[pos];
+        let len = u64::from_le_bytes(
+            bytes[pos + 1..pos + RECORD_HEADER]
+                .try_into()
+                .unwrap_or_default(),
+        );
+        let left = (bytes.len() - pos - RECORD_HEADER) as u64;
+        if len > left {
+            return Ok(pos);
+        }
+        let body = &bytes[pos + RECORD_HEADER..pos + RECORD_HEADER + len as usize];
+        if opcode == OP_CHUNK {
+            check_chunk(body).map_err(|why| format!("chunk at byte {pos}: {why}"))?;
+        }
+        pos += RECORD_HEADER + body.len();
+        if opcode == OP_FOOTER {
+            return Ok(bytes.len());
+        }
+    }
+    // Fewer than 9 bytes left: the end magic (8 bytes) or a cut-off header.
+    Ok(bytes.len())
+}
+
+/// Little-endian `u64` at `at` of `b`, if it is there.
+fn u64_at(b: &[u8], at: usize) -> Option<u64> {
+    Some(u64::from_le_bytes(
+        b.get(at..at.checked_add(8)?)?.try_into().ok()?,
+    ))
+}
+
+/// A Chunk record's body: `message_start_time u64, message_end_time u64,
+/// uncompressed_size u64, uncompressed_crc u32, compression (u32 length +
+/// text), records_length u64, records`.
+fn check_chunk(body: &[u8]) -> Result<(), String> {
+    let short = || format!("{} bytes, too short for its fields", body.len());
+    let uncompressed_size = u64_at(body, 16).ok_or_else(short)?;
+    let name_len = body
+        .get(28..32)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+        .ok_or_else(short)?;
+    let name_end = 32usize.checked_add(name_len).ok_or_else(short)?;
+    let compression = body.get(32..name_end).ok_or_else(short)?;
+    let records_len = u64_at(body, name_end).ok_or_else(short)?;
+    let records_at = name_end + 8;
+    let available = (body.len() - records_at) as u64;
+    if records_len > available {
+        return Err(format!(
+            "records length {records_len} exceeds the {available} bytes of the chunk"
+        ));
+    }
+    let records = &body[records_at..records_at + records_len as usize];
+    match compression {
+        b"" => tile(records),
+        b"zstd" => {
+            if uncompressed_size > MAX_CHUNK_BYTES {
+                return Err(format!(
+                    "uncompressed size {uncompressed_size} exceeds {MAX_CHUNK_BYTES}"
+                ));
+            }
+            use std::io::Read;
+            let mut out = Vec::new();
+            zstd::stream::read::Decoder::with_buffer(records)
+                .and_then(|d| d.take(uncompressed_size + 1).read_to_end(&mut out))
+                .map_err(|e| format!("zstd: {e}"))?;
+            if out.len() as u64 != uncompressed_size {
+                return Err(format!(
+                    "decompresses to {} bytes, its header says {uncompressed_size}",
+                    out.len()
+                ));
+            }
+            tile(&out)
+        }
+        other => Err(format!(
+            "compression `{}` (only zstd or none)",
+            String::from_utf8_lossy(other)
+        )),
+    }
+}
+
+/// Whether `records` is exactly a sequence of whole records.
+fn tile(records: &[u8]) -> Result<(), String> {
+    let mut pos = 0usize;
+    while pos < records.len() {
+        let len = u64_at(records, pos + 1)
+            .filter(|_| records.len() - pos >= RECORD_HEADER)
+            .ok_or_else(|| {
+                format!(
+                    "{} bytes left at offset {pos}, no record header",
+                    records.len() - pos
+                )
+            })?;
+        let left = (records.len() - pos - RECORD_HEADER) as u64;
+        if len > left {
+            return Err(format!(
+                "record at offset {pos} of length {len} runs past the chunk ({left} bytes left)"
+            ));
+        }
+        pos += RECORD_HEADER + len as usize;
+    }
+    Ok(())
+}
 
 /// Refuses input that does not start with the MCAP magic: the readers skip
 /// what they cannot parse, so random bytes would read as an empty recording.
@@ -106,9 +241,24 @@ fn parse<T: serde::de::DeserializeOwned>(
 
 /// Reads one file into `rec`, tolerating a missing end (crash).
 pub fn read_into(path: &Path, rec: &mut Recording, first: bool) -> Result<(), RecordingError> {
+    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    read_bytes(path, &bytes, rec, first)
+}
+
+/// [`read_into`] on the contents of a file already in memory (`path` names
+/// it in errors): the same checks and parsing, no file I/O.
+pub fn read_bytes(
+    path: &Path,
+    bytes: &[u8],
+    rec: &mut Recording,
+    first: bool,
+) -> Result<(), RecordingError> {
     let mut scratch = rec.clone();
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        read_into_unguarded(path, &mut scratch, first)
+        read_bytes_unguarded(path, bytes, &mut scratch, first)
     })) {
         Ok(result) => {
             result?;
@@ -131,22 +281,31 @@ pub(crate) fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "panic".into())
 }
 
-fn read_into_unguarded(
+fn read_bytes_unguarded(
     path: &Path,
+    bytes: &[u8],
     rec: &mut Recording,
     first: bool,
 ) -> Result<(), RecordingError> {
-    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    check_magic(path, &bytes).map_err(|detail| RecordingError::NotMcap {
+    check_magic(path, bytes).map_err(|detail| RecordingError::NotMcap {
         path: path.to_path_buf(),
         detail,
     })?;
+    let sound = sound_prefix(bytes).map_err(|detail| RecordingError::Corrupt {
+        path: path.to_path_buf(),
+        detail,
+    })?;
+    let cut = (sound < bytes.len()).then(|| {
+        format!(
+            "{}: the record at byte {sound} runs past the end of the file ({} bytes): cut short",
+            path.display(),
+            bytes.len()
+        )
+    });
+    let bytes = &bytes[..sound];
     let opts = mcap::read::Options::IgnoreEndMagic.into();
     // Metadata records sit outside chunks: a linear scan finds them.
-    if first && let Ok(reader) = mcap::read::LinearReader::new_with_options(&bytes, opts) {
+    if first && let Ok(reader) = mcap::read::LinearReader::new_with_options(bytes, opts) {
         for record in reader {
             match record {
                 Ok(mcap::records::Record::Metadata(m)) if m.name == "config" => {
@@ -159,7 +318,7 @@ fn read_into_unguarded(
             }
         }
     }
-    let stream = mcap::MessageStream::new_with_options(&bytes, opts).map_err(|e| {
+    let stream = mcap::MessageStream::new_with_options(bytes, opts).map_err(|e| {
         RecordingError::NotMcap {
             path: path.to_path_buf(),
             detail: e.to_string(),
@@ -181,6 +340,9 @@ fn read_into_unguarded(
             topic::PARAMS => rec.params.push(parse(path, topic::PARAMS, &m.data)?),
             _ => {}
         }
+    }
+    if rec.damage.is_none() {
+        rec.damage = cut;
     }
     Ok(())
 }
@@ -264,6 +426,141 @@ mod tests {
         let all = read(&files).unwrap();
         assert_eq!(all.sensor.len(), 3500);
         assert_eq!(all.timing.len(), 3500);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// An MCAP record: opcode, length, body.
+    fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+        let mut r = vec![opcode];
+        r.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        r.extend_from_slice(body);
+        r
+    }
+
+    /// A Chunk body with `compression` and `records`.
+    fn chunk(compression: &str, uncompressed_size: u64, records: &[u8]) -> Vec<u8> {
+        let mut b = Vec::new();
+        b.extend_from_slice(&0u64.to_le_bytes());
+        b.extend_from_slice(&0u64.to_le_bytes());
+        b.extend_from_slice(&uncompressed_size.to_le_bytes());
+        b.extend_from_slice(&0u32.to_le_bytes());
+        b.extend_from_slice(&(compression.len() as u32).to_le_bytes());
+        b.extend_from_slice(compression.as_bytes());
+        b.extend_from_slice(&(records.len() as u64).to_le_bytes());
+        b.extend_from_slice(records);
+        b
+    }
+
+    /// Issue 13, found by `fuzz/io/fuzz_targets/mcap_recording.rs`: the
+    /// lengths that made the mcap 0.26 reader panic are answered by the
+    /// structure check before the crate sees them; the reader itself (not
+    /// its panic guard) then never panics on them.
+    #[test]
+    fn crafted_lengths_are_errors_before_the_mcap_crate_sees_them() {
+        let with_magic = |parts: &[Vec<u8>]| {
+            let mut f = MCAP_MAGIC.to_vec();
+            parts.iter().for_each(|p| f.extend_from_slice(p));
+            f
+        };
+        // A record inside an uncompressed chunk longer than the chunk.
+        let mut inner = record(0x05, b"12345678");
+        inner[1..9].copy_from_slice(&1000u64.to_le_bytes());
+        let bad_chunk = with_magic(&[record(OP_CHUNK, &chunk("", 17, &inner))]);
+        let err = sound_prefix(&bad_chunk).unwrap_err();
+        assert!(
+            err.starts_with("chunk at byte 8: record at offset 0 of length 1000"),
+            "{err}"
+        );
+        // Fewer bytes than a record header left in a chunk.
+        let tail = with_magic(&[record(OP_CHUNK, &chunk("", 4, b"\x05\0\0\0"))]);
+        assert!(
+            sound_prefix(&tail)
+                .unwrap_err()
+                .contains("no record header")
+        );
+        // Records length beyond the chunk record; an unknown compression;
+        // zstd that does not decompress to the size the header gives.
+        let mut long = chunk("", 0, b"");
+        let at = long.len() - 8;
+        long[at..].copy_from_slice(&u64::MAX.to_le_bytes());
+        assert!(
+            sound_prefix(&with_magic(&[record(OP_CHUNK, &long)]))
+                .unwrap_err()
+                .contains("exceeds")
+        );
+        let lz4 = with_magic(&[record(OP_CHUNK, &chunk("lz4", 0, b""))]);
+        assert!(sound_prefix(&lz4).unwrap_err().contains("lz4"));
+        let zstd = with_magic(&[record(OP_CHUNK, &chunk("zstd", 5, b"not zstd"))]);
+        assert!(sound_prefix(&zstd).unwrap_err().contains("zstd"));
+        let truncated = with_magic(&[record(OP_CHUNK, &chunk("", 0, b""))[..20].to_vec()]);
+        // A top-level length near u64::MAX: where a cut-short file ends.
+        let mut huge = with_magic(&[record(0x01, b"")]);
+        huge[9..17].copy_from_slice(&(u64::MAX - 3).to_le_bytes());
+        huge.extend_from_slice(&[0; 16]);
+        assert_eq!(sound_prefix(&huge), Ok(8));
+        assert_eq!(sound_prefix(&truncated), Ok(8));
+
+        let dir = PathBuf::from("in-memory");
+        let mut inputs = vec![bad_chunk, tail, lz4, zstd, huge, truncated];
+        let known = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/io/known");
+        for entry in std::fs::read_dir(&known).unwrap() {
+            inputs.push(std::fs::read(entry.unwrap().path()).unwrap());
+        }
+        for (i, bytes) in inputs.iter().enumerate() {
+            let path = dir.join(format!("crafted-{i}.mcap"));
+            // Unguarded: a panic here fails the test.
+            let mut rec = Recording::default();
+            match read_bytes_unguarded(&path, bytes, &mut rec, true) {
+                Err(RecordingError::Corrupt { detail, .. }) => {
+                    assert!(detail.starts_with("chunk at byte"), "{i}: {detail}")
+                }
+                Err(e) => assert!(e.to_string().contains("crafted-"), "{i}: {e}"),
+                Ok(()) => assert!(rec.damage.is_some(), "{i}: a crafted file reads as damaged"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_finished_recording_is_sound_to_its_last_byte() {
+        let dir = temp_dir("sound-unit");
+        let path = dir.join("ok.mcap");
+        let options = WriterOptions {
+            path: path.clone(),
+            chunk_size_bytes: 4 * 1024,
+            rotate_size_bytes: 0,
+            rotate_duration_s: 0.0,
+        };
+        let info = RecordingInfo {
+            core_toml: "x".into(),
+            file_toml: String::new(),
+            instance: "unit".into(),
+        };
+        let mut w = SegmentWriter::open(&options, &info).unwrap();
+        for k in 0..500u64 {
+            let record = Record::Step {
+                sample: SensorSample::new(k, k * 1_000_000, 1.0, 2.0, 0),
+                command: Command {
+                    t_ns: k * 1_000_000,
+                    sequence: k,
+                    ..Default::default()
+                },
+                recv_ns: k,
+                sent_ns: k,
+            };
+            w.write(&record).unwrap();
+        }
+        w.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(sound_prefix(&bytes), Ok(bytes.len()));
+        // Cut inside its last chunk: sound up to that chunk, read as damaged.
+        let cut = &bytes[..bytes.len() / 2];
+        let sound = sound_prefix(cut).unwrap();
+        assert!(sound < cut.len() && sound > 8, "{sound}");
+        std::fs::write(&path, cut).unwrap();
+        let mut rec = Recording::default();
+        read_into(&path, &mut rec, true).unwrap();
+        assert!(rec.damage.is_some());
+        assert!(!rec.sensor.is_empty() && rec.sensor.len() < 500);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

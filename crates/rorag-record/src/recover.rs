@@ -23,13 +23,13 @@ pub enum RecoverError {
         /// The MCAP reader's error.
         detail: String,
     },
-    /// The MCAP reader failed on malformed data (caught; see
-    /// [`crate::RecordingError::Corrupt`]); no output is left behind.
+    /// Malformed MCAP data (see [`crate::RecordingError::Corrupt`]); no
+    /// output is left behind.
     #[error("{path}: malformed MCAP data (the reader gave up: {detail})")]
     Corrupt {
         /// The input file.
         path: PathBuf,
-        /// The reader's panic message.
+        /// What is malformed, and where.
         detail: String,
     },
     /// Writing the recovered file failed.
@@ -71,30 +71,101 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
     }
 }
 
+/// [`recover`] from bytes already in memory into `sink` (`input` and
+/// `output` name them in errors): the same checks and copying, no file
+/// I/O. Returns what was copied and the finished sink.
+pub fn recover_bytes<W: std::io::Write + std::io::Seek>(
+    input: &Path,
+    bytes: &[u8],
+    output: &Path,
+    sink: W,
+) -> Result<(Recovered, W), RecoverError> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let (sound, cut) = sound_part(input, bytes)?;
+        copy(input, sound, cut, output, sink)
+    })) {
+        Ok(result) => result,
+        Err(panic) => Err(RecoverError::Corrupt {
+            path: input.to_path_buf(),
+            detail: crate::reader::panic_text(&panic),
+        }),
+    }
+}
+
 fn recover_unguarded(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
     let bytes = std::fs::read(input).map_err(|source| RecoverError::Io {
         path: input.to_path_buf(),
         source,
     })?;
-    crate::reader::check_magic(input, &bytes).map_err(|detail| RecoverError::NotMcap {
-        path: input.to_path_buf(),
-        detail,
-    })?;
-    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    // Checked before the output exists: nothing is written for bad input.
+    let (sound, cut) = sound_part(input, &bytes)?;
     let file = std::fs::File::create(output).map_err(|source| RecoverError::Io {
         path: output.to_path_buf(),
         source,
     })?;
+    let (r, sink) = copy(input, sound, cut, output, std::io::BufWriter::new(file))?;
+    sink.into_inner().map_err(|e| RecoverError::Io {
+        path: output.to_path_buf(),
+        source: e.into_error(),
+    })?;
+    Ok(r)
+}
+
+/// The MCAP magic, then the structure ([`crate::reader::sound_prefix`]):
+/// the sound bytes, and why the rest was cut off, if it was (a record
+/// running past the end: where recovery stops).
+fn sound_part<'a>(
+    input: &Path,
+    bytes: &'a [u8],
+) -> Result<(&'a [u8], Option<String>), RecoverError> {
+    crate::reader::check_magic(input, bytes).map_err(|detail| RecoverError::NotMcap {
+        path: input.to_path_buf(),
+        detail,
+    })?;
+    let sound = crate::reader::sound_prefix(bytes).map_err(|detail| RecoverError::Corrupt {
+        path: input.to_path_buf(),
+        detail,
+    })?;
+    let cut = (sound < bytes.len()).then(|| {
+        format!(
+            "the record at byte {sound} runs past the end of the file ({} bytes)",
+            bytes.len()
+        )
+    });
+    Ok((&bytes[..sound], cut))
+}
+
+/// The writer's options, made once: `mcap::WriteOptions::new` reads
+/// `/proc/cpuinfo` (zstd's thread count); one compression thread is plenty
+/// for a recovery.
+fn write_options() -> mcap::WriteOptions {
+    static OPTIONS: std::sync::OnceLock<mcap::WriteOptions> = std::sync::OnceLock::new();
+    OPTIONS
+        .get_or_init(|| {
+            mcap::WriteOptions::new()
+                .compression(Some(mcap::Compression::Zstd))
+                .compression_threads(0)
+                .library(format!("rorag {} (recover)", env!("CARGO_PKG_VERSION")))
+        })
+        .clone()
+}
+
+/// Copies the metadata and every readable message of `bytes` into a
+/// finished MCAP file written to `sink`.
+fn copy<W: std::io::Write + std::io::Seek>(
+    input: &Path,
+    bytes: &[u8],
+    cut: Option<String>,
+    output: &Path,
+    sink: W,
+) -> Result<(Recovered, W), RecoverError> {
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
     let werr = |source: mcap::McapError| RecoverError::Write {
         path: output.to_path_buf(),
         source,
     };
-    let mut writer = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .library(format!("rorag {} (recover)", env!("CARGO_PKG_VERSION")))
-        .create(std::io::BufWriter::new(file))
-        .map_err(werr)?;
-    if let Ok(reader) = mcap::read::LinearReader::new_with_options(&bytes, opts) {
+    let mut writer = write_options().create(sink).map_err(werr)?;
+    if let Ok(reader) = mcap::read::LinearReader::new_with_options(bytes, opts) {
         for record in reader {
             match record {
                 Ok(mcap::records::Record::Metadata(m)) => {
@@ -107,7 +178,7 @@ fn recover_unguarded(input: &Path, output: &Path) -> Result<Recovered, RecoverEr
     }
     let mut r = Recovered::default();
     let stream =
-        mcap::MessageStream::new_with_options(&bytes, opts).map_err(|e| RecoverError::NotMcap {
+        mcap::MessageStream::new_with_options(bytes, opts).map_err(|e| RecoverError::NotMcap {
             path: input.to_path_buf(),
             detail: e.to_string(),
         })?;
@@ -123,8 +194,11 @@ fn recover_unguarded(input: &Path, output: &Path) -> Result<Recovered, RecoverEr
             }
         }
     }
+    if r.damage.is_none() {
+        r.damage = cut;
+    }
     writer.finish().map_err(werr)?;
-    Ok(r)
+    Ok((r, writer.into_inner()))
 }
 
 #[cfg(test)]

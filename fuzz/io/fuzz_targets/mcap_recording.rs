@@ -1,54 +1,46 @@
-//! The MCAP recording reader (`rorag_record::read`) and `rorag_record::recover`
-//! on arbitrary file contents (issue 13).
+//! The MCAP recording reader and `recover` on arbitrary file contents
+//! (issue 13), in memory: `rorag_record::reader::read_bytes` and
+//! `rorag_record::recover::recover_bytes` are what `read` / `read_into` and
+//! `recover` run on a file's bytes (the same magic and structure checks,
+//! the same parsing), minus the file I/O that made this target slow.
 //!
-//! The bytes are written to a file of this process (both APIs take paths).
-//! Asserts: no panic; `read` gives an error naming the file or a recording
-//! with its configuration; `recover` refuses input without the MCAP magic
-//! (and then writes nothing), and otherwise writes a finished file that reads
-//! back undamaged with at most the messages it reports copied
-//! (or, for a message the reader cannot parse, a clear error naming it).
+//! Asserts: no panic; reading gives an error naming the file, or a
+//! recording (with its configuration, else `read` would say `NoConfig`);
+//! `recover` refuses input without the MCAP magic, and otherwise writes a
+//! finished file that reads back undamaged with at most the messages it
+//! reports copied (or, for a message the reader cannot parse, a clear
+//! error naming it).
 
 #![no_main]
 
-use std::path::PathBuf;
-use std::sync::OnceLock;
+use std::io::Cursor;
+use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
-use rorag_record::reader::{MCAP_MAGIC, Recording, read_into};
-
-fn paths() -> &'static (PathBuf, PathBuf) {
-    static P: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
-    P.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("rorag-fuzz-mcap-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        (dir.join("in.mcap"), dir.join("out.mcap"))
-    })
-}
+use rorag_record::RecordingError;
+use rorag_record::reader::{MCAP_MAGIC, Recording, read_bytes};
+use rorag_record::recover::recover_bytes;
 
 fn count(r: &Recording) -> u64 {
     (r.sensor.len() + r.command.len() + r.timing.len() + r.status.len() + r.params.len()) as u64
 }
 
 fuzz_target!(|data: &[u8]| {
-    let (input, output) = paths();
-    std::fs::write(input, data).expect("write input");
-    let _ = std::fs::remove_file(output);
+    let (input, output) = (Path::new("in.mcap"), Path::new("out.mcap"));
     let is_mcap = data.starts_with(MCAP_MAGIC);
-    match rorag_record::read(std::slice::from_ref(input)) {
-        Ok(rec) => assert!(is_mcap && !rec.core_toml.is_empty()),
+    let mut rec = Recording::default();
+    match read_bytes(input, data, &mut rec, true) {
+        Ok(()) => assert!(is_mcap, "read accepted input without the MCAP magic"),
         Err(e) => {
             let message = e.to_string();
-            assert!(
-                message.contains("in.mcap") || matches!(e, rorag_record::RecordingError::NoConfig),
-                "names the file: {message}"
-            );
+            assert!(message.contains("in.mcap"), "names the file: {message}");
         }
     }
-    match rorag_record::recover(input, output) {
-        Ok(r) => {
+    match recover_bytes(input, data, output, Cursor::new(Vec::new())) {
+        Ok((r, sink)) => {
             assert!(is_mcap, "recover accepted input without the MCAP magic");
             let mut back = Recording::default();
-            match read_into(output, &mut back, true) {
+            match read_bytes(output, sink.get_ref(), &mut back, true) {
                 Ok(()) => {
                     assert_eq!(back.damage, None, "the recovered file is finished");
                     // The reader keeps only the five RORAG topics; recover
@@ -57,7 +49,7 @@ fuzz_target!(|data: &[u8]| {
                 }
                 // Messages are copied as they are: one the reader cannot
                 // parse stays unparseable (a clear error naming the file).
-                Err(e @ rorag_record::RecordingError::BadMessage { .. }) => {
+                Err(e @ RecordingError::BadMessage { .. }) => {
                     assert!(e.to_string().contains("out.mcap"), "{e}")
                 }
                 Err(e) => panic!("the recovered file does not read: {e}"),
@@ -65,10 +57,7 @@ fuzz_target!(|data: &[u8]| {
         }
         Err(e) => {
             let message = e.to_string();
-            assert!(message.contains(".mcap"), "names the file: {message}");
-            if !is_mcap {
-                assert!(!output.exists(), "nothing written for non-MCAP input");
-            }
+            assert!(message.contains("in.mcap"), "names the file: {message}");
         }
     }
 });
