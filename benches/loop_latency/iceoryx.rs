@@ -45,10 +45,10 @@ pub(crate) fn write_config(
 }
 
 /// The sensor's iceoryx2 ports. Fields drop in order: ports, services, node.
-struct IceoryxLink {
+pub(crate) struct IceoryxLink {
     sensor: Publisher<Ipc, SensorSample, ()>,
     wake: Notifier<Ipc>,
-    commands: Subscriber<Ipc, Command, ()>,
+    pub(crate) commands: Subscriber<Ipc, Command, ()>,
     command_event: Listener<Ipc>,
     status: Subscriber<Ipc, DaemonStatus, ()>,
     services: Services,
@@ -57,7 +57,7 @@ struct IceoryxLink {
 }
 
 impl IceoryxLink {
-    fn open(instance: &str, busy: bool) -> Result<Self, String> {
+    pub(crate) fn open(instance: &str, busy: bool) -> Result<Self, String> {
         let e = |e: ipc::IpcError| e.to_string();
         let (node, _) = ipc::create_node("rorag-loop-latency").map_err(e)?;
         let services = Services::open(&node, instance).map_err(e)?;
@@ -73,8 +73,21 @@ impl IceoryxLink {
         })
     }
 
+    /// Publishers of `P/command` (1 once the daemon is up).
+    pub(crate) fn command_publishers(&self) -> usize {
+        self.services
+            .command
+            .dynamic_config()
+            .number_of_publishers()
+    }
+
+    /// Sleeps on `P/command/event` for at most `timeout`.
+    pub(crate) fn wait_command(&self, timeout: Duration) {
+        ipc::wait(&self.command_event, timeout);
+    }
+
     /// The newest `P/status` received.
-    fn last_status(&self) -> Option<DaemonStatus> {
+    pub(crate) fn last_status(&self) -> Option<DaemonStatus> {
         let mut last = None;
         while let Ok(Some(s)) = self.status.receive() {
             last = Some(*s.payload());
@@ -142,13 +155,7 @@ pub(crate) fn run_iceoryx2(
         tmp.join("rorag.log"),
     );
     let until = Instant::now() + Duration::from_secs(10);
-    while link
-        .services
-        .command
-        .dynamic_config()
-        .number_of_publishers()
-        == 0
-    {
+    while link.command_publishers() == 0 {
         if !daemon.running() || Instant::now() > until {
             daemon.stop();
             return Err(format!(

@@ -32,10 +32,18 @@
 //! `mlockall` and `SCHED_FIFO` priority P on both sides. `RORAG_BIN` names
 //! a `rorag` binary to use instead of building `target/<profile>/rorag`.
 //!
+//! Then the sensor deadline (`deadline_event`, `deadline_busy`, issue
+//! 13.3; see [`deadline`]): the sensor goes silent after a burst, and the
+//! time from its last sample to the first safe-state command, minus the
+//! 20 ms deadline, is the lateness; percentiles per mode and the daemon's
+//! own `deadline_late_max_ns`. Its own table, `deadline` section.
+//! `RORAG_BENCH_ONLY=latency` or `=deadline` runs one part.
+//!
 //! Output: a table on stdout, `target/bench-results/loop_latency.json` of
 //! the repository (whatever `CARGO_TARGET_DIR` is) and, when
 //! `RORAG_BENCHMARKS_MD` names a file, its `latency` section.
 
+mod deadline;
 mod iceoryx;
 mod report;
 mod udp;
@@ -49,7 +57,7 @@ use rorag_daemon::synth::{SynthSettings, synthesize};
 use rorag_protocol::{DaemonStatus, SensorSample};
 
 /// Sample period, ns (1 kHz).
-const PERIOD_NS: u64 = 1_000_000;
+pub(crate) const PERIOD_NS: u64 = 1_000_000;
 /// A sample not answered within this long is lost (and a missed deadline).
 const ANSWER_TIMEOUT_NS: u64 = 50_000_000;
 /// Env var that turns this binary into the UDP answering child (`busy` or `blocking`).
@@ -62,7 +70,7 @@ const CHILD_CPU_ENV: &str = "RORAG_LOOP_LATENCY_CPU";
 const STOP_DATAGRAM: &[u8] = b"stop";
 
 /// Set by SIGINT/SIGTERM: the measurement stops and everything is cleaned up.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+pub(crate) static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 extern "C" fn on_signal(_: libc::c_int) {
     INTERRUPTED.store(true, Ordering::Relaxed);
@@ -322,14 +330,64 @@ fn run() -> Result<(), String> {
         settings.warmup,
         report::machine(&settings)
     );
+    let only = std::env::var("RORAG_BENCH_ONLY").unwrap_or_default();
+    if !matches!(only.as_str(), "" | "latency" | "deadline") {
+        return Err(format!(
+            "RORAG_BENCH_ONLY={only}: expected `latency` or `deadline`"
+        ));
+    }
+    let dir = results_dir();
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let md = std::env::var_os("RORAG_BENCHMARKS_MD").map(PathBuf::from);
+    if only != "deadline" {
+        latency(&walk, &settings, &dir, md.as_deref())?;
+    }
+    if only != "latency" {
+        let mut results = Vec::new();
+        for busy in [false, true] {
+            let key = if busy {
+                "deadline_busy"
+            } else {
+                "deadline_event"
+            };
+            eprintln!("loop_latency: {key} ...");
+            let stats = deadline::run_deadline(busy, &walk, &settings)
+                .map_err(|e| format!("{key}: {e}"))?;
+            results.push((key, stats));
+        }
+        let table = report::deadline_markdown(&results, &settings);
+        println!("{table}");
+        let path = dir.join("loop_deadline.json");
+        std::fs::write(&path, report::deadline_json(&results))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        eprintln!("loop_latency: wrote {}", path.display());
+        if let Some(md) = &md {
+            rorag_daemon::report::update_section(md, "deadline", &table)
+                .map_err(|e| format!("{}: {e}", md.display()))?;
+            eprintln!(
+                "loop_latency: updated the deadline section of {}",
+                md.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The four latency variants, their table and `loop_latency.json`.
+fn latency(
+    walk: &[(f64, f64)],
+    settings: &Settings,
+    dir: &Path,
+    md: Option<&Path>,
+) -> Result<(), String> {
     let mut results = Vec::new();
     for v in Variant::ALL {
         eprintln!("loop_latency: {} ...", v.label());
         let stats = match v {
             Variant::IceoryxBusy | Variant::IceoryxEvent => {
-                iceoryx::run_iceoryx2(v, &walk, &settings)
+                iceoryx::run_iceoryx2(v, walk, settings)
             }
-            Variant::UdpBusy | Variant::UdpBlocking => udp::run_udp(v, &walk, &settings),
+            Variant::UdpBusy | Variant::UdpBlocking => udp::run_udp(v, walk, settings),
         }
         .map_err(|e| format!("{}: {e}", v.key()))?;
         if stats.lost > 0 {
@@ -341,17 +399,14 @@ fn run() -> Result<(), String> {
         }
         results.push((v, stats));
     }
-    let table = report::markdown(&results, &settings);
+    let table = report::markdown(&results, settings);
     println!("{table}");
-    let dir = results_dir();
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join("loop_latency.json");
     std::fs::write(&path, report::json(&results))
         .map_err(|e| format!("{}: {e}", path.display()))?;
     eprintln!("loop_latency: wrote {}", path.display());
-    if let Some(md) = std::env::var_os("RORAG_BENCHMARKS_MD") {
-        let md = PathBuf::from(md);
-        rorag_daemon::report::update_section(&md, "latency", &table)
+    if let Some(md) = md {
+        rorag_daemon::report::update_section(md, "latency", &table)
             .map_err(|e| format!("{}: {e}", md.display()))?;
         eprintln!(
             "loop_latency: updated the latency section of {}",

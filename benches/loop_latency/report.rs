@@ -1,6 +1,7 @@
 //! The report: a Markdown table (stdout, BENCHMARKS.md `latency` section),
 //! `loop_latency.json`, and the machine line every figure names.
 
+use crate::deadline::{DEADLINE_NS, DeadlineStats};
 use crate::{Settings, Stats, Variant};
 
 fn us(ns: u64) -> f64 {
@@ -157,5 +158,65 @@ pub(crate) fn markdown(results: &[(Variant, Stats)], settings: &Settings) -> Str
             ));
         }
     }
+    s
+}
+
+/// `loop_deadline.json`.
+pub(crate) fn deadline_json(results: &[(&str, DeadlineStats)]) -> String {
+    let entries: Vec<String> = results
+        .iter()
+        .map(|(key, s)| {
+            format!(
+                "  \"{key}\": {{\"late_p50_us\": {:.3}, \"late_p90_us\": {:.3}, \"late_p99_us\": {:.3}, \"late_max_us\": {:.3}, \"trials\": {}, \"lost\": {}, \"daemon_late_max_us\": {:.3}}}",
+                us(s.p50_ns),
+                us(s.p90_ns),
+                us(s.p99_ns),
+                us(s.max_ns),
+                s.trials,
+                s.lost,
+                s.daemon.map_or(f64::NAN, |d| us(d.deadline_late_max_ns))
+            )
+        })
+        .collect();
+    format!("{{\n{}\n}}\n", entries.join(",\n"))
+}
+
+/// The `deadline` section of BENCHMARKS.md.
+pub(crate) fn deadline_markdown(results: &[(&str, DeadlineStats)], settings: &Settings) -> String {
+    let mut s = String::new();
+    s.push_str(
+        "## Sensor deadline (`cargo bench --bench loop_latency`, `RORAG_BENCH_ONLY=deadline`)\n\n",
+    );
+    s.push_str(&format!(
+        "The sensor sends 30 samples at 1 kHz, then goes silent; lateness = (receipt of the first safe-state command by the client: asleep on `P/command/event` in event mode, spinning in busy mode) - (publish of the last sample) - `loop.deadline_ms` ({} ms); {}{}.\n\n",
+        DEADLINE_NS / 1_000_000,
+        machine(settings),
+        if settings.quick {
+            "; quick mode (`RORAG_BENCH_QUICK=1`)"
+        } else {
+            ""
+        }
+    ));
+    s.push_str("| wait | late p50 µs | p90 µs | p99 µs | max µs | trials | lost | daemon `deadline_late_max` µs | daemon deadline misses |\n");
+    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (key, st) in results {
+        let (dl, dm) = st.daemon.map_or(("?".to_string(), "?".to_string()), |d| {
+            (
+                format!("{:.1}", us(d.deadline_late_max_ns)),
+                d.deadline_misses.to_string(),
+            )
+        });
+        s.push_str(&format!(
+            "| `{key}` | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {dl} | {dm} |\n",
+            us(st.p50_ns),
+            us(st.p90_ns),
+            us(st.p99_ns),
+            us(st.max_ns),
+            st.trials,
+            st.lost
+        ));
+    }
+    s.push('\n');
+    s.push_str("The daemon's `deadline_late_max` is its own worst case over the run (deadline passed -> safe state handled, the repeats every deadline of silence included); the client's figure adds the sample's publish -> receive and the command's send -> receipt.\n");
     s
 }

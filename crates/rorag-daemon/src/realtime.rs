@@ -69,6 +69,26 @@ pub fn lock_memory() -> std::io::Result<()> {
     }
 }
 
+/// Sets the calling thread's timer slack (`PR_SET_TIMERSLACK`) to `ns`
+/// (at least 1: 0 would mean "back to the default", 50 us). The kernel may
+/// fire a timer of a normal thread up to its slack late to batch wake-ups;
+/// under `SCHED_FIFO` it uses none anyway.
+pub fn set_timer_slack_ns(ns: u64) -> std::io::Result<()> {
+    // SAFETY: plain prctl with an integer argument.
+    if unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, ns.max(1) as libc::c_ulong, 0, 0, 0) } == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// The calling thread's timer slack, ns.
+pub fn timer_slack_ns() -> u64 {
+    // SAFETY: plain prctl; returns the slack.
+    let slack = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) };
+    slack.max(0) as u64
+}
+
 /// Restricts the calling thread to `cpus`.
 pub fn pin_current_thread(cpus: &[usize]) -> std::io::Result<()> {
     // SAFETY: cpu_set_t is plain data; zeroed is the empty set.
@@ -138,6 +158,22 @@ mod tests {
     #[test]
     fn nothing_requested_nothing_applied() {
         assert_eq!(apply(&RealtimeConfig::default()), Applied::default());
+    }
+
+    #[test]
+    fn timer_slack_is_set_to_the_nanosecond() {
+        std::thread::spawn(|| {
+            set_timer_slack_ns(1).unwrap();
+            assert_eq!(timer_slack_ns(), 1);
+            set_timer_slack_ns(0).unwrap();
+            assert_eq!(
+                timer_slack_ns(),
+                1,
+                "0 is not passed on (it means the default)"
+            );
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]

@@ -421,8 +421,11 @@ mod tests {
         std::fs::write(&file, [0u8; 8]).unwrap();
         std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o666)).unwrap();
         std::fs::write(dir.join("iox2_other.service"), b"").unwrap();
-        assert_eq!(global_segment_files(&dir), [file.clone()]);
-        assert_eq!(secure_global_segment(&dir).unwrap(), [file.clone()]);
+        assert_eq!(global_segment_files(&dir), std::slice::from_ref(&file));
+        assert_eq!(
+            secure_global_segment(&dir).unwrap(),
+            std::slice::from_ref(&file)
+        );
         let mode = std::fs::metadata(&file).unwrap().permissions().mode();
         assert_eq!(mode & 0o777, 0o600);
 
