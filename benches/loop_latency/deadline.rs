@@ -16,12 +16,11 @@
 //!
 //! Trials: [`TRIALS`] per mode, [`QUICK_TRIALS`] with `RORAG_BENCH_QUICK=1`.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use rorag_protocol::{DaemonStatus, STATUS_TIMEOUT_COMMAND, SensorSample};
-use rorag_suite::daemon::Proc;
 
-use crate::iceoryx::{IceoryxLink, write_config};
+use crate::iceoryx::{IceoryxLink, start_daemon, write_config};
 use crate::{INTERRUPTED, PERIOD_NS, Settings};
 
 /// Samples before each silence.
@@ -55,13 +54,7 @@ pub(crate) struct DeadlineStats {
 impl DeadlineStats {
     fn from(late: &mut [u64], lost: usize) -> Self {
         late.sort_unstable();
-        let q = |q: f64| -> u64 {
-            if late.is_empty() {
-                return 0;
-            }
-            let rank = ((q * late.len() as f64).ceil() as usize).clamp(1, late.len());
-            late[rank - 1]
-        };
+        let q = |q: f64| crate::quantile(late, q);
         Self {
             p50_ns: q(0.5),
             p90_ns: q(0.9),
@@ -114,23 +107,7 @@ pub(crate) fn run_deadline(
         settings,
     )?;
     let mut link = IceoryxLink::open(&instance, busy)?;
-    let config = config.to_string_lossy().into_owned();
-    let mut daemon = Proc::start(
-        &["run", "--config", &config],
-        &[("RORAG_LOG", "warn")],
-        tmp.join("rorag.log"),
-    );
-    let until = Instant::now() + Duration::from_secs(10);
-    while link.command_publishers() == 0 {
-        if !daemon.running() || Instant::now() > until {
-            daemon.stop();
-            return Err(format!(
-                "rorag run did not come up; log:\n{}",
-                daemon.log_text()
-            ));
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let mut daemon = start_daemon(&link, &config, &tmp)?;
     let trials = if settings.quick { QUICK_TRIALS } else { TRIALS };
     let mut late = Vec::with_capacity(trials);
     let mut lost = 0;

@@ -136,18 +136,9 @@ impl Link for IceoryxLink {
     }
 }
 
-/// Measures the real daemon in `wait` mode (`"busy"` or `"event"`).
-pub(crate) fn run_iceoryx2(
-    variant: Variant,
-    walk: &[(f64, f64)],
-    settings: &Settings,
-) -> Result<Stats, String> {
-    let tmp = rorag_suite::temp_dir(&format!("loop-latency-{}", variant.key()));
-    let instance = rorag_suite::daemon::instance(variant.key());
-    let wait = if variant.busy() { "busy" } else { "event" };
-    let config = write_config(&tmp, &instance, wait, settings)?;
-    // Ports first, so the daemon's first commands already find a subscriber.
-    let mut link = IceoryxLink::open(&instance, variant.busy())?;
+/// Starts `rorag run --config CONFIG` (log in `tmp`) and waits until it
+/// publishes on `P/command` (10 s at most).
+pub(crate) fn start_daemon(link: &IceoryxLink, config: &Path, tmp: &Path) -> Result<Proc, String> {
     let config = config.to_string_lossy().into_owned();
     let mut daemon = Proc::start(
         &["run", "--config", &config],
@@ -165,6 +156,22 @@ pub(crate) fn run_iceoryx2(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+    Ok(daemon)
+}
+
+/// Measures the real daemon in `wait` mode (`"busy"` or `"event"`).
+pub(crate) fn run_iceoryx2(
+    variant: Variant,
+    walk: &[(f64, f64)],
+    settings: &Settings,
+) -> Result<Stats, String> {
+    let tmp = rorag_suite::temp_dir(&format!("loop-latency-{}", variant.key()));
+    let instance = rorag_suite::daemon::instance(variant.key());
+    let wait = if variant.busy() { "busy" } else { "event" };
+    let config = write_config(&tmp, &instance, wait, settings)?;
+    // Ports first, so the daemon's first commands already find a subscriber.
+    let mut link = IceoryxLink::open(&instance, variant.busy())?;
+    let mut daemon = start_daemon(&link, &config, &tmp)?;
     let stats = measure(&mut link, walk, settings);
     // The daemon's view, from a status published after the last sample
     // (every 100 ms; read before it stops: its samples go with it).

@@ -202,13 +202,7 @@ impl Stats {
     /// Quantiles of the answered latencies (sorted in place).
     fn from_latencies(latencies: &mut [u64], missed: usize, lost: usize) -> Self {
         latencies.sort_unstable();
-        let q = |q: f64| -> u64 {
-            if latencies.is_empty() {
-                return 0;
-            }
-            let rank = ((q * latencies.len() as f64).ceil() as usize).clamp(1, latencies.len());
-            latencies[rank - 1]
-        };
+        let q = |q: f64| quantile(latencies, q);
         Self {
             p50_ns: q(0.5),
             p99_ns: q(0.99),
@@ -220,6 +214,15 @@ impl Stats {
             daemon: None,
         }
     }
+}
+
+/// The `q` quantile (nearest rank) of `sorted`; 0 when it is empty.
+pub(crate) fn quantile(sorted: &[u64], q: f64) -> u64 {
+    if sorted.is_empty() {
+        return 0;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
 }
 
 /// One side of an exchange, as the sensor sees it.
