@@ -21,10 +21,13 @@
 //! 3. The Python `Generator.process` (and `step`) per sample, when
 //!    `RORAG_PYTHON` names an interpreter with the `rorag` package (default
 //!    `target/py-venv/bin/python` when it exists): python under callgrind
-//!    with N and 2N measured samples, the difference divided by N.
+//!    with two measured sample counts, the difference per sample.
 //!
-//! Every figure is measured twice and must come out the same (asserted:
-//! the count is a property of the binary and its inputs). With
+//! Every core figure is measured twice and must come out the same
+//! (asserted: the count is a property of the binary and its inputs); the
+//! Python figures are whole-process differences that the interpreter moves
+//! by about a million instructions run to run, so they are reported as the
+//! range of two runs. With
 //! `--cache-sim=yes` callgrind also simulates caches; the "estimated cycles"
 //! are iai-callgrind's formula on those counts (L1 hit 1, LL hit 5, RAM 35
 //! cycles): a model of a generic x86 core, not a measurement.
@@ -52,7 +55,7 @@ const WARMUP_S: f64 = 10.0;
 /// Sample rates measured, Hz.
 const RATES_HZ: [f64; 2] = [1000.0, 200.0];
 /// Python: the two measured sample counts (their difference is measured).
-const PY_SAMPLES: [usize; 2] = [2000, 4000];
+const PY_SAMPLES: [usize; 2] = [4000, 24000];
 
 /// The event counts callgrind reports for one run (`--cache-sim=yes`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -368,7 +371,7 @@ fn main() {
         replay.per_step()
     );
 
-    // 3. Python Generator.process / step per sample (difference of N, 2N).
+    // 3. Python Generator.process / step per sample (difference of two counts).
     let python = std::env::var_os("RORAG_PYTHON")
         .map(PathBuf::from)
         .or_else(|| {
@@ -391,6 +394,10 @@ fn main() {
                 let mut by_n = [Counts::default(); 2];
                 for (k, n) in PY_SAMPLES.iter().enumerate() {
                     let mut cmd = Command::new(py);
+                    // A fixed string-hash seed: with a random one, dict
+                    // layouts and so the interpreter's own count change
+                    // from run to run.
+                    cmd.env("PYTHONHASHSEED", "0");
                     cmd.arg(&script)
                         .arg(&config)
                         .arg(&walk)
@@ -426,7 +433,11 @@ fn main() {
         .chain(std::iter::once(&replay))
         .chain(py_figures.iter())
         .collect();
-    for f in &all {
+    // The core's counts are a property of the binary and its inputs. The
+    // Python ones are whole-process differences: the interpreter's start-up
+    // and allocator vary by about a million instructions between runs even
+    // with a fixed hash seed, so they are reported as the range of the runs.
+    for f in all.iter().filter(|f| !f.name.starts_with("python")) {
         assert_eq!(
             f.runs[0], f.runs[1],
             "{}: the same run counted differently twice",
@@ -551,7 +562,9 @@ fn markdown(walk: &str, steps: &[Figure], replay: &Figure, py: &[Figure]) -> Str
     } else {
         md.push_str(
             "\nPython (`rorag` extension, abi3, release; phase-lock at 1 kHz; python under callgrind \
-             with 2000 and 4000 measured samples, the difference per sample):\n\n\
+             with 4000 and 24000 measured samples, the difference per sample; the range of two \
+             runs, since the interpreter's own count moves by about a million instructions \
+             between runs):\n\n\
              | call | instructions/sample |\n|---|---|\n",
         );
         for f in py {
@@ -559,7 +572,11 @@ fn markdown(walk: &str, steps: &[Figure], replay: &Figure, py: &[Figure]) -> Str
                 "process" => "`Generator.process(t, thigh, knee)` (arrays)",
                 _ => "`Generator.step(t_s, thigh_deg, knee_deg)` (one call a sample)",
             };
-            let _ = writeln!(md, "| {call} | {:.0} |", f.per_step());
+            let (a, b) = (
+                f.runs[0].ir as f64 / f.steps as f64,
+                f.runs[1].ir as f64 / f.steps as f64,
+            );
+            let _ = writeln!(md, "| {call} | {:.0}-{:.0} |", a.min(b), a.max(b));
         }
     }
     md
