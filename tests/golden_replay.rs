@@ -11,7 +11,8 @@
 //! the internal-fault check), re-recorded at the merge of those branches; and again by issue 9's
 //! second part (the gait phase's learned shape map and half-stride loop,
 //! the phase lock's thigh reference about the wearer's swing centre, the
-//! phase lock as a type-3 loop).
+//! phase lock as a type-3 loop); and by the thigh portrait taking the
+//! last peak extension as it is (not averaged).
 //! The core is libm-only, so the figures are the same on every host.
 
 use std::process::Command;
@@ -23,62 +24,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "cfa5b7c9a72a7baab8cda0b4e9c0f91a7c936b793b1a58cc663ff8cc90cf45e8",
+        "d3e71a860fdf0bde8725a266b7c52ef882da18b4e41ebf388bee96d876506d9e",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "e8407d90838f55682c0a177ea39c51909536510e0e45301659a4aacbe67e4eeb",
+        "01958f42fbf9c67b41dc63ec62755ba879d8a4cfc5ebeb1ffb7c99ec3a699ddb",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "9cee747490614b25794d4f10ee657d5485803f666265cd36cada12cfe0118198",
+        "48c85970e3affb1decb6844e8c1cf418f6eb755f5ad832b1003e43e6c49c9851",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "03fbc29f97fc4290dead9831acd15e2d06614dc77b9db74eaf7aea31a148acbe",
+        "00c239dcb076f91da943cd7354bf6d4fac17ca03a5a008cc57076f32efc0843d",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "56a36b66716071dc859c1690e62d80b2164d046e3940d07f4e0c388fe1d13bbf",
+        "4bf09b97e4f0163bcda1e5bcd27652e8780318390608b0f1845e09270119abd4",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "6600871d785d9cfeb9e0e847c7ad21f6dfc342b6f5802bed3c3b12a9ea938b7e",
+        "b800dd19cba9edc3050bf1c8baa06d598ce3c83a32576fa65cde0a2b26895e46",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "eeded0e76886972189798bee2557aa85ffe827d9ccb70557368c4db6af16ae2c",
+        "172feac4cab9fcdeb4c427c33181107a9c8791ffe43b47d862e773a3e0b85c46",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "c8508938ba61d0bf723da9527fcb9f46ff08b09e98b732da2b7d1c3fcf663ab6",
+        "56b5ad74b0c66e1e9547c4285a1e23ff85adfdecdf34e82a81719c1c12904735",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "5c3a3ef8ceac493b860625455ff9cbe4472a46dd7697721bafc53d5783091f24",
+        "e6c0a1ea2b7b16e978c9af08ca888bba45b0163355d32d136bdd51a1dab1b3b1",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "3c4630f5d883bdac46bece23378728ac5ddab087fa84e28d65b73372fa54ae9f",
+        "602607ca63f9061058e390efa085716a8779fa10b52f95605308326b8f43ac41",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "d3de51a5c34cff81df41f26bd5626c373c0115fbc57c84fdcae6859fb31d3b10",
+        "68e9bf9468dd35fec8d12a30b6f85af2ad80c12123927a2d23abc4157ad159e1",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "fdc59cff7e497bf4a68f4dd6d3e391d35c89798c206f3c27823bc03d09a58f58",
+        "dea73f3fd74c2970708c188d9e57c962548c695a7d6747b5459c2502af110126",
     ),
 ];
 

@@ -52,9 +52,10 @@ pub fn thigh_ref_deg(p: &GaitParams, th1: f64) -> f64 {
 /// degrees: `At th1/2 + c_w`, eq. 7's swing `At` about the wearer's current
 /// swing centre `c_w` instead of the calibrated `At/2 - ht`.
 ///
-/// `c_w = (max + min) / 2` of the wearer's last turning points, averaged
-/// stride by stride ([`crate::phase::ThighPortrait::centre_deg`]; the
-/// calibrated centre until the first ones). Why: the thigh's offset moves
+/// `c_w = (max + min) / 2` of the wearer's turning points, the flexion
+/// averaged stride by stride and the extension the last one
+/// ([`crate::phase::ThighPortrait::centre_deg`]; the calibrated centre
+/// until the first ones). Why: the thigh's offset moves
 /// with posture, slope, speed and IMU mounting (issue 9: +-10 deg from
 /// calibration), and a reference about the calibrated centre then crosses
 /// any fixed level of the thigh (SPEC 8's mid-range cycle event) at another

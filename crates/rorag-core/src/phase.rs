@@ -259,13 +259,23 @@ pub const STRIDE_AVERAGE_WEIGHT: f64 = 0.632_120_558_828_557_7;
 /// c = (max + min) / 2,  h = (max - min) / 2     peak flexion / extension
 /// W_stance = pi / (d T),  W_swing = pi / ((1 - d) T)
 /// T: stride (extension to extension), d: stance share
-/// max, min, T, d: averaged stride by stride, newest weighted 1 - 1/e
+/// min: the last peak extension
+/// max, T, d: averaged stride by stride, newest weighted 1 - 1/e
 /// phi = atan2(-th' / (h W_half), (th - c) / h) + lag
 ///     = atan2(-th' / W_half, th - c) + lag      (h > 0 cancels)
 /// ```
 ///
 /// So the phase needs the offset `c` and the half frequencies; the swing
 /// `h` sets the detector's hysteresis ([`HYSTERESIS_FRACTION`]).
+///
+/// Which extremes are averaged: the peak extension is the thigh's sharp
+/// turning point, so the last one is taken as it is (Quintero et al.
+/// normalise by the last stride's extremes): an average would only add
+/// lag, and a drifting offset (posture, slope, a slipping IMU) is then
+/// followed within a stride. The peak flexion of a slow walk is a
+/// double-bumped plateau whose maximum jumps between the bumps (SPEC 8), and
+/// the stride time and stance share are the timing the phase lock must not
+/// copy stride-to-stride noise from: those are averaged.
 /// `phi` is 0 at peak flexion and `pi` at peak extension and advances `pi`
 /// per half, like the oscillator's; `W_half` is the frequency of the half
 /// the thigh is in (`th' <= 0`: stance). `lag = atan(W / (2 pi fc))` is the
@@ -318,10 +328,10 @@ impl ThighPortrait {
     /// pause) are not taken as the wearer's timing.
     ///
     /// At a peak extension (swing onset) the stride since the previous one
-    /// and its angle enter the stride-time and extension averages; at a
-    /// peak flexion (stance onset) its angle and the stride's stance share
-    /// `stance half / (stance half + swing half)` enter the flexion and duty
-    /// averages. Every average weighs the newest stride by
+    /// enters the stride-time average and its angle becomes the extension;
+    /// at a peak flexion (stance onset) its angle and the stride's stance
+    /// share `stance half / (stance half + swing half)` enter the flexion
+    /// and duty averages. Every average weighs the newest stride by
     /// [`STRIDE_AVERAGE_WEIGHT`] (a slow walk's flexion plateau has two bumps
     /// of unequal height; one stride's maximum is not the wearer's swing).
     pub fn on_event(
@@ -355,7 +365,7 @@ impl ThighPortrait {
                 }
                 self.swing_onset_ns = Some(t_ns);
                 if extreme_deg.is_finite() {
-                    self.min_deg += k * (extreme_deg - self.min_deg);
+                    self.min_deg = extreme_deg;
                 }
             }
         }

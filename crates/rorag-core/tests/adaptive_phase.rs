@@ -134,6 +134,28 @@ fn portrait_follows_swing_and_offset_drift_that_the_calibrated_one_misreads() {
 }
 
 #[test]
+fn portrait_follows_an_offset_that_keeps_drifting() {
+    // The offset drifts on and on (3 deg a stride: a slipping IMU, a slope
+    // that steepens), the swing kept. The last peak extension is taken as
+    // it is and only the flexion is averaged, so the centre lags the drift
+    // by less than the averages would: 0.163 rad worst here, 0.207 with the
+    // extension averaged like the flexion (the calibrated portrait: pi).
+    let cfg = model_config();
+    let centre = 0.5 * 40.0 - 15.0;
+    let rate_deg_per_s = 3.0 / 1.1;
+    let s = synth(
+        24.0,
+        500.0,
+        |_| 1.1,
+        |_| 40.0,
+        |t| centre + rate_deg_per_s * t,
+    );
+    let (adaptive, fixed) = portrait_errors(&s, &cfg, 6.0);
+    println!("offset drifting 3 deg a stride: worst {adaptive:.3} rad (calibrated {fixed:.3})");
+    assert!(adaptive < 0.18, "{adaptive} rad");
+}
+
+#[test]
 fn portrait_follows_the_stride_and_stance_share() {
     let cfg = model_config();
     // 2x slower stride than calibrated: the half frequencies follow.
