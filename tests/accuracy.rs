@@ -10,7 +10,9 @@
 //! figures (the targets missed there are listed in the closing note).
 
 use rorag_core::SyncMode;
-use rorag_daemon::evaluate::{apply_variant, evaluate_walk, variants};
+use rorag_daemon::evaluate::{
+    RATIO_TARGET_CONSTANT, RATIO_TARGET_SPEED_CHANGING, apply_variant, evaluate_walk, variants,
+};
 use rorag_suite::{load_csv, real_walks};
 
 /// Scored wearer cycles below which a cycle RMSE ratio is too uncertain to
@@ -34,13 +36,15 @@ fn default_mode_meets_the_targets_on_every_real_walk() {
             assert_eq!(c.lost_cycles, 0, "{name}: lost cycles");
             let ratio = c.reference.rmse / c.baseline.rmse;
             // Below MIN_SCORED_CYCLES the ratio is too uncertain to hold
-            // against the 0.5 target (the rule of the core's gait_sync
-            // test); it must still beat the baseline.
+            // against the targets (the rule of the core's gait_sync test);
+            // it must still beat the baseline.
             let few = c.wearer_cycles < MIN_SCORED_CYCLES;
-            let target = if v.name == "constant" || few {
+            let target = if few {
                 1.0
+            } else if v.name == "constant" {
+                RATIO_TARGET_CONSTANT + 0.02
             } else {
-                0.52
+                RATIO_TARGET_SPEED_CHANGING + 0.02
             };
             assert!(
                 ratio <= target,

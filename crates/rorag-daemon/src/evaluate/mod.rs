@@ -21,6 +21,12 @@ use rorag_formats::walk::{Walk, load_csv};
 pub const CALIBRATION_S: f64 = 15.0;
 /// Largest delay searched when removing the knee lag, seconds.
 pub const MAX_LAG_S: f64 = 0.3;
+/// Target of the default mode's cycle ratio (cycle RMSE / previous-cycle
+/// baseline) on a speed-changing walk (issue 9).
+pub const RATIO_TARGET_SPEED_CHANGING: f64 = 0.5;
+/// Target of the default mode's cycle ratio at constant speed (issue 9;
+/// wave 1 asked for 1.0).
+pub const RATIO_TARGET_CONSTANT: f64 = 0.7;
 
 /// One speed variant of a walk.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -311,7 +317,11 @@ pub fn report(results: &[WalkResult]) -> String {
         if let Some(m) = r.modes.iter().find(|m| m.mode == default) {
             let c = &m.cycles;
             let ratio = c.reference.rmse / c.baseline.rmse;
-            let target = if r.variant == "constant" { 1.0 } else { 0.5 };
+            let target = if r.variant == "constant" {
+                RATIO_TARGET_CONSTANT
+            } else {
+                RATIO_TARGET_SPEED_CHANGING
+            };
             let (lag, knee) = m
                 .knee
                 .map_or((f64::NAN, f64::NAN), |k| (1e3 * k.lag_s, k.rmse_deg));

@@ -6,11 +6,11 @@ use std::fmt::Write as _;
 use rorag_core::SyncMode;
 use rorag_core::metrics::CycleMetrics;
 
-use super::CALIBRATION_S;
 use super::scenarios::{
     DRIFT_OFFSET_DEG, DRIFT_SWING_FRACTION, REVERSAL_SWING_SHARE, START_STANDING_S, STOP_AT_S,
     STOP_FOR_S, ScenarioResult,
 };
+use super::{CALIBRATION_S, RATIO_TARGET_CONSTANT, RATIO_TARGET_SPEED_CHANGING};
 
 fn ratio(c: &CycleMetrics) -> f64 {
     if c.baseline.rmse > 0.0 {
@@ -56,7 +56,7 @@ pub fn report(results: &[ScenarioResult]) -> String {
     let _ = writeln!(
         s,
         "### Default mode (`{}`) against the targets\n\n\
-         Targets: no lost cycle; ratio <= 0.5 (cadence sweep) / 0.7 (otherwise); knee RMSE <= 3 deg \
+         Targets: no lost cycle; ratio <= {RATIO_TARGET_SPEED_CHANGING} (cadence sweep) / {RATIO_TARGET_CONSTANT} (otherwise); knee RMSE <= 3 deg \
          with |lag| <= 40 ms; gait phase <= 3 %; standing: knee_ref within 10 deg, thigh_ref range \
          <= 10 deg, >= 95 % at i_safe_a. `(missed)` marks a figure outside its target.\n",
         default.name()
@@ -72,7 +72,11 @@ pub fn report(results: &[ScenarioResult]) -> String {
             continue;
         };
         let ratio_v = ratio(&m.cycles);
-        let target = if r.speed_changing { 0.5 } else { 0.7 };
+        let target = if r.speed_changing {
+            RATIO_TARGET_SPEED_CHANGING
+        } else {
+            RATIO_TARGET_CONSTANT
+        };
         let knee = m.knee.map(|k| k.rmse_deg);
         let lag = m.knee.map(|k| 1e3 * k.lag_s);
         let phase = m.gait_phase.map(|p| p.rms_pct);
