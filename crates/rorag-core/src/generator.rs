@@ -145,6 +145,72 @@ pub struct Generator {
     last: Output,
     counters: Counters,
     stale: bool,
+    derived: Derived,
+    phase_memo: PhaseMemo,
+}
+
+/// Values derived from the gait parameters that every step reads: computed
+/// when the parameters are set, not per step (the same expressions, so the
+/// same bits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Derived {
+    /// `T / 2`, ns: the Figure-6 timer's longest pairing.
+    half_cycle_ns: u64,
+    /// Stride band of the phase estimates, s ([`crate::frequency::stride_time_band_s`]).
+    stride_band_s: (f64, f64),
+    /// The same band as stride frequencies `(1 / t_max, 1 / t_min)`, Hz.
+    stride_band_hz: (f64, f64),
+    /// Stance duty `T2 / T` of the knee template.
+    duty: f64,
+}
+
+impl Derived {
+    fn new(gait: &GaitParams) -> Self {
+        let (t_min, t_max) = crate::frequency::stride_time_band_s(gait.cycle_time_s);
+        Self {
+            half_cycle_ns: (gait.cycle_time_s * 0.5e9) as u64,
+            stride_band_s: (t_min, t_max),
+            stride_band_hz: (1.0 / t_max, 1.0 / t_min),
+            duty: gait.stance_time_s / gait.cycle_time_s,
+        }
+    }
+}
+
+/// The oscillator's phase ([`oscillator_phase_rad`]) last computed, with the
+/// bits of the `th1`, `th1'` and `W1` it was computed from: the phase lock
+/// reads the phase of the state the previous step's knee template read, and
+/// an `atan2` is the dearest call of a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PhaseMemo {
+    key: [u64; 3],
+    phase_rad: f64,
+}
+
+impl PhaseMemo {
+    fn key(cpg: &CpgState, w: &HalfFrequencies) -> [u64; 3] {
+        let w1 = w.for_half(cpg.in_stance());
+        [cpg.th1().to_bits(), cpg.th1_dot().to_bits(), w1.to_bits()]
+    }
+
+    fn new(cpg: &CpgState, w: &HalfFrequencies) -> Self {
+        Self {
+            key: Self::key(cpg, w),
+            phase_rad: oscillator_phase_rad(cpg, w),
+        }
+    }
+
+    /// `oscillator_phase_rad(cpg, w)`, bit for bit.
+    #[inline]
+    fn phase_rad(&mut self, cpg: &CpgState, w: &HalfFrequencies) -> f64 {
+        let key = Self::key(cpg, w);
+        if key != self.key {
+            *self = Self {
+                key,
+                phase_rad: oscillator_phase_rad(cpg, w),
+            };
+        }
+        self.phase_rad
+    }
 }
 
 impl Generator {
@@ -153,7 +219,9 @@ impl Generator {
         cfg.validate()?;
         let cpg = CpgState::default();
         let nominal = HalfFrequencies::from_times(cfg.gait.cycle_time_s, cfg.gait.stance_time_s);
-        let knee0 = knee_reference(cfg, &cpg, &nominal);
+        let derived = Derived::new(&cfg.gait);
+        let mut phase_memo = PhaseMemo::new(&cpg, &nominal);
+        let knee0 = knee_reference(cfg, &derived, &mut phase_memo, &cpg, &nominal);
         let gait_state = initial_state(cfg);
         let standing = gait_state == GaitState::Standing;
         let last = Output {
@@ -198,6 +266,8 @@ impl Generator {
             last,
             counters: Counters::default(),
             stale: false,
+            derived,
+            phase_memo,
         })
     }
 
@@ -237,6 +307,7 @@ impl Generator {
             crate::frequency::max_frequency_ratio_in_force(&self.cfg.sync, gait),
         )?;
         self.cfg.gait = *gait;
+        self.derived = Derived::new(gait);
         self.nominal = HalfFrequencies::from_times(gait.cycle_time_s, gait.stance_time_s);
         self.thresholds = GaitThresholds::new(gait);
         Ok(())
@@ -253,6 +324,7 @@ impl Generator {
     pub fn set_config(&mut self, cfg: &Config) -> Result<(), ConfigError> {
         cfg.validate()?;
         self.cfg = cfg.clone();
+        self.derived = Derived::new(&cfg.gait);
         self.nominal = HalfFrequencies::from_times(cfg.gait.cycle_time_s, cfg.gait.stance_time_s);
         self.thresholds = GaitThresholds::new(&cfg.gait);
         if !cfg.gait_state.enabled {
@@ -335,11 +407,11 @@ impl Generator {
         }
 
         // SPEC 4: wearer phase and events, Figure-6 pairing of A onsets.
-        let half_cycle_ns = (cfg.gait.cycle_time_s * 0.5e9) as u64;
+        let half_cycle_ns = self.derived.half_cycle_ns;
         let hysteresis = self.portrait.hysteresis_deg(cfg.sync.hysteresis_deg);
         let event = self.detector.update(t_model_ns, thigh, hysteresis);
         // Stride band of the phase estimates (SPEC 1 limits, issue 9 range).
-        let (t_min, t_max) = crate::frequency::stride_time_band_s(cfg.gait.cycle_time_s);
+        let (t_min, t_max) = self.derived.stride_band_s;
         if let Some(ev) = event {
             self.portrait.on_event(
                 ev,
@@ -434,11 +506,11 @@ impl Generator {
                         dt_s,
                     },
                     cfg.sync.lock_damping,
-                    (1.0 / t_max, 1.0 / t_min),
+                    self.derived.stride_band_hz,
                 );
                 // The reference's phase is only read by the phase-lock mode.
                 let reference_phase_rad = if cfg.sync.mode == SyncMode::PhaseLock {
-                    oscillator_phase_rad(&self.cpg, &self.frequencies)
+                    self.phase_memo.phase_rad(&self.cpg, &self.frequencies)
                 } else {
                     0.0
                 };
@@ -482,7 +554,13 @@ impl Generator {
                 } else {
                     thigh_ref_deg(&cfg.gait, self.cpg.th1())
                 };
-                let knee_ref = knee_reference(cfg, &self.cpg, &self.frequencies);
+                let knee_ref = knee_reference(
+                    cfg,
+                    &self.derived,
+                    &mut self.phase_memo,
+                    &self.cpg,
+                    &self.frequencies,
+                );
                 // A transition makes the reference jump; the knee did not: no
                 // rate from the jump.
                 let knee_ref_rate = if dt_s > 0.0 && transition == Transition::None {
@@ -557,7 +635,13 @@ impl Generator {
                 thigh_out = s.thigh_deg;
             }
             thigh_ref = thigh_ref_deg(&cfg.gait, self.cpg.th1());
-            knee_ref = knee_reference(cfg, &self.cpg, &self.nominal);
+            knee_ref = knee_reference(
+                cfg,
+                &self.derived,
+                &mut self.phase_memo,
+                &self.cpg,
+                &self.nominal,
+            );
             current = cfg.damper.i_safe_a;
             b = self.cpg.in_stance();
             omega = self.nominal.for_half(b);
@@ -599,14 +683,18 @@ impl Generator {
 }
 
 /// Knee reference of the configured shape (SPEC 3 or the template).
-fn knee_reference(cfg: &Config, cpg: &CpgState, w: &HalfFrequencies) -> f64 {
+fn knee_reference(
+    cfg: &Config,
+    derived: &Derived,
+    memo: &mut PhaseMemo,
+    cpg: &CpgState,
+    w: &HalfFrequencies,
+) -> f64 {
     match cfg.knee.shape {
         KneeShapeKind::Paper => knee_ref_deg(&cfg.gait, KneePiece::of(cpg), cpg.th2()),
-        KneeShapeKind::Template => {
-            let duty = cfg.gait.stance_time_s / cfg.gait.cycle_time_s;
-            cfg.knee
-                .template_deg(stride_fraction(oscillator_phase_rad(cpg, w), duty))
-        }
+        KneeShapeKind::Template => cfg
+            .knee
+            .template_deg(stride_fraction(memo.phase_rad(cpg, w), derived.duty)),
     }
 }
 

@@ -85,21 +85,23 @@ impl KneeShapeConfig {
 
     /// Evaluates the template at stride fraction `p` (cycles).
     pub fn template_deg(&self, p: f64) -> f64 {
-        let (s1, c1) = (
-            libm::sin(2.0 * core::f64::consts::PI * p),
-            libm::cos(2.0 * core::f64::consts::PI * p),
-        );
+        // One argument reduction for both (`sincos` gives the same bits as
+        // `sin` and `cos` apart: the same reduction and kernels).
+        let (s1, c1) = libm::sincos(2.0 * core::f64::consts::PI * p);
         let (a, b) = (&self.template_cos_deg, &self.template_sin_deg);
-        let n = a.len().min(b.len());
-        let mut sum = if n > 0 { a[0] } else { 0.0 };
+        let (Some((&a0, a_rest)), false) = (a.split_first(), b.is_empty()) else {
+            return 0.0;
+        };
+        let mut sum = a0;
         let (mut ch, mut sh) = (1.0, 0.0);
-        for h in 1..n {
+        // `b[0]` is unused; `zip` stops at the shorter series.
+        for (&ah, &bh) in a_rest.iter().zip(b.iter().skip(1)) {
             // cos/sin of h x from (h-1) x: angle addition.
             let c = ch * c1 - sh * s1;
             let s = sh * c1 + ch * s1;
             ch = c;
             sh = s;
-            sum += a[h] * ch + b[h] * sh;
+            sum += ah * ch + bh * sh;
         }
         sum
     }

@@ -228,25 +228,92 @@ impl HalfFrequencies {
     }
 }
 
-/// Right-hand side of eq. 1 with `W1 = w1` (eq. 4 for `W2, q1, q2`).
-fn derivative(cfg: &CpgConfig, x: &Vector4<f64>, w1: f64) -> Vector4<f64> {
-    let (th1, v1, th2, v2) = (x[0], x[1], x[2], x[3]);
-    let w1_sq = w1 * w1;
-    let w2_sq = 4.0 * w1_sq;
-    let q1 = 4.0 / (3.0 * w1_sq);
-    let q2 = (4.0 * cfg.damping_2 + cfg.coupling_2) / (12.0 * cfg.damping_2 * w1_sq);
-    let a1 = cfg.damping_1 * (1.0 - q1 * v1 * v1) * v1 - w1_sq * th1 + cfg.coupling_1 * v2 * th2;
-    let a2 = cfg.damping_2 * (1.0 - q2 * v2 * v2) * v2 - w2_sq * th2 + cfg.coupling_2 * v1 * th1;
-    Vector4::new(v1, a1, v2, a2)
+/// Right-hand side of eq. 1 for one `W1` (eq. 4 for `W2, q1, q2`): the
+/// constants of a sub-step, computed once for its four RK4 stages, laid out
+/// per oscillator (`[1, 2]`): both equations have the same form,
+///
+/// ```text
+/// th_i'' = d_i (1 - q_i th_i'^2) th_i' - W_i^2 th_i + c_i th_j' th_j     (j = the other)
+/// ```
+///
+/// so one expression on pairs evaluates both (and a compiler may compute
+/// the pair in one vector register; every lane's arithmetic is the scalar
+/// one, in the same order).
+#[derive(Clone, Copy)]
+struct RightHandSide {
+    damping: [f64; 2],
+    coupling: [f64; 2],
+    w_sq: [f64; 2],
+    q: [f64; 2],
 }
 
-/// One RK4 step of length `h_s` with `W1 = w1` held.
-fn rk4(cfg: &CpgConfig, x: &Vector4<f64>, w1: f64, h_s: f64) -> Vector4<f64> {
-    let k1 = derivative(cfg, x, w1);
-    let k2 = derivative(cfg, &(x + k1 * (0.5 * h_s)), w1);
-    let k3 = derivative(cfg, &(x + k2 * (0.5 * h_s)), w1);
-    let k4 = derivative(cfg, &(x + k3 * h_s), w1);
-    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h_s / 6.0)
+/// The pair `[a, b]` as `[b, a]`.
+#[inline(always)]
+fn swap(v: [f64; 2]) -> [f64; 2] {
+    [v[1], v[0]]
+}
+
+impl RightHandSide {
+    #[inline]
+    fn new(cfg: &CpgConfig, w1: f64) -> Self {
+        let w1_sq = w1 * w1;
+        Self {
+            damping: [cfg.damping_1, cfg.damping_2],
+            coupling: [cfg.coupling_1, cfg.coupling_2],
+            w_sq: [w1_sq, 4.0 * w1_sq],
+            q: [
+                4.0 / (3.0 * w1_sq),
+                (4.0 * cfg.damping_2 + cfg.coupling_2) / (12.0 * cfg.damping_2 * w1_sq),
+            ],
+        }
+    }
+
+    /// Accelerations `[th1'', th2'']` at angles `th` and velocities `v`.
+    #[inline(always)]
+    fn accel(&self, th: [f64; 2], v: [f64; 2]) -> [f64; 2] {
+        let (vs, ths) = (swap(v), swap(th));
+        let mut a = [0.0; 2];
+        for i in 0..2 {
+            a[i] = self.damping[i] * (1.0 - self.q[i] * v[i] * v[i]) * v[i] - self.w_sq[i] * th[i]
+                + self.coupling[i] * vs[i] * ths[i];
+        }
+        a
+    }
+}
+
+/// `x + k s`, lane by lane.
+#[inline(always)]
+fn axpy(x: [f64; 2], k: [f64; 2], s: f64) -> [f64; 2] {
+    [x[0] + k[0] * s, x[1] + k[1] * s]
+}
+
+/// One RK4 step of length `h_s` with `W1` held (in `f`) on angles `th`
+/// and velocities `v`: `x + (k1 + 2 k2 + 2 k3 + k4) h / 6` with
+/// `k = [v, f(th, v)]`, evaluated in exactly that order.
+#[inline]
+fn rk4(f: &RightHandSide, th: [f64; 2], v: [f64; 2], h_s: f64) -> ([f64; 2], [f64; 2]) {
+    let half = 0.5 * h_s;
+    let (v1, a1) = (v, f.accel(th, v));
+    let (th2, v2) = (axpy(th, v1, half), axpy(v, a1, half));
+    let a2 = f.accel(th2, v2);
+    let (th3, v3) = (axpy(th, v2, half), axpy(v, a2, half));
+    let a3 = f.accel(th3, v3);
+    let (th4, v4) = (axpy(th, v3, h_s), axpy(v, a3, h_s));
+    let a4 = f.accel(th4, v4);
+    let h6 = h_s / 6.0;
+    let (mut th_out, mut v_out) = ([0.0; 2], [0.0; 2]);
+    for i in 0..2 {
+        th_out[i] = th[i] + (v1[i] + v2[i] * 2.0 + v3[i] * 2.0 + v4[i]) * h6;
+        v_out[i] = v[i] + (a1[i] + a2[i] * 2.0 + a3[i] * 2.0 + a4[i]) * h6;
+    }
+    (th_out, v_out)
+}
+
+/// Whether all of `v` is finite: `v * 0` is 0 for a finite `v` and NaN
+/// for an infinite or NaN one, and a sum with a NaN is NaN.
+#[inline(always)]
+fn all_finite(v: &[f64; 4]) -> bool {
+    v[0] * 0.0 + v[1] * 0.0 + v[2] * 0.0 + v[3] * 0.0 == 0.0
 }
 
 /// Largest number of sub-steps one call may take: bounds the work per sample.
@@ -267,7 +334,7 @@ pub struct Advance {
 impl CpgState {
     /// Whether every component of the state (and `W1`) is finite.
     pub fn is_finite(&self) -> bool {
-        self.x.iter().all(|v| v.is_finite()) && self.w1_rad_s.is_finite()
+        all_finite(&self.x.into()) && self.w1_rad_s.is_finite()
     }
 
     /// Advances the oscillators by `dt_s` in `ceil(dt_s / max_step_s)` equal
@@ -280,19 +347,27 @@ impl CpgState {
         if !(dt_s > 0.0) || !dt_s.is_finite() {
             return Advance::default();
         }
-        let n_f = libm::ceil(dt_s / cfg.max_step_s);
-        let n = if n_f >= MAX_SUBSTEPS as f64 {
-            MAX_SUBSTEPS
-        } else if n_f < 1.0 {
+        // One sub-step when the interval fits (the steady-rate case; the
+        // same `n = 1` the general rule gives, without its `ceil`).
+        let n = if dt_s <= cfg.max_step_s {
             1
         } else {
-            n_f as u32
+            let n_f = libm::ceil(dt_s / cfg.max_step_s);
+            if n_f >= MAX_SUBSTEPS as f64 {
+                MAX_SUBSTEPS
+            } else if n_f < 1.0 {
+                1
+            } else {
+                n_f as u32
+            }
         };
-        let h = dt_s / f64::from(n);
+        let h = if n == 1 { dt_s } else { dt_s / f64::from(n) };
+        let mut x: [f64; 4] = self.x.into();
         for i in 0..n {
-            let stance = self.in_stance();
+            let stance = x[1] <= 0.0;
             let w1 = w.for_half(stance);
             if !(w1 > 0.0 && w1.is_finite()) {
+                self.x = x.into();
                 return Advance {
                     substeps: i,
                     fault: true,
@@ -300,26 +375,29 @@ impl CpgState {
             }
             if self.w1_rad_s > 0.0 && w1 != self.w1_rad_s {
                 let ratio = w1 / self.w1_rad_s;
-                self.x[1] *= ratio;
-                self.x[3] *= ratio;
+                x[1] *= ratio;
+                x[3] *= ratio;
             }
             self.w1_rad_s = w1;
-            let next = rk4(cfg, &self.x, w1, h);
-            if !next.iter().all(|v| v.is_finite()) {
+            let (th, v) = rk4(&RightHandSide::new(cfg, w1), [x[0], x[2]], [x[1], x[3]], h);
+            let next = [th[0], v[0], th[1], v[1]];
+            if !all_finite(&next) {
+                self.x = x.into();
                 return Advance {
                     substeps: i,
                     fault: true,
                 };
             }
-            self.x = next;
-            if self.in_stance() != stance {
+            x = next;
+            if (x[1] <= 0.0) != stance {
                 // Half switch of th1: re-anchor th2 at phase 0.
                 let w2 = 2.0 * w1;
-                let (th2, v2) = (self.x[2], self.x[3] / w2);
-                self.x[2] = libm::sqrt(th2 * th2 + v2 * v2);
-                self.x[3] = 0.0;
+                let (th2, v2) = (x[2], x[3] / w2);
+                x[2] = libm::sqrt(th2 * th2 + v2 * v2);
+                x[3] = 0.0;
             }
         }
+        self.x = x.into();
         Advance {
             substeps: n,
             fault: !self.is_finite(),
