@@ -11,7 +11,11 @@
 //! the internal-fault check), re-recorded at the merge of those branches; and again by issue 9's
 //! second part (the gait phase's learned shape map and half-stride loop,
 //! the phase lock's thigh reference about the wearer's swing centre, the
-//! phase lock as a type-3 loop).
+//! phase lock as a type-3 loop); and by the step-cost work (issue 11): the
+//! knee template read from its cubic Hermite table (`TemplateTable`), within
+//! 4.2e-6 deg of the series on these walks, which moves `knee_ref_deg` by at
+//! most 3.7e-6 deg and, through the tracking law, `damper_current_a` by at
+//! most 8.5e-5 A; every other column is unchanged.
 //! The core is libm-only, so the figures are the same on every host.
 
 use std::process::Command;
@@ -23,62 +27,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "cfa5b7c9a72a7baab8cda0b4e9c0f91a7c936b793b1a58cc663ff8cc90cf45e8",
+        "1fd2109bf226ad9ff032fa4a2f165fb43518081dbce9aca3b06f72a1f69dbe05",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "e8407d90838f55682c0a177ea39c51909536510e0e45301659a4aacbe67e4eeb",
+        "715253e48deab2064b5333dc4d2b0011a8fccfae395e76154c740ea4897aa87d",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "9cee747490614b25794d4f10ee657d5485803f666265cd36cada12cfe0118198",
+        "13d938e5435fee9d4521d415f9f483bfac7cef4db0c5d54c29ade86055b4a9e9",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "03fbc29f97fc4290dead9831acd15e2d06614dc77b9db74eaf7aea31a148acbe",
+        "84720ecd281bf0bed6c2064cf91294ba59376d5d9a0fe265db35b6349f5434b6",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "56a36b66716071dc859c1690e62d80b2164d046e3940d07f4e0c388fe1d13bbf",
+        "668f99536b6d85b69b8ea38bcf6cab3ff2a00ea9bec9aa8ad17c34806e60c99d",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "6600871d785d9cfeb9e0e847c7ad21f6dfc342b6f5802bed3c3b12a9ea938b7e",
+        "762b0b31027a27aed4f86da240b320bef991b2f2d3a6322c2c71e6170c82ba24",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "eeded0e76886972189798bee2557aa85ffe827d9ccb70557368c4db6af16ae2c",
+        "c2cc5c9df96a67b8cc4e26606f0fe997579bf72e1ea7ea4a9a6d9f825082bba6",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "c8508938ba61d0bf723da9527fcb9f46ff08b09e98b732da2b7d1c3fcf663ab6",
+        "a3cb5d757815156f5f40acb77877e11dceb270fa7812d3f97b61d4975284b853",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "5c3a3ef8ceac493b860625455ff9cbe4472a46dd7697721bafc53d5783091f24",
+        "901d70e4c1b0e257aca66bbf1d058b35de88d321a107f715a98197f7c2702c61",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "3c4630f5d883bdac46bece23378728ac5ddab087fa84e28d65b73372fa54ae9f",
+        "60a5a973e050d752f0bbef03a25b27f5a9eea31fd20d6ab3202eca7c06a6ee93",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "d3de51a5c34cff81df41f26bd5626c373c0115fbc57c84fdcae6859fb31d3b10",
+        "2f574333ba3e908da11eb17af5dbd8080f1237eebb6676a1e54c611332dd8958",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "fdc59cff7e497bf4a68f4dd6d3e391d35c89798c206f3c27823bc03d09a58f58",
+        "592f2e61dfdaf3df9f4b66f76d6747b27e313a6220cff9c79fc38aef1eefc4c0",
     ),
 ];
 

@@ -57,7 +57,7 @@ use crate::frequency::{FrequencyControl, SyncInput, SyncMode};
 use crate::gait_phase::{GaitPhaseEstimator, PhaseSample};
 use crate::gait_state::{GaitState, GaitStateDetector, GaitThresholds, Transition};
 use crate::input::{self, Rejection, TimeModel};
-use crate::knee_shape::{KneeShapeKind, stride_fraction};
+use crate::knee_shape::{KneeShapeKind, TemplateTable, stride_fraction};
 use crate::oscillator::{Advance, CpgState, HalfFrequencies};
 use crate::params::GaitParams;
 use crate::phase::{Figure6Timer, PhaseDetector, ThighEvent, ThighPortrait, oscillator_phase_rad};
@@ -147,6 +147,7 @@ pub struct Generator {
     stale: bool,
     derived: Derived,
     phase_memo: PhaseMemo,
+    knee_table: TemplateTable,
 }
 
 /// Values derived from the gait parameters that every step reads: computed
@@ -221,7 +222,8 @@ impl Generator {
         let nominal = HalfFrequencies::from_times(cfg.gait.cycle_time_s, cfg.gait.stance_time_s);
         let derived = Derived::new(&cfg.gait);
         let mut phase_memo = PhaseMemo::new(&cpg, &nominal);
-        let knee0 = knee_reference(cfg, &derived, &mut phase_memo, &cpg, &nominal);
+        let knee_table = TemplateTable::new(&cfg.knee);
+        let knee0 = knee_reference(cfg, &derived, &knee_table, &mut phase_memo, &cpg, &nominal);
         let gait_state = initial_state(cfg);
         let standing = gait_state == GaitState::Standing;
         let last = Output {
@@ -268,6 +270,7 @@ impl Generator {
             stale: false,
             derived,
             phase_memo,
+            knee_table,
         })
     }
 
@@ -325,6 +328,7 @@ impl Generator {
         cfg.validate()?;
         self.cfg = cfg.clone();
         self.derived = Derived::new(&cfg.gait);
+        self.knee_table.rebuild(&cfg.knee);
         self.nominal = HalfFrequencies::from_times(cfg.gait.cycle_time_s, cfg.gait.stance_time_s);
         self.thresholds = GaitThresholds::new(&cfg.gait);
         if !cfg.gait_state.enabled {
@@ -557,6 +561,7 @@ impl Generator {
                 let knee_ref = knee_reference(
                     cfg,
                     &self.derived,
+                    &self.knee_table,
                     &mut self.phase_memo,
                     &self.cpg,
                     &self.frequencies,
@@ -638,6 +643,7 @@ impl Generator {
             knee_ref = knee_reference(
                 cfg,
                 &self.derived,
+                &self.knee_table,
                 &mut self.phase_memo,
                 &self.cpg,
                 &self.nominal,
@@ -686,15 +692,19 @@ impl Generator {
 fn knee_reference(
     cfg: &Config,
     derived: &Derived,
+    table: &TemplateTable,
     memo: &mut PhaseMemo,
     cpg: &CpgState,
     w: &HalfFrequencies,
 ) -> f64 {
     match cfg.knee.shape {
         KneeShapeKind::Paper => knee_ref_deg(&cfg.gait, KneePiece::of(cpg), cpg.th2()),
-        KneeShapeKind::Template => cfg
-            .knee
-            .template_deg(stride_fraction(memo.phase_rad(cpg, w), derived.duty)),
+        KneeShapeKind::Template => {
+            let p = stride_fraction(memo.phase_rad(cpg, w), derived.duty);
+            table
+                .value_deg(p)
+                .unwrap_or_else(|| cfg.knee.template_deg(p))
+        }
     }
 }
 

@@ -18,8 +18,14 @@
 //! wearer's phase computed exactly as the phase-lock mode computes it in real
 //! time ([`crate::phase::thigh_phase_rad`]), so a locked oscillator replays
 //! the knee at the phase it had, with no systematic lag. The template's
-//! `a_0` includes the knee offset. The harmonics are evaluated by the
-//! angle-addition recurrence: two `sin`/`cos` per step whatever `H`.
+//! `a_0` includes the knee offset. [`KneeShapeConfig::template_deg`]
+//! evaluates the series (the harmonics by the angle-addition recurrence:
+//! one `sincos` whatever `H`); the generator's step reads a
+//! [`TemplateTable`] built from it once per configuration, the series'
+//! cubic Hermite interpolant on [`TEMPLATE_TABLE_INTERVALS`] intervals of
+//! the stride (a few multiplications a step instead of a `sincos` and `H`
+//! rotations; within a few 1e-6 deg of the series on calibrated templates,
+//! bound below).
 
 use heapless::Vec;
 
@@ -83,6 +89,24 @@ impl KneeShapeConfig {
         Ok(())
     }
 
+    /// Slope of the template at stride fraction `p`, degrees per cycle:
+    /// `sum_h 2 pi h (b_h cos(2 pi h p) - a_h sin(2 pi h p))`.
+    pub fn template_slope_deg_per_cycle(&self, p: f64) -> f64 {
+        let two_pi = 2.0 * core::f64::consts::PI;
+        let (s1, c1) = libm::sincos(two_pi * p);
+        let (a, b) = (&self.template_cos_deg, &self.template_sin_deg);
+        let (mut ch, mut sh) = (1.0, 0.0);
+        let mut sum = 0.0;
+        for (h, (&ah, &bh)) in a.iter().zip(b.iter()).enumerate().skip(1) {
+            let c = ch * c1 - sh * s1;
+            let s = sh * c1 + ch * s1;
+            ch = c;
+            sh = s;
+            sum += two_pi * h as f64 * (bh * ch - ah * sh);
+        }
+        sum
+    }
+
     /// Evaluates the template at stride fraction `p` (cycles).
     pub fn template_deg(&self, p: f64) -> f64 {
         // One argument reduction for both (`sincos` gives the same bits as
@@ -104,6 +128,100 @@ impl KneeShapeConfig {
             sum += ah * ch + bh * sh;
         }
         sum
+    }
+}
+
+/// Intervals of a [`TemplateTable`] over one stride (a power of two).
+pub const TEMPLATE_TABLE_INTERVALS: usize = 256;
+
+/// The knee template as the real-time step evaluates it: on each of the
+/// `N` ([`TEMPLATE_TABLE_INTERVALS`]) equal intervals of the stride
+/// fraction, the cubic Hermite interpolant of the series' values `y` and
+/// slopes at the interval's ends, in Horner form:
+///
+/// ```text
+/// x = N p,  k = floor(x),  t = x - k                      (p in [0, 1])
+/// knee(p) = c0 + t (c1 + t (c2 + t c3))
+/// c0 = y_k,  c1 = m_k,  c2 = 3 d - 2 m_k - m_k+1,  c3 = m_k + m_k+1 - 2 d
+/// d = y_k+1 - y_k,  m_k = knee'(k / N) / N     (k + 1 = N is k = 0: periodic)
+/// ```
+///
+/// Error: `|knee_table - knee| <= max|knee^(4)| / (384 N^4)` (Hermite
+/// interpolation), `|knee^(4)| <= sum_h (2 pi h)^4 sqrt(a_h^2 + b_h^2)`:
+/// 2.4e-6 to 4.2e-6 deg for the templates `rorag calibrate` fits to the
+/// bundled walks (8 harmonics; measured 2.1e-6 to 3.7e-6 deg over their
+/// replays); the worst a valid template allows (180 deg of coefficients,
+/// all in harmonic 15) is 0.009 deg.
+/// [`TemplateTable::error_bound_deg`] gives the bound of a template.
+/// Built in `O(N H)` when a configuration is set, never per step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TemplateTable {
+    coefficients: [[f64; 4]; TEMPLATE_TABLE_INTERVALS],
+}
+
+impl TemplateTable {
+    /// The table of `knee`'s template (of any shape setting: a paper-shape
+    /// configuration gives the table of its, possibly empty, series).
+    pub fn new(knee: &KneeShapeConfig) -> Self {
+        let mut table = Self {
+            coefficients: [[0.0; 4]; TEMPLATE_TABLE_INTERVALS],
+        };
+        table.rebuild(knee);
+        table
+    }
+
+    /// Rebuilds the table in place for `knee`'s template (no temporary
+    /// table on the stack).
+    pub fn rebuild(&mut self, knee: &KneeShapeConfig) {
+        let n = TEMPLATE_TABLE_INTERVALS;
+        let node = |k: usize| {
+            let p = (k % n) as f64 / n as f64;
+            (
+                knee.template_deg(p),
+                knee.template_slope_deg_per_cycle(p) / n as f64,
+            )
+        };
+        let mut left = node(0);
+        for (k, c) in self.coefficients.iter_mut().enumerate() {
+            let right = node(k + 1);
+            let ((y0, m0), (y1, m1)) = (left, right);
+            let d = y1 - y0;
+            *c = [y0, m0, 3.0 * d - 2.0 * m0 - m1, m0 + m1 - 2.0 * d];
+            left = right;
+        }
+    }
+
+    /// The interpolated template at stride fraction `p`; `None` outside
+    /// `[0, 1]` (and for a NaN): the caller evaluates the series there.
+    #[inline]
+    pub fn value_deg(&self, p: f64) -> Option<f64> {
+        let n = TEMPLATE_TABLE_INTERVALS;
+        let x = p * n as f64;
+        if !(x >= 0.0 && x <= n as f64) {
+            return None;
+        }
+        // `x` in [0, N]: `k` in 0..=N, and k = N (p = 1) is k = 0, t = 0.
+        let k = x as usize;
+        let t = x - k as f64;
+        let c = &self.coefficients[k & (n - 1)];
+        Some(c[0] + t * (c[1] + t * (c[2] + t * c[3])))
+    }
+
+    /// The interpolation error bound of `knee`'s template, degrees (see
+    /// the type's documentation).
+    pub fn error_bound_deg(knee: &KneeShapeConfig) -> f64 {
+        let n = TEMPLATE_TABLE_INTERVALS as f64;
+        let fourth: f64 = knee
+            .template_cos_deg
+            .iter()
+            .zip(knee.template_sin_deg.iter())
+            .enumerate()
+            .map(|(h, (&a, &b))| {
+                let w = 2.0 * core::f64::consts::PI * h as f64;
+                w * w * w * w * libm::sqrt(a * a + b * b)
+            })
+            .sum();
+        fourth / (384.0 * n * n * n * n)
     }
 }
 
