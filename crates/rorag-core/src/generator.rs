@@ -620,11 +620,22 @@ impl Generator {
         let (mut thigh_ref, mut knee_ref, mut b, mut omega, mut current) =
             (thigh_ref, knee_ref, b, omega, current);
         let mut thigh_out = thigh;
+        let x = &self.cpg.x;
         let fault = fault_reported
-            || !self.cpg.is_finite()
-            || !(omega.is_finite() && omega > 0.0)
-            || !(thigh_ref.is_finite() && knee_ref.is_finite() && current.is_finite())
-            || !(thigh.is_finite() && knee_ref_rate.is_finite());
+            || !all_finite(&[
+                x[0],
+                x[1],
+                x[2],
+                x[3],
+                self.cpg.w1_rad_s,
+                omega,
+                thigh_ref,
+                knee_ref,
+                current,
+                thigh,
+                knee_ref_rate,
+            ])
+            || !(omega > 0.0);
         if fault {
             self.counters.internal_faults += 1;
             self.cpg = CpgState::default();
@@ -706,6 +717,14 @@ fn knee_reference(
                 .unwrap_or_else(|| cfg.knee.template_deg(p))
         }
     }
+}
+
+/// Whether every value is finite, without a branch per value: `v * 0` is 0
+/// for a finite `v` and NaN for an infinite or NaN one, and a sum with a NaN
+/// is NaN.
+#[inline(always)]
+fn all_finite<const N: usize>(values: &[f64; N]) -> bool {
+    values.iter().fold(0.0, |sum, v| sum + v * 0.0) == 0.0
 }
 
 /// Gait state a new generator starts in: standing, unless the gait state is

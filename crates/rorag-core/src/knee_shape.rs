@@ -201,7 +201,8 @@ impl TemplateTable {
             return None;
         }
         // `x` in [0, N]: `k` in 0..=N, and k = N (p = 1) is k = 0, t = 0.
-        let k = x as usize;
+        // (Through u32: one conversion instruction; exact for x <= N.)
+        let k = x as u32 as usize;
         let t = x - k as f64;
         let c = &self.coefficients[k & (n - 1)];
         Some(c[0] + t * (c[1] + t * (c[2] + t * c[3])))
