@@ -11,8 +11,13 @@
 //! the internal-fault check), re-recorded at the merge of those branches; and again by issue 9's
 //! second part (the gait phase's learned shape map and half-stride loop,
 //! the phase lock's thigh reference about the wearer's swing centre, the
-//! phase lock as a type-3 loop); and by the thigh portrait taking the
-//! last peak extension as it is (not averaged).
+//! phase lock as a type-3 loop); by the thigh portrait taking the last
+//! peak extension as it is (not averaged); and by the step-cost work
+//! (issue 11): the knee template read from its cubic Hermite table
+//! (`TemplateTable`), within 4.2e-6 deg of the series on these walks, which
+//! moved `knee_ref_deg` by at most 3.7e-6 deg and, through the tracking
+//! law, `damper_current_a` by at most 8.5e-5 A, every other column
+//! unchanged. Both re-recorded at the merge.
 //! The core is libm-only, so the figures are the same on every host.
 
 use std::process::Command;
@@ -24,62 +29,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "d3e71a860fdf0bde8725a266b7c52ef882da18b4e41ebf388bee96d876506d9e",
+        "892f8dc2c14be8fca343a66098d54b6d9bbd30542f680907611ec3c915aa0d5b",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "01958f42fbf9c67b41dc63ec62755ba879d8a4cfc5ebeb1ffb7c99ec3a699ddb",
+        "925d0198b17256a6376d6d3d4a82bb37af5983ecacca675e0208b9e54c683113",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "48c85970e3affb1decb6844e8c1cf418f6eb755f5ad832b1003e43e6c49c9851",
+        "f7b74cbd5f62b35da3eedd248e85b9b932e6bacf586d22c95051d764ad8d03b6",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "00c239dcb076f91da943cd7354bf6d4fac17ca03a5a008cc57076f32efc0843d",
+        "b28a27cddbc2fa1817800c7aee87562a5fe415135d327ac7e1e768e1f6ee76be",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "4bf09b97e4f0163bcda1e5bcd27652e8780318390608b0f1845e09270119abd4",
+        "9da3a0c00224f312e519623bbfd977c0199cd1e04948dbe7568bf636cbaef4f8",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "b800dd19cba9edc3050bf1c8baa06d598ce3c83a32576fa65cde0a2b26895e46",
+        "0ad034d7da9b298ab59cfd9a9490d48cc9d061d46f9f777c8e402f926e016ab7",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "172feac4cab9fcdeb4c427c33181107a9c8791ffe43b47d862e773a3e0b85c46",
+        "5c6c16343297dca031f2387cdb332e6b9347384c89977bfee68c036ef2f92ec1",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "56b5ad74b0c66e1e9547c4285a1e23ff85adfdecdf34e82a81719c1c12904735",
+        "89a83bf013c860732aa6c08fb39638aecd4ddd7bfaf9ac7e60dc00bda0a554c8",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "e6c0a1ea2b7b16e978c9af08ca888bba45b0163355d32d136bdd51a1dab1b3b1",
+        "e7ddfebf52a758b3339344112115d1313c5fed2cf723c924f9e3ddbcfca47879",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "602607ca63f9061058e390efa085716a8779fa10b52f95605308326b8f43ac41",
+        "098fa943d1aa8f4ecd2e270f965ebeeca85b2e9dd3369ffe037b318ce0b0b67a",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "68e9bf9468dd35fec8d12a30b6f85af2ad80c12123927a2d23abc4157ad159e1",
+        "ea748d643be933537be520076458c8778be4acb884de288faeb315a7e1247db1",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "dea73f3fd74c2970708c188d9e57c962548c695a7d6747b5459c2502af110126",
+        "d03b5060ac43ae31e1f76d3a8d4118297a6c6de820e50e2084d8a804bdd536d8",
     ),
 ];
 
