@@ -77,6 +77,8 @@ pub const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// Opcode of an MCAP Chunk record.
 const OP_CHUNK: u8 = 0x06;
+/// Opcode of an MCAP Attachment record.
+const OP_ATTACHMENT: u8 = 0x09;
 /// Opcode of an MCAP Footer record (the last record, before the end magic).
 const OP_FOOTER: u8 = 0x02;
 /// Opcode byte and `u64` length that start every MCAP record.
@@ -90,15 +92,18 @@ pub const MAX_CHUNK_BYTES: u64 = 2 << 30;
 /// file and panics on some (`fuzz/io/known/`: a record in an uncompressed
 /// chunk longer than what is left of the chunk underflows
 /// `compressed_remaining`; a top-level length near `u64::MAX` overflows
-/// `9 + len`; in release builds the wrapped sum then indexes out of range).
+/// `9 + len`; in release builds the wrapped sum then indexes out of range;
+/// an Attachment without room for its CRC after its data length slices
+/// `body[header..len - 4]` with the start past the end).
 ///
 /// Walks the records after the magic, up to the Footer: every record must
-/// fit in the file, and every Chunk must hold its fields (times, sizes,
-/// CRC, compression name, records length within the record) and records
-/// that exactly tile its records area (uncompressed, or zstd-decompressed
-/// to exactly its `uncompressed_size`, at most [`MAX_CHUNK_BYTES`]; no
-/// other compression: RORAG writes zstd and the `mcap` build here reads
-/// nothing else).
+/// fit in the file, every Attachment (here or in a chunk) must hold its
+/// fields, its data and its CRC, and every Chunk must hold its fields
+/// (times, sizes, CRC, compression name, records length within the record)
+/// and records that exactly tile its records area (uncompressed, or
+/// zstd-decompressed to exactly its `uncompressed_size`, at most
+/// [`MAX_CHUNK_BYTES`]; no other compression: RORAG writes zstd and the
+/// `mcap` build here reads nothing else).
 ///
 /// `Ok(len)`: the first `len` bytes are sound; `len < bytes.len()` when a
 /// record runs past the end of the file (a file cut short, as `kill -9`
@@ -120,6 +125,9 @@ pub fn sound_prefix(bytes: &[u8]) -> Result<usize, String> {
         let body = &bytes[pos + RECORD_HEADER..pos + RECORD_HEADER + len as usize];
         if opcode == OP_CHUNK {
             check_chunk(body).map_err(|why| format!("chunk at byte {pos}: {why}"))?;
+        }
+        if opcode == OP_ATTACHMENT {
+            check_attachment(body).map_err(|why| format!("attachment at byte {pos}: {why}"))?;
         }
         pos += RECORD_HEADER + body.len();
         if opcode == OP_FOOTER {
@@ -186,7 +194,36 @@ fn check_chunk(body: &[u8]) -> Result<(), String> {
     }
 }
 
-/// Whether `records` is exactly a sequence of whole records.
+/// An Attachment record's body: `log_time u64, create_time u64, name (u32
+/// length + text), media_type (u32 length + text), data_len u64, data,
+/// crc u32`; the data and the CRC must fit in the record.
+fn check_attachment(body: &[u8]) -> Result<(), String> {
+    let short = || format!("{} bytes, too short for its fields", body.len());
+    // The end of the length-prefixed string at `at`, if it fits.
+    let string_end = |at: usize| -> Option<usize> {
+        let n = u32::from_le_bytes(body.get(at..at.checked_add(4)?)?.try_into().ok()?);
+        (at + 4)
+            .checked_add(usize::try_from(n).ok()?)
+            .filter(|&end| end <= body.len())
+    };
+    let name_end = string_end(16).ok_or_else(short)?;
+    let media_end = string_end(name_end).ok_or_else(short)?;
+    let data_len = u64_at(body, media_end).ok_or_else(short)?;
+    // The data, then the 4-byte CRC.
+    let available = body
+        .len()
+        .checked_sub(media_end + 8 + 4)
+        .ok_or_else(short)? as u64;
+    if data_len > available {
+        return Err(format!(
+            "data length {data_len} exceeds the {available} bytes before its CRC"
+        ));
+    }
+    Ok(())
+}
+
+/// Whether `records` is exactly a sequence of whole records (the
+/// Attachments among them holding their fields).
 fn tile(records: &[u8]) -> Result<(), String> {
     let mut pos = 0usize;
     while pos < records.len() {
@@ -204,7 +241,11 @@ fn tile(records: &[u8]) -> Result<(), String> {
                 "record at offset {pos} of length {len} runs past the chunk ({left} bytes left)"
             ));
         }
-        pos += RECORD_HEADER + len as usize;
+        let body = &records[pos + RECORD_HEADER..pos + RECORD_HEADER + len as usize];
+        if records[pos] == OP_ATTACHMENT {
+            check_attachment(body).map_err(|why| format!("attachment at offset {pos}: {why}"))?;
+        }
+        pos += RECORD_HEADER + body.len();
     }
     Ok(())
 }
@@ -511,12 +552,73 @@ mod tests {
             // Unguarded: a panic here fails the test.
             let mut rec = Recording::default();
             match read_bytes_unguarded(&path, bytes, &mut rec, true) {
-                Err(RecordingError::Corrupt { detail, .. }) => {
-                    assert!(detail.starts_with("chunk at byte"), "{i}: {detail}")
-                }
+                Err(RecordingError::Corrupt { detail, .. }) => assert!(
+                    detail.starts_with("chunk at byte") || detail.starts_with("attachment at byte"),
+                    "{i}: {detail}"
+                ),
                 Err(e) => assert!(e.to_string().contains("crafted-"), "{i}: {e}"),
                 Ok(()) => assert!(rec.damage.is_some(), "{i}: a crafted file reads as damaged"),
             }
+        }
+    }
+
+    /// Issue 13, found by the long `mcap_recording` run
+    /// (`fuzz/io/known/mcap-0.26-attachment-without-crc.mcap`): an
+    /// Attachment whose data length leaves no room for its CRC made the
+    /// mcap 0.26 parser slice `body[32..29]`; at the top level or in a
+    /// chunk, it is now a Corrupt error before the crate sees it.
+    #[test]
+    fn an_attachment_without_room_for_its_crc_is_an_error_before_the_mcap_crate_sees_it() {
+        // log_time, create_time, name "", media_type "", data_len, data, crc.
+        let attachment = |data_len: u64, data: &[u8], crc: &[u8]| {
+            let mut b = vec![0u8; 16];
+            b.extend_from_slice(&0u32.to_le_bytes());
+            b.extend_from_slice(&0u32.to_le_bytes());
+            b.extend_from_slice(&data_len.to_le_bytes());
+            b.extend_from_slice(data);
+            b.extend_from_slice(crc);
+            record(OP_ATTACHMENT, &b)
+        };
+        let file = |r: &[u8]| [MCAP_MAGIC.as_slice(), r].concat();
+        let whole = file(&attachment(2, b"ab", &[0; 4]));
+        assert_eq!(sound_prefix(&whole), Ok(whole.len()));
+        let mut inputs = Vec::new();
+        for (bad, why) in [
+            (attachment(0, b"", b"\0"), "too short"),
+            (
+                attachment(3, b"ab", &[0; 4]),
+                "data length 3 exceeds the 2 bytes",
+            ),
+            (attachment(u64::MAX, b"", &[0; 4]), "exceeds"),
+        ] {
+            let top = file(&bad);
+            let err = sound_prefix(&top).unwrap_err();
+            assert!(err.starts_with("attachment at byte 8: "), "{err}");
+            assert!(err.contains(why), "{err}");
+            let in_chunk = file(&record(OP_CHUNK, &chunk("", bad.len() as u64, &bad)));
+            let err = sound_prefix(&in_chunk).unwrap_err();
+            assert!(
+                err.starts_with("chunk at byte 8: attachment at offset 0: "),
+                "{err}"
+            );
+            inputs.extend([top, in_chunk]);
+        }
+        inputs.push(
+            std::fs::read(
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("../../fuzz/io/known/mcap-0.26-attachment-without-crc.mcap"),
+            )
+            .unwrap(),
+        );
+        for (i, bytes) in inputs.iter().enumerate() {
+            // Unguarded: a panic here fails the test.
+            let mut rec = Recording::default();
+            let err = read_bytes_unguarded(Path::new("a.mcap"), bytes, &mut rec, true);
+            assert!(
+                matches!(&err, Err(RecordingError::Corrupt { detail, .. })
+                    if detail.contains("attachment at")),
+                "{i}: {err:?}"
+            );
         }
     }
 
