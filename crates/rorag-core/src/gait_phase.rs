@@ -303,6 +303,30 @@ impl GaitPhaseEstimator {
 mod tests {
     use super::*;
 
+    /// One sample of a 50 % duty thigh at phase `phi` (stride `t_walk`
+    /// fed forward), the loop at its design damping, the 0.3-3.5 s band.
+    fn feed(
+        g: &mut GaitPhaseEstimator,
+        t: f64,
+        phi: f64,
+        extension_ns: Option<u64>,
+        t_walk: f64,
+        dt: f64,
+    ) {
+        g.update(
+            &PhaseSample {
+                t_ns: (t * 1e9) as u64,
+                wearer_phase_rad: phi,
+                extension_ns,
+                duty: 0.5,
+                feed_forward_hz: 1.0 / t_walk,
+                dt_s: dt,
+            },
+            core::f64::consts::FRAC_1_SQRT_2,
+            (1.0 / 3.5, 1.0 / 0.3),
+        );
+    }
+
     /// A cosine thigh at a constant stride: the loop's phase runs linearly,
     /// locked to the wearer's, after a few strides.
     #[test]
@@ -316,18 +340,7 @@ mod tests {
                 let u = wrap_unit(t / t_walk + 0.3);
                 // Half-warped phase of a 50 % duty thigh: 2 pi u.
                 let phi = crate::frequency::wrap_pi(2.0 * core::f64::consts::PI * u);
-                g.update(
-                    &PhaseSample {
-                        t_ns: (t * 1e9) as u64,
-                        wearer_phase_rad: phi,
-                        extension_ns: None,
-                        duty: 0.5,
-                        feed_forward_hz: 1.0 / t_walk,
-                        dt_s: dt,
-                    },
-                    core::f64::consts::FRAC_1_SQRT_2,
-                    (1.0 / 3.5, 1.0 / 0.3),
-                );
+                feed(&mut g, t, phi, None, t_walk, dt);
                 if t > 10.0 * t_walk {
                     worst = worst.max(wrap_half(g.thigh_phase() - u).abs());
                 }
@@ -361,18 +374,7 @@ mod tests {
                 last_u = u;
                 let phi =
                     crate::frequency::wrap_pi(2.0 * core::f64::consts::PI * wrap_unit(ripple(u)));
-                g.update(
-                    &PhaseSample {
-                        t_ns: (t * 1e9) as u64,
-                        wearer_phase_rad: phi,
-                        extension_ns,
-                        duty: 0.5,
-                        feed_forward_hz: 1.0 / t_walk,
-                        dt_s: dt,
-                    },
-                    core::f64::consts::FRAC_1_SQRT_2,
-                    (1.0 / 3.5, 1.0 / 0.3),
-                );
+                feed(&mut g, t, phi, extension_ns, t_walk, dt);
                 if t > 20.0 * t_walk {
                     let e = wrap_half(g.thigh_phase() - u);
                     let o = *offset.get_or_insert(e);

@@ -9,7 +9,8 @@ use rorag_core::filter::LowPass;
 use rorag_core::frequency::{stride_time_band_s, wrap_pi};
 use rorag_core::metrics::{WARMUP_CYCLES, cycle_metrics, gait_phase_metrics};
 use rorag_core::phase::{HYSTERESIS_FRACTION, PhaseDetector, ThighPortrait, thigh_phase_rad};
-use rorag_core::{Config, Generator, Sample, Status, SyncMode};
+use rorag_core::replay::replay;
+use rorag_core::{Config, Generator, Status, SyncMode};
 
 /// A model thigh (SPEC 2's `th1 = cos(phi)`, `pi` per half) sampled at
 /// `rate_hz`, whose stride `T(t)`, stance share, swing and offset may vary.
@@ -229,17 +230,9 @@ fn phase_lock_follows_half_to_double_the_stride_without_slips() {
     };
     let s = synth(90.0, 500.0, stride, |_| 40.0, |_| 5.0);
     let mut g = Generator::new(&cfg).unwrap();
-    let mut thigh_ref = Vec::new();
-    let mut last = None;
-    for i in 0..s.t_s.len() {
-        let o = g.process(Sample {
-            t_ns: (s.t_s[i] * 1e9) as u64,
-            thigh_deg: s.thigh_deg[i],
-            knee_deg: f64::NAN,
-        });
-        thigh_ref.push(o.thigh_ref_deg);
-        last = Some(o);
-    }
+    let out = replay(&mut g, &s.t_s, &s.thigh_deg, None);
+    let thigh_ref: Vec<f64> = out.iter().map(|o| o.thigh_ref_deg).collect();
+    let last = out.last().copied();
     let m = cycle_metrics(&s.t_s, &s.thigh_deg, &thigh_ref, 5.0, WARMUP_CYCLES);
     println!(
         "cycles {} lost {} rmse {:.4} s baseline {:.4} s",
@@ -282,18 +275,9 @@ fn heel_strike_phase_is_calibrated_from_events_and_scores_the_gait_phase() {
     let mut c = cfg.clone();
     c.sync.heel_strike_phase = p;
     let mut g = Generator::new(&c).unwrap();
-    let phase: Vec<f64> = s
-        .t_s
+    let phase: Vec<f64> = replay(&mut g, &s.t_s, &s.thigh_deg, None)
         .iter()
-        .zip(&s.thigh_deg)
-        .map(|(&t, &x)| {
-            g.process(Sample {
-                t_ns: (t * 1e9) as u64,
-                thigh_deg: x,
-                knee_deg: f64::NAN,
-            })
-            .gait_phase
-        })
+        .map(|o| o.gait_phase)
         .collect();
     let m = gait_phase_metrics(&s.t_s, &phase, &strikes, 10.0).unwrap();
     println!("{m:?}");
@@ -356,16 +340,10 @@ fn phase_lock_thigh_reference_follows_the_wearers_swing_centre() {
         let mut c = cfg.clone();
         c.sync.mode = mode;
         let mut g = Generator::new(&c).unwrap();
-        let mut thigh_ref = Vec::new();
-        for i in 0..s.t_s.len() {
-            let o = g.process(Sample {
-                t_ns: (s.t_s[i] * 1e9) as u64,
-                thigh_deg: s.thigh_deg[i],
-                knee_deg: f64::NAN,
-            });
-            thigh_ref.push(o.thigh_ref_deg);
-        }
-        thigh_ref
+        replay(&mut g, &s.t_s, &s.thigh_deg, None)
+            .iter()
+            .map(|o| o.thigh_ref_deg)
+            .collect::<Vec<f64>>()
     };
     let lock = run(SyncMode::PhaseLock);
     // Centre over the strides around the largest offset (24-26 s).
