@@ -363,6 +363,45 @@ pub struct FrequencyControl {
     correction_rad_s: f64,
     paper: PaperState,
     previous: PreviousCycleState,
+    nominal_memo: NominalMemo,
+}
+
+/// What the phase lock derives from the nominal frequencies alone
+/// ([`lock_factor_band`], [`mean_frequency`]), with the bits of the nominal
+/// it was computed from: the generator passes the same nominal every step,
+/// so these four divisions run once per configuration, not per sample (the
+/// same expressions on the same inputs: the same bits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct NominalMemo {
+    key: [u64; 2],
+    band: (f64, f64),
+    w_mean: f64,
+}
+
+impl NominalMemo {
+    fn key(nominal: &HalfFrequencies) -> [u64; 2] {
+        [
+            nominal.stance_rad_s.to_bits(),
+            nominal.swing_rad_s.to_bits(),
+        ]
+    }
+
+    fn of(nominal: &HalfFrequencies) -> Self {
+        Self {
+            key: Self::key(nominal),
+            band: lock_factor_band(nominal),
+            w_mean: mean_frequency(nominal),
+        }
+    }
+
+    /// The memo for `nominal`, recomputed when its bits changed.
+    #[inline]
+    fn get(&mut self, nominal: &HalfFrequencies) -> Self {
+        if Self::key(nominal) != self.key {
+            *self = Self::of(nominal);
+        }
+        *self
+    }
 }
 
 impl Default for FrequencyControl {
@@ -387,6 +426,10 @@ impl FrequencyControl {
                 swing_onset_ns: None,
                 frequencies: None,
             },
+            nominal_memo: NominalMemo::of(&HalfFrequencies {
+                stance_rad_s: 1.0,
+                swing_rad_s: 1.0,
+            }),
         }
     }
 
@@ -434,8 +477,9 @@ impl FrequencyControl {
         input: &SyncInput,
     ) -> SyncCommand {
         let r = cfg.max_frequency_ratio;
+        let memo = self.nominal_memo.get(nominal);
         let (lo, hi) = if cfg.mode == SyncMode::PhaseLock {
-            lock_factor_band(nominal)
+            memo.band
         } else {
             (1.0 / r, r)
         };
@@ -451,7 +495,7 @@ impl FrequencyControl {
             self.correction_rad_s = cfg.kt_rad_per_s2 * dt_s;
         }
         if cfg.mode == SyncMode::PhaseLock {
-            self.phase_lock_step(cfg, nominal, input, band);
+            self.phase_lock_step(cfg, memo.w_mean, input, band);
         }
         // faults-core: a non-finite eq. 8 factor is reported, not hidden.
         let mut internal_fault = false;
@@ -507,12 +551,11 @@ impl FrequencyControl {
     fn phase_lock_step(
         &mut self,
         cfg: &SyncConfig,
-        nominal: &HalfFrequencies,
+        w_mean: f64,
         input: &SyncInput,
         (lo, hi): (f64, f64),
     ) {
         let e = wrap_pi(input.wearer_phase_rad - input.reference_phase_rad);
-        let w_mean = mean_frequency(nominal);
         let zeta = cfg.lock_damping;
         // 1 / (zeta wn) = LOCK_TIME_CONSTANT_STRIDES current strides 2 pi / (s w).
         let tau = LOCK_TIME_CONSTANT_STRIDES;

@@ -344,7 +344,9 @@ impl CpgState {
     /// non-finite RK4 result stops the integration and is reported as a
     /// fault ([`Advance::fault`]) instead of being skipped silently.
     pub fn advance(&mut self, cfg: &CpgConfig, w: &HalfFrequencies, dt_s: f64) -> Advance {
-        if !(dt_s > 0.0) || !dt_s.is_finite() {
+        // `0 < dt_s < inf`: false for NaN too (the same test as
+        // `dt_s > 0 && dt_s.is_finite()`, in two comparisons).
+        if !(dt_s > 0.0 && dt_s < f64::INFINITY) {
             return Advance::default();
         }
         // One sub-step when the interval fits (the steady-rate case; the
@@ -366,7 +368,7 @@ impl CpgState {
         for i in 0..n {
             let stance = x[1] <= 0.0;
             let w1 = w.for_half(stance);
-            if !(w1 > 0.0 && w1.is_finite()) {
+            if !(w1 > 0.0 && w1 < f64::INFINITY) {
                 self.x = x.into();
                 return Advance {
                     substeps: i,
@@ -398,9 +400,11 @@ impl CpgState {
             }
         }
         self.x = x.into();
+        // Every sub-step's state was checked finite and its `W1` finite
+        // and positive (above): the state stored is finite.
         Advance {
             substeps: n,
-            fault: !self.is_finite(),
+            fault: false,
         }
     }
 }
