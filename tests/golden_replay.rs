@@ -17,7 +17,12 @@
 //! (`TemplateTable`), within 4.2e-6 deg of the series on these walks, which
 //! moved `knee_ref_deg` by at most 3.7e-6 deg and, through the tracking
 //! law, `damper_current_a` by at most 8.5e-5 A, every other column
-//! unchanged. Both re-recorded at the merge.
+//! unchanged. Both re-recorded at the merge. Issue 11's second round: the
+//! wearer's and the oscillator's phase from `rorag_core::angle::atan2`
+//! (within 4e-8 rad of libm's), which moved, on the three walks in the
+//! default mode, `knee_ref_deg` by at most 4.3e-6 deg, `thigh_ref_deg` by
+//! 7.7e-7 deg, `damper_current_a` by 3.0e-5 A, `gait_phase` by 6e-9, every
+//! flag and state unchanged.
 //! The core is libm-only, so the figures are the same on every host.
 
 use std::process::Command;
@@ -29,62 +34,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "892f8dc2c14be8fca343a66098d54b6d9bbd30542f680907611ec3c915aa0d5b",
+        "29459e7b31bdaf3b22e65f86042698981794402422c328060503f00d7f7912e2",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "925d0198b17256a6376d6d3d4a82bb37af5983ecacca675e0208b9e54c683113",
+        "351b1f1469d1d0cad488df2392e98042fdeccc74411cd87eaaf1edda425c4e09",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "f7b74cbd5f62b35da3eedd248e85b9b932e6bacf586d22c95051d764ad8d03b6",
+        "60d4155a20f759ae047dd081e47f809cf07bb383da86a6e89f4c7b2e7e7f9070",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "b28a27cddbc2fa1817800c7aee87562a5fe415135d327ac7e1e768e1f6ee76be",
+        "0b066f6bd610a4abc1e64a7573c3c652bc5307cc51e7923e4ac673bd69fdc1b8",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "9da3a0c00224f312e519623bbfd977c0199cd1e04948dbe7568bf636cbaef4f8",
+        "1381342e4d391c4436e1cce0c02325a1914e03186818cf122ebc18d4d95f6e92",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "0ad034d7da9b298ab59cfd9a9490d48cc9d061d46f9f777c8e402f926e016ab7",
+        "8e37d9761a7329bba846678215934d88daaff9e3b3b97e3613d3d217b6b17644",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "5c6c16343297dca031f2387cdb332e6b9347384c89977bfee68c036ef2f92ec1",
+        "27ee76c3ffde9188965ac24a00c9bbba8cab25e4ed982f04f71a3176d7e458c3",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "89a83bf013c860732aa6c08fb39638aecd4ddd7bfaf9ac7e60dc00bda0a554c8",
+        "b9a18f6fc0a79146150616b6eea74ea280fef180379999cb9238a137706ae8b7",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "e7ddfebf52a758b3339344112115d1313c5fed2cf723c924f9e3ddbcfca47879",
+        "1e73ec9c6e3cd35a55cd96d10faed51ed38ee2cb901ab2311d7154c053edbe00",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "098fa943d1aa8f4ecd2e270f965ebeeca85b2e9dd3369ffe037b318ce0b0b67a",
+        "17f2d9577fc02e6bd09a18b622c270ea4f074da07cddfa9387d4298171da80ca",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "ea748d643be933537be520076458c8778be4acb884de288faeb315a7e1247db1",
+        "ce2c6d2614e092e3087329b21652afc3f7b448e28630797d70d5808a2edb7403",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "d03b5060ac43ae31e1f76d3a8d4118297a6c6de820e50e2084d8a804bdd536d8",
+        "d725b510c55982d9c512fd0d5d924ab8e7ac046da8924eee4c3f09bff470a29e",
     ),
 ];
 

@@ -7,6 +7,7 @@
 extern crate alloc;
 
 pub mod amplitude;
+pub mod angle;
 #[cfg(feature = "alloc")]
 pub mod calibrate;
 pub mod config;

@@ -223,7 +223,7 @@ pub fn oscillator_phase_rad(
     w: &crate::oscillator::HalfFrequencies,
 ) -> f64 {
     let w1 = w.for_half(state.in_stance());
-    libm::atan2(-state.th1_dot() / w1, state.th1())
+    crate::angle::atan2(-state.th1_dot() / w1, state.th1())
 }
 
 /// Fraction of the wearer's current thigh swing (peak flexion minus peak
@@ -430,7 +430,7 @@ impl ThighPortrait {
         } else {
             self.inverse_half_rad_s.1
         };
-        let phi = libm::atan2(-rate_deg_per_s * inverse_w, thigh_deg - c);
+        let phi = crate::angle::atan2(-rate_deg_per_s * inverse_w, thigh_deg - c);
         crate::frequency::wrap_pi(phi + self.lag_rad)
     }
 }
