@@ -721,10 +721,17 @@ fn knee_reference(
 
 /// Whether every value is finite, without a branch per value: `v * 0` is 0
 /// for a finite `v` and NaN for an infinite or NaN one, and a sum with a NaN
-/// is NaN.
+/// is NaN (in any order: two running sums, one per lane of a pair, so a
+/// compiler can keep them in one vector register).
 #[inline(always)]
 fn all_finite<const N: usize>(values: &[f64; N]) -> bool {
-    values.iter().fold(0.0, |sum, v| sum + v * 0.0) == 0.0
+    let mut sum = [0.0; 2];
+    for pair in values.chunks(2) {
+        for (s, v) in sum.iter_mut().zip(pair) {
+            *s += v * 0.0;
+        }
+    }
+    sum[0] + sum[1] == 0.0
 }
 
 /// Gait state a new generator starts in: standing, unless the gait state is

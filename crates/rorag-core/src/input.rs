@@ -187,7 +187,21 @@ impl TimeModel {
 
     /// Decides on `s` and updates the model: an accepted sample moves the
     /// time on, a refused one extends or ends the restart run.
+    #[inline]
     pub fn admit(&mut self, s: &Sample, cfg: &FilterConfig) -> Result<Admission, Rejection> {
+        // The steady case (a stamp after the last accepted one, a valid
+        // angle) decided here, as `decide` decides it, without building the
+        // restart run `decide` returns beside it.
+        if let Some(last) = self.last_accepted_ns
+            && s.t_ns > last
+            && check_angle(s, cfg.angle_limit_deg).is_ok()
+        {
+            let a = self.after(s, last, cfg);
+            self.last_accepted_ns = Some(s.t_ns);
+            self.model_ns = a.model_ns;
+            self.run = RestartRun::default();
+            return Ok(a);
+        }
         let (decision, run) = self.decide(s, cfg);
         match decision {
             Ok(a) => {
@@ -198,6 +212,26 @@ impl TimeModel {
             Err(_) => self.run = run,
         }
         decision
+    }
+
+    /// The admission of a valid sample stamped after `last`, the last
+    /// accepted stamp: the stamp difference, at most `max_gap_s` (a gap).
+    #[inline]
+    fn after(&self, s: &Sample, last: u64, cfg: &FilterConfig) -> Admission {
+        let raw_ns = s.t_ns - last;
+        let raw_dt_s = raw_ns as f64 * 1e-9;
+        let gap = raw_dt_s > cfg.max_gap_s;
+        let (dt_s, dt_ns) = if gap {
+            (cfg.max_gap_s, max_gap_ns(cfg))
+        } else {
+            (raw_dt_s, raw_ns)
+        };
+        Admission {
+            dt_s,
+            gap,
+            clock_restart: false,
+            model_ns: self.model_ns.saturating_add(dt_ns),
+        }
     }
 
     /// The decision and the restart run after it.
@@ -212,22 +246,7 @@ impl TimeModel {
             return (first, RestartRun::default());
         };
         if s.t_ns > last {
-            let decision = check_angle(s, cfg.angle_limit_deg).map(|()| {
-                let raw_ns = s.t_ns - last;
-                let raw_dt_s = raw_ns as f64 * 1e-9;
-                let gap = raw_dt_s > cfg.max_gap_s;
-                let (dt_s, dt_ns) = if gap {
-                    (cfg.max_gap_s, max_gap_ns(cfg))
-                } else {
-                    (raw_dt_s, raw_ns)
-                };
-                Admission {
-                    dt_s,
-                    gap,
-                    clock_restart: false,
-                    model_ns: self.model_ns.saturating_add(dt_ns),
-                }
-            });
+            let decision = check_angle(s, cfg.angle_limit_deg).map(|()| self.after(s, last, cfg));
             return (decision, RestartRun::default());
         }
         let refused = Rejection::TimeNotIncreasing {
