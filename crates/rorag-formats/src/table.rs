@@ -148,13 +148,14 @@ impl<R: std::io::Read> Table<R> {
             }
             Err(e) => return Err(csv_error(path, e)),
         };
-        for (i, name) in header.iter().enumerate() {
-            if header[..i].contains(name) {
-                return Err(CsvError::DuplicateColumn {
-                    path: path.into(),
-                    column: name.clone(),
-                });
-            }
+        // A set, not a scan of the names before each one: a header of many
+        // distinct columns (hostile input) is checked in linear time.
+        let mut seen = std::collections::HashSet::with_capacity(header.len());
+        if let Some(name) = header.iter().find(|name| !seen.insert(name.as_str())) {
+            return Err(CsvError::DuplicateColumn {
+                path: path.into(),
+                column: name.clone(),
+            });
         }
         Ok(Self {
             reader,

@@ -190,6 +190,20 @@ mod tests {
         ));
         let e = read("t_s,thigh_deg,t_s\n0,1,2\n").unwrap_err();
         assert!(matches!(e, CsvError::DuplicateColumn { .. }), "{e}");
+        // A wide header: extra columns are ignored, a repeat among them is
+        // named (the set check; a scan per name was quadratic in the width).
+        let wide: String = (0..100_000).map(|i| format!(",x{i}")).collect();
+        let w = read(&format!(
+            "t_s,thigh_deg{wide}\n0,1{}\n",
+            ",0".repeat(100_000)
+        ))
+        .unwrap();
+        assert_eq!(w.thigh_deg, [1.0]);
+        let e = read(&format!("t_s,thigh_deg{wide},x99999\n0,1\n")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "w.csv:1: column `x99999` appears twice in the header"
+        );
         for text in ["", "t_s,thigh_deg\n", "t_s,thigh_deg\n\n"] {
             assert!(
                 matches!(read(text), Err(CsvError::Empty { .. })),
