@@ -251,7 +251,10 @@ impl ControlLoop {
     }
 
     /// The sensor deadline passed (at `now_ns`): the safe-state command to
-    /// publish; the next deadline is one `deadline_ns` later.
+    /// publish; the next deadline is one `deadline_ns` after `now_ns`. The
+    /// repeats are timed from this call, not from the due time it missed:
+    /// after a late wake-up (lateness in `deadline_late_max_ns`) they do not
+    /// come in a catch-up burst, and no two are closer than `deadline_ns`.
     pub fn on_deadline(&mut self, now_ns: u64) -> Command {
         self.step += 1;
         self.deadline_late_max_ns = self
