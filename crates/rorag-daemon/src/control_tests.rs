@@ -87,6 +87,26 @@ fn deadline_gives_the_safe_state_and_the_next_accepted_sample_leaves_it() {
     );
 }
 
+/// A late wake-up: the safe command goes out late, its lateness is
+/// reported, and the next repeat is one deadline after the late send, not
+/// at the missed schedule (no burst of catch-up repeats).
+#[test]
+fn a_late_timeout_is_reported_and_repeats_are_timed_from_it() {
+    let mut lp = control_loop();
+    let s = sample(0);
+    lp.on_sample(&s, s.t_ns).unwrap();
+    let due = lp.next_deadline_ns();
+    let late = 7 * DEADLINE_NS;
+    lp.on_deadline(due + late);
+    assert_eq!(
+        lp.status(due + late, RecorderReport::default())
+            .deadline_late_max_ns,
+        late
+    );
+    assert!(!lp.deadline_due(due + late + DEADLINE_NS - 1));
+    assert!(lp.deadline_due(due + late + DEADLINE_NS));
+}
+
 #[test]
 fn timeouts_before_any_sample_are_not_deadline_misses() {
     let mut lp = control_loop();
