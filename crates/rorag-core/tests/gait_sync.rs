@@ -18,6 +18,9 @@
 //! - `offset-10`: the thigh shifted 0 -> +10 deg over 5 strides, then
 //!   -> -10 deg over 10 strides, held.
 //!
+//! A second test replays the treadmill walk of issue 9 in absolute stride
+//! times (2.5 -> 1.4 -> 3.0 s, thigh only, calibrated on its first 30 s).
+//!
 //! Scored from the end of the calibration window (SPEC 8): lost cycles,
 //! cycle RMSE over the previous-cycle baseline's, knee RMSE with the delay
 //! removed, gait-phase RMS against the heel strikes. The walks check the
@@ -400,6 +403,176 @@ fn default_mode_meets_the_issue_9_targets_on_every_scenario() {
                     format!("gait phase {:.2} %", r.phase_rms_pct),
                 );
             }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The treadmill walk of issue 9, in absolute stride times and thigh only:
+/// strides of 2.5 s for 30 s, down to 1.4 s over 8 s, held 14 s, up to
+/// 3.0 s over 12 s, held 30 s (output seconds, stride time linear between).
+const TREADMILL_STRIDES: [(f64, f64); 5] = [
+    (0.0, 2.5),
+    (30.0, 2.5),
+    (38.0, 1.4),
+    (52.0, 1.4),
+    (64.0, 3.0),
+];
+/// Output seconds of the treadmill walk; the first 30 s calibrate it.
+const TREADMILL_S: (f64, f64) = (94.0, 30.0);
+
+/// Stride time of [`TREADMILL_STRIDES`] at output time `t`, seconds.
+fn treadmill_stride_s(t: f64) -> f64 {
+    let p = &TREADMILL_STRIDES;
+    for w in p.windows(2) {
+        let ((t0, s0), (t1, s1)) = (w[0], w[1]);
+        if t < t1 {
+            return s0 + (s1 - s0) * (t - t0) / (t1 - t0);
+        }
+    }
+    p[p.len() - 1].1
+}
+
+/// `w` repeated between its first and last cycle events (SPEC 8's
+/// downward mid-level crossings, where a repeat joins at the same angle and
+/// direction) until it holds `min_s` seconds; heel strikes repeat with it.
+fn looped(w: &Walk, min_s: f64) -> Walk {
+    let events = rorag_core::metrics::cycle_events(&w.t_s, &w.thigh_deg);
+    let (a, b) = (events[0], events[events.len() - 1]);
+    let i0 = w.t_s.partition_point(|&t| t < a);
+    let i1 = w.t_s.partition_point(|&t| t < b);
+    let dt = w.t_s[1] - w.t_s[0];
+    let period = w.t_s[i1] - w.t_s[i0];
+    let mut out = Walk {
+        name: w.name.clone(),
+        t_s: Vec::new(),
+        thigh_deg: Vec::new(),
+        knee_deg: Vec::new(),
+        heel_strikes_s: Vec::new(),
+    };
+    let mut offset = 0.0;
+    while offset < min_s {
+        for i in i0..i1 {
+            out.t_s.push(offset + w.t_s[i] - w.t_s[i0]);
+            out.thigh_deg.push(w.thigh_deg[i]);
+            out.knee_deg.push(w.knee_deg[i]);
+        }
+        let shift = offset - w.t_s[i0];
+        out.heel_strikes_s.extend(
+            w.heel_strikes_s
+                .iter()
+                .filter(|&&h| h >= w.t_s[i0] && h < w.t_s[i1])
+                .map(|&h| h + shift),
+        );
+        offset += period + dt;
+    }
+    out
+}
+
+/// Issue 9's treadmill case (one subject slipped two cycles and scored
+/// 1.89x the baseline before): every walk, looped at its cycle events where
+/// it is too short, time-warped to the absolute strides of
+/// [`TREADMILL_STRIDES`] (2.5 -> 1.4 -> 3.0 s), calibrated on its first
+/// 30 s (thigh only, as a treadmill study records it), then replayed thigh
+/// only. The default mode loses no cycle, is never taken for standing while
+/// the wearer walks, keeps the speed-changing ratio target (0.5) and the
+/// gait phase within the issue's 3 %.
+#[test]
+fn treadmill_strides_from_2_5_to_1_4_to_3_s_keep_the_targets() {
+    let (duration_s, calibration_s) = TREADMILL_S;
+    let mut failures = Vec::new();
+    for w in walks() {
+        let t_src = calibrated(&w).gait.cycle_time_s;
+        // Source seconds the profile consumes: output time / stride time
+        // strides of `t_src` each (integrated coarsely, with a margin).
+        let need_s: f64 = (0..(duration_s * 10.0) as usize)
+            .map(|k| 0.1 * t_src / treadmill_stride_s(k as f64 * 0.1))
+            .sum::<f64>()
+            * 1.1;
+        let src = looped(&w, need_s);
+        let dts: Vec<f64> = w.t_s.windows(2).map(|d| d[1] - d[0]).collect();
+        let rate_hz = 1.0 / rorag_core::signal::median(&dts).unwrap();
+        let nan = vec![f64::NAN; src.t_s.len()];
+        let warped = rorag_core::warp::warp_with(
+            &src.t_s,
+            &src.thigh_deg,
+            &nan,
+            |t| t_src / treadmill_stride_s(t),
+            rate_hz,
+        );
+        let n = warped.t_s.partition_point(|&t| t < duration_s);
+        let (t, thigh) = (&warped.t_s[..n], &warped.thigh_deg[..n]);
+        let heel_strikes_s: Vec<f64> = src
+            .heel_strikes_s
+            .iter()
+            .filter(|&&h| h <= warped.source_t_s[n - 1])
+            .map(|&h| interpolate(&warped.source_t_s[..n], t, h))
+            .collect();
+        let nc = t.partition_point(|&x| x < calibration_s);
+        let walk = CoreWalk {
+            t_s: &t[..nc],
+            thigh_deg: &thigh[..nc],
+            knee_deg: None,
+        };
+        let cal = calibrate(&walk, None).expect("calibrates on the 2.5 s strides");
+        let mut base = cal.config();
+        let hs: Vec<f64> = heel_strikes_s
+            .iter()
+            .copied()
+            .filter(|&h| h < calibration_s)
+            .collect();
+        if let Some(p) = heel_strike_phase(&walk, &base, &hs) {
+            base.sync.heel_strike_phase = p;
+        }
+        for mode in [
+            SyncMode::PhaseLock,
+            SyncMode::Paper,
+            SyncMode::PreviousCycle,
+        ] {
+            let mut cfg = base.clone();
+            cfg.sync.mode = mode;
+            let mut g = Generator::new(&cfg).expect("valid config");
+            let out = rorag_core::replay::replay(&mut g, t, thigh, None);
+            let thigh_ref: Vec<f64> = out.iter().map(|o| o.thigh_ref_deg).collect();
+            let phase: Vec<f64> = out.iter().map(|o| o.gait_phase).collect();
+            let standing_s = out
+                .iter()
+                .zip(t)
+                .filter(|(o, t)| **t > 10.0 && o.gait_state == rorag_core::GaitState::Standing)
+                .count() as f64
+                / rate_hz;
+            let c = cycle_metrics(t, thigh, &thigh_ref, calibration_s, WARMUP_CYCLES);
+            let ratio = c.reference.rmse / c.baseline.rmse;
+            let p = gait_phase_metrics(t, &phase, &heel_strikes_s, calibration_s)
+                .map_or(f64::NAN, |p| p.rms_pct);
+            println!(
+                "{:<34} treadmill {:<14} T_cal {:.2} s  lost {}/{:<3} cycle {:.3}/{:.3} s = {:.2}x  standing {:.2} s  phase {:.2} %",
+                w.name,
+                mode.name(),
+                cal.gait.cycle_time_s,
+                c.lost_cycles,
+                c.wearer_cycles,
+                c.reference.rmse,
+                c.baseline.rmse,
+                ratio,
+                standing_s,
+                p
+            );
+            if mode != SyncMode::PhaseLock {
+                continue;
+            }
+            let mut check = |ok: bool, what: String| {
+                if !ok {
+                    failures.push(format!("{}: {what}", w.name));
+                }
+            };
+            check(c.lost_cycles == 0, format!("{} lost cycles", c.lost_cycles));
+            check(ratio <= 0.5, format!("cycle ratio {ratio:.2}"));
+            check(
+                standing_s == 0.0,
+                format!("{standing_s:.2} s taken for standing"),
+            );
+            check(!(p > 3.0), format!("gait phase {p:.2} %"));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
