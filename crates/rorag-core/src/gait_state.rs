@@ -130,6 +130,80 @@ pub const MID_RANGE_RATE_FRACTION: f64 = 0.2;
 /// Wearer stance onsets after a restart that end [`GaitState::Starting`].
 pub const STARTING_STANCE_ONSETS: u32 = 2;
 
+/// How far the reference's stance may run ahead of the wearer's thigh,
+/// in the oscillator's `th1` (which spans 2 over a half):
+/// `2 HYSTERESIS_FRACTION` = 0.5, a quarter of the swing, the travel the
+/// turning-point detector itself needs before it trusts the thigh's
+/// direction ([`crate::phase::HYSTERESIS_FRACTION`]). See [`holds_stance`].
+pub const STANCE_LEAD_LIMIT: f64 = 2.0 * crate::phase::HYSTERESIS_FRACTION;
+
+/// Whether the CPG must not be integrated on this sample because its
+/// stance has run ahead of a wearer who is not going on (beyond the paper;
+/// issue 9: "a knee released while its wearer stands is a fall").
+///
+/// A stop takes up to [`STILL_STRIDE_FRACTION`] of a stride to be told
+/// from a walking thigh's dwell (module docs). Without a hold the
+/// reference walks on meanwhile: from a stop in mid-stance it goes through
+/// late stance into swing, and the knee reference flexes to the swing peak
+/// while the wearer stands on the knee, which the damper law then releases.
+/// In stance the thigh is itself a monotonic phase variable (it falls from
+/// peak flexion to peak extension), so the reference's stance progress is
+/// held to the wearer's: with the wearer's thigh normalised by the stride
+/// portrait, `x_a = (thigh - c) / h` (`c`, `h` the portrait's centre and half
+/// swing, [`crate::phase::ThighPortrait`]), and the reference's `th1 =
+/// cos(phi)` (1 at peak flexion, -1 at peak extension, SPEC 2):
+///
+/// ```text
+/// hold  <=>  reference in stance  and  wearer in stance (flag A)
+///            and  |thigh'| < v_mid  and  th1 < x_a - STANCE_LEAD_LIMIT
+/// ```
+///
+/// A walking wearer's normalised thigh falls with the reference's, so a
+/// locked reference is never a quarter swing ahead of it; where the
+/// portrait's centre lags a fast offset drift it may seem to be, so the
+/// hold also needs the thigh slower than `v_mid`
+/// ([`GaitThresholds::mid_rate_deg_per_s`], the slowest rate of a walking
+/// thigh in the middle of its range, module docs). A wearer who
+/// stopped holds the reference within a quarter swing of the posture
+/// (from mid-stance, `th1 >= -0.5`: two thirds of the stance half, before
+/// the knee's pre-swing flexion) until the stop is recognised or the thigh
+/// moves on. Flag `A` switches to swing only on the detector's confirmed
+/// peak extension, so the hold ends when the wearer really steps through.
+/// Not held: a stop at peak extension (the reference goes into its swing
+/// as it would in walking; the leg then trails and carries little
+/// weight), and a non-finite or zero swing (no portrait yet).
+pub fn holds_stance(
+    reference_th1: f64,
+    reference_in_stance: bool,
+    wearer: &WearerThigh,
+    th: &GaitThresholds,
+) -> bool {
+    let h = 0.5 * wearer.swing_deg;
+    if !(h > 0.0) {
+        return false;
+    }
+    let x_a = (wearer.thigh_deg - wearer.centre_deg) / h;
+    reference_in_stance
+        && wearer.in_stance
+        && wearer.rate_deg_per_s.abs() < th.mid_rate_deg_per_s
+        && reference_th1 < x_a - STANCE_LEAD_LIMIT
+}
+
+/// What [`holds_stance`] reads of the wearer's thigh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WearerThigh {
+    /// Flag `A` of the turning-point detector: the wearer's stance half.
+    pub in_stance: bool,
+    /// Filtered thigh angle, degrees.
+    pub thigh_deg: f64,
+    /// Its rate, degrees per second.
+    pub rate_deg_per_s: f64,
+    /// The portrait's swing centre `c`, degrees.
+    pub centre_deg: f64,
+    /// The portrait's peak-to-peak swing `2 h`, degrees.
+    pub swing_deg: f64,
+}
+
 /// What the wearer is doing.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -197,6 +271,9 @@ pub struct GaitThresholds {
     pub cycle_time_s: f64,
     /// Stillness that means standing in the middle half of the range, s.
     pub mid_still_s: f64,
+    /// Slowest walking thigh rate in the middle half of the range `v_mid`,
+    /// degrees per second.
+    pub mid_rate_deg_per_s: f64,
     /// Calibrated thigh range `[-ht, At - ht]`, degrees (before a stride).
     pub range_deg: (f64, f64),
 }
@@ -217,6 +294,7 @@ impl GaitThresholds {
             max_step_ns: (max_step_s * 1e9) as u64,
             cycle_time_s: t,
             mid_still_s: 2.0 * band / v_mid,
+            mid_rate_deg_per_s: v_mid,
             range_deg: (-gait.thigh_offset_deg, at - gait.thigh_offset_deg),
         }
     }
@@ -470,5 +548,34 @@ mod tests {
         };
         assert_eq!(GaitThresholds::new(&small).excursion_deg, 8.0);
         assert!(th.max_step_ns > 0);
+    }
+
+    /// The stance hold: a reference more than a quarter swing ahead of a
+    /// slow thigh in stance is held; a moving thigh, a wearer in swing, a
+    /// reference in swing, a small lead or no portrait are not.
+    #[test]
+    fn stance_hold_needs_a_slow_thigh_behind_a_leading_reference_in_stance() {
+        let th = GaitThresholds::new(&GaitParams::default());
+        let slow = 0.5 * th.mid_rate_deg_per_s;
+        // Centre 5 deg, half swing 20 deg: the thigh at 5 deg is x_a = 0.
+        let hold = |th1: f64, ref_stance: bool, in_stance: bool, rate: f64, swing: f64| {
+            let wearer = WearerThigh {
+                in_stance,
+                thigh_deg: 5.0,
+                rate_deg_per_s: rate,
+                centre_deg: 5.0,
+                swing_deg: swing,
+            };
+            holds_stance(th1, ref_stance, &wearer, &th)
+        };
+        assert!(hold(-0.6, true, true, slow, 40.0));
+        assert!(hold(-0.6, true, true, -slow, 40.0));
+        assert!(!hold(-0.4, true, true, slow, 40.0), "lead within the limit");
+        assert!(!hold(-0.6, true, true, 2.0 * th.mid_rate_deg_per_s, 40.0));
+        assert!(!hold(-0.6, true, false, slow, 40.0), "wearer in swing");
+        assert!(!hold(-0.6, false, true, slow, 40.0), "reference in swing");
+        assert!(!hold(-0.6, true, true, slow, 0.0), "no swing");
+        assert!(!hold(-0.6, true, true, slow, f64::NAN));
+        assert!(!hold(f64::NAN, true, true, slow, 40.0));
     }
 }

@@ -37,6 +37,13 @@
 //! - the damper current is `damper.i_stand_a` (>= `i_safe_a`), not
 //!   slew-limited; [`Status::STANDING`] is set.
 //!
+//! While walking, until a stop is recognised: the CPG is not integrated on
+//! a sample where its stance has run more than a quarter swing ahead of a
+//! slow wearer thigh in stance ([`crate::gait_state::holds_stance`], counted
+//! in [`Counters::stance_holds`]), so a wearer who stops dead in mid-stance
+//! is not walked on into pre-swing and swing, whose knee flexion the damper
+//! law would release.
+//!
 //! On the first stepping motion ([`GaitState::Starting`]) the frequency unit
 //! restarts from the nominal `T, T2` ([`FrequencyControl::restart`]), the
 //! Figure-6 timer is cleared and the CPG is put on its limit cycle at the
@@ -122,6 +129,9 @@ pub struct Counters {
     /// Internal faults (non-finite values inside the model) answered with the
     /// safe state; each is also counted in `accepted`.
     pub internal_faults: u64,
+    /// Samples on which the CPG was held because its stance had run ahead
+    /// of the wearer's ([`crate::gait_state::holds_stance`]).
+    pub stance_holds: u64,
 }
 
 /// The RORAG reference generator: configuration plus all state.
@@ -533,7 +543,25 @@ impl Generator {
 
                 // SPEC 2: integrate the CPG over the interval.
                 let was_stance = self.cpg.in_stance();
-                let advance = if first {
+                // Issue 9: a reference that ran ahead of a wearer who stopped
+                // in stance waits (gait_state::holds_stance).
+                let wearer = crate::gait_state::WearerThigh {
+                    in_stance: self.detector.a(),
+                    thigh_deg: thigh,
+                    rate_deg_per_s: rate,
+                    centre_deg: self.portrait.centre_deg(),
+                    swing_deg: self.portrait.swing_deg(),
+                };
+                let held = crate::gait_state::holds_stance(
+                    self.cpg.th1(),
+                    was_stance,
+                    &wearer,
+                    &self.thresholds,
+                );
+                if held {
+                    self.counters.stance_holds += 1;
+                }
+                let advance = if first || (held && cfg.gait_state.enabled) {
                     Advance::default()
                 } else {
                     self.cpg.advance(&cfg.cpg, &command.frequencies, dt_s)

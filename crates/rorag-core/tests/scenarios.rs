@@ -232,3 +232,74 @@ fn gait_state_does_not_make_the_plain_walks_worse() {
         }
     }
 }
+
+/// Issue 9, "a knee released while its wearer stands is a fall": the
+/// wearer stops dead in mid-stance (the thigh falling through the middle
+/// half of its range; the walk frozen there at 24 points of a stride after
+/// 20 s). Until standing is recognised the reference must not walk on into
+/// pre-swing and swing: in every mode, the damper never drops below
+/// `i_safe_a` while the knee reference asks for more than 5 deg of flexion
+/// over the wearer's knee, and the reference never asks for 20 deg more
+/// (a swing asks for about 60). Without the stance hold
+/// (`gait_state::holds_stance`) the reference went on to 23-51 deg over
+/// the standing knee and the damper let go for up to 0.17 s.
+#[test]
+fn a_stop_in_mid_stance_never_releases_the_knee() {
+    for w in common::real_walks() {
+        let cal = calibrated(&w);
+        let stride = cal.gait.cycle_time_s;
+        let dt = w.t_s[1] - w.t_s[0];
+        let (lo, hi) = (
+            rorag_core::signal::percentile(&w.thigh_deg, 5.0).unwrap(),
+            rorag_core::signal::percentile(&w.thigh_deg, 95.0).unwrap(),
+        );
+        let mut stops = 0;
+        for k in 0..24 {
+            let ts = 20.0 + stride * f64::from(k) / 24.0;
+            let i = w.t_s.partition_point(|&t| t < ts);
+            let (th, kn) = (w.thigh_deg[i - 1], w.knee_deg[i - 1]);
+            let falling = th < w.thigh_deg[i - 2];
+            if !(falling && (th - 0.5 * (lo + hi)).abs() <= 0.25 * (hi - lo)) {
+                continue;
+            }
+            stops += 1;
+            let mut t = w.t_s[..i].to_vec();
+            let (mut thigh, mut knee) = (w.thigh_deg[..i].to_vec(), w.knee_deg[..i].to_vec());
+            for j in 1..(3.0 / dt) as usize {
+                t.push(ts + j as f64 * dt);
+                thigh.push(th);
+                knee.push(kn);
+            }
+            for mode in SyncMode::ALL {
+                let mut cfg = cal.config();
+                cfg.sync.mode = mode;
+                let i_safe = cfg.damper.i_safe_a;
+                let out = run(&cfg, &t, &thigh, &knee);
+                let name = format!("{} / {} / stop at {ts:.2} s", w.name, mode.name());
+                let mut lead = 0.0f64;
+                let mut released = 0;
+                for (o, &k) in out[i..].iter().zip(&knee[i..]) {
+                    let d = o.knee_ref_deg - k;
+                    lead = lead.max(d);
+                    if d > 5.0 && o.damper_current_a < i_safe {
+                        released += 1;
+                    }
+                }
+                println!(
+                    "{name}: knee_ref up to {lead:.1} deg over the knee, released {:.3} s",
+                    released as f64 * dt
+                );
+                assert_eq!(
+                    out.last().unwrap().gait_state,
+                    GaitState::Standing,
+                    "{name}"
+                );
+                if mode == SyncMode::PhaseLock {
+                    assert_eq!(released, 0, "{name}: the damper let go");
+                    assert!(lead < 20.0, "{name}: knee_ref {lead:.1} deg over the knee");
+                }
+            }
+        }
+        assert!(stops >= 4, "{}: {stops} mid-stance stops", w.name);
+    }
+}

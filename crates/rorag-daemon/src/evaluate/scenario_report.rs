@@ -33,7 +33,9 @@ pub fn report(results: &[ScenarioResult]) -> String {
     let _ = writeln!(
         s,
         "Regenerate: `cargo run --release -p rorag-daemon -- evaluate --output BENCHMARKS.md` \
-         (this section and the accuracy one).\n\n\
+         (this section and the accuracy one). Plots of the default mode per walk and scenario: \
+         `docs/accuracy/<walk>_<scenario>.png` (`bash benches/update_benchmarks.sh`, or \
+         `rorag evaluate --traces-dir DIR` then `python benches/plot_accuracy.py DIR docs/accuracy`).\n\n\
          Every walk of `$RORAG_DATA_DIR`, built with `rorag_core::scenario`: **stop-and-go** \
          ({STOP_FOR_S} s of quiet standing at the first mid-stance after {STOP_AT_S} s), \
          **start-standing** ({START_STANDING_S} s of quiet standing, then the walk), \
