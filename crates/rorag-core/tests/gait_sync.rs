@@ -546,7 +546,7 @@ fn treadmill_strides_from_2_5_to_1_4_to_3_s_keep_the_targets() {
             let p = gait_phase_metrics(t, &phase, &heel_strikes_s, calibration_s)
                 .map_or(f64::NAN, |p| p.rms_pct);
             println!(
-                "{:<34} treadmill {:<14} T_cal {:.2} s  lost {}/{:<3} cycle {:.3}/{:.3} s = {:.2}x  standing {:.2} s  phase {:.2} %",
+                "{:<34} treadmill {:<14} T_cal {:.2} s  lost {}/{:<3} cycle {:.3}/{:.3} s = {:.2}x  standing {:.2} s  phase {:.2} %  stance holds {}",
                 w.name,
                 mode.name(),
                 cal.gait.cycle_time_s,
@@ -556,7 +556,8 @@ fn treadmill_strides_from_2_5_to_1_4_to_3_s_keep_the_targets() {
                 c.baseline.rmse,
                 ratio,
                 standing_s,
-                p
+                p,
+                g.counters().stance_holds
             );
             if mode != SyncMode::PhaseLock {
                 continue;
