@@ -291,8 +291,19 @@ fn a_slow_small_walk_never_stands() {
         for k in 1..(((1.0 + 12.0 * stride) * 1000.0) as u64) {
             let t = k as f64 * 1e-3;
             let (thigh, _) = walk_from_standing(&c, 1.0, t, stride, 0.6);
+            let holds_before = g.counters().stance_holds;
             let o = step(&mut g, k, thigh, f64::NAN);
             walked |= o.gait_state == GaitState::Walking;
+            if walked {
+                // Nor is the reference held for a stop once walking
+                // (gait_state::holds_stance; in the first, starting stride
+                // the portrait still has the calibrated swing and it may).
+                assert_eq!(
+                    g.counters().stance_holds,
+                    holds_before,
+                    "{mode:?}: held at {t:.3}"
+                );
+            }
             if walked {
                 assert_ne!(
                     o.gait_state,
