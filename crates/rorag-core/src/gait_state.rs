@@ -169,6 +169,10 @@ pub const STANCE_LEAD_LIMIT: f64 = 2.0 * crate::phase::HYSTERESIS_FRACTION;
 /// the knee's pre-swing flexion) until the stop is recognised or the thigh
 /// moves on. Flag `A` switches to swing only on the detector's confirmed
 /// peak extension, so the hold ends when the wearer really steps through.
+/// In the first stride after a start the portrait may still have the
+/// calibrated swing: the slowest walk followed (2x stride, 0.6x swing) is
+/// then held for 64 ms once, a delay the lock makes up; once walking it is
+/// never held (test `a_slow_small_walk_never_stands`).
 /// Not held: a stop at peak extension (the reference goes into its swing
 /// as it would in walking; the leg then trails and carries little
 /// weight), and a non-finite or zero swing (no portrait yet).
