@@ -395,13 +395,26 @@ impl CpgState {
                 // Half switch of th1: re-anchor th2 at phase 0.
                 let w2 = 2.0 * w1;
                 let (th2, v2) = (x[2], x[3] / w2);
-                x[2] = libm::sqrt(th2 * th2 + v2 * v2);
+                let amplitude = libm::sqrt(th2 * th2 + v2 * v2);
+                // Squares of a finite state can overflow: checked here, once
+                // a half, so that the state stored is always finite (the RK4
+                // check above faults first for any state this large that a
+                // validated configuration reaches; this one is defensive).
+                if !amplitude.is_finite() {
+                    self.x = x.into();
+                    return Advance {
+                        substeps: i + 1,
+                        fault: true,
+                    };
+                }
+                x[2] = amplitude;
                 x[3] = 0.0;
             }
         }
         self.x = x.into();
-        // Every sub-step's state was checked finite and its `W1` finite
-        // and positive (above): the state stored is finite.
+        // Every sub-step's state was checked finite (after RK4 and after a
+        // re-anchor) and its `W1` finite and positive: the state stored is
+        // finite.
         Advance {
             substeps: n,
             fault: false,
