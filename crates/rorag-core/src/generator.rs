@@ -40,7 +40,8 @@
 //! While walking, until a stop is recognised: the CPG is not integrated on
 //! a sample where its stance has run more than a quarter swing ahead of a
 //! slow wearer thigh in stance ([`crate::gait_state::holds_stance`], counted
-//! in [`Counters::stance_holds`]), so a wearer who stops dead in mid-stance
+//! in [`Counters::stance_holds`], flagged [`Status::STANCE_HOLD`]), so a
+//! wearer who stops dead in mid-stance
 //! is not walked on into pre-swing and swing, whose knee flexion the damper
 //! law would release.
 //!
@@ -558,10 +559,11 @@ impl Generator {
                     &wearer,
                     &self.thresholds,
                 );
+                let held = held && cfg.gait_state.enabled;
                 if held {
                     self.counters.stance_holds += 1;
                 }
-                let advance = if first || (held && cfg.gait_state.enabled) {
+                let advance = if first || held {
                     Advance::default()
                 } else {
                     self.cpg.advance(&cfg.cpg, &command.frequencies, dt_s)
@@ -623,6 +625,9 @@ impl Generator {
                 }
                 if command.clamped {
                     flags |= Status::CLAMPED;
+                }
+                if held {
+                    flags |= Status::STANCE_HOLD;
                 }
                 (
                     thigh_ref,

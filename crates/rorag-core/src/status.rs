@@ -36,6 +36,10 @@ impl Status {
     /// This sample restarted the stream's time after a clock step or a bad
     /// stamp (the time model of [`crate::input`]); it is also a [`Self::GAP`].
     pub const CLOCK_RESTART: u32 = 1 << 9;
+    /// The CPG was held on this sample: its stance had run ahead of a slow
+    /// wearer thigh in stance, a stop not yet recognised
+    /// ([`crate::gait_state::holds_stance`]).
+    pub const STANCE_HOLD: u32 = 1 << 10;
 
     /// Daemon bit: the command answers a sensor timeout, not a sample;
     /// `sequence`/`t_ns` are those of the last sample received.
@@ -56,6 +60,7 @@ impl Status {
         ("STANDING", Self::STANDING),
         ("INTERNAL_FAULT", Self::INTERNAL_FAULT),
         ("CLOCK_RESTART", Self::CLOCK_RESTART),
+        ("STANCE_HOLD", Self::STANCE_HOLD),
         ("TIMEOUT_COMMAND", Self::TIMEOUT_COMMAND),
         ("SEQUENCE_GAP", Self::SEQUENCE_GAP),
     ];

@@ -253,7 +253,7 @@ fn a_stop_in_mid_stance_never_releases_the_knee() {
             rorag_core::signal::percentile(&w.thigh_deg, 5.0).unwrap(),
             rorag_core::signal::percentile(&w.thigh_deg, 95.0).unwrap(),
         );
-        let mut stops = 0;
+        let (mut stops, mut held) = (0, 0);
         for k in 0..24 {
             let ts = 20.0 + stride * f64::from(k) / 24.0;
             let i = w.t_s.partition_point(|&t| t < ts);
@@ -294,6 +294,10 @@ fn a_stop_in_mid_stance_never_releases_the_knee() {
                     GaitState::Standing,
                     "{name}"
                 );
+                held += out
+                    .iter()
+                    .filter(|o| o.status.has(rorag_core::Status::STANCE_HOLD))
+                    .count();
                 if mode == SyncMode::PhaseLock {
                     assert_eq!(released, 0, "{name}: the damper let go");
                     assert!(lead < 20.0, "{name}: knee_ref {lead:.1} deg over the knee");
@@ -301,5 +305,7 @@ fn a_stop_in_mid_stance_never_releases_the_knee() {
             }
         }
         assert!(stops >= 4, "{}: {stops} mid-stance stops", w.name);
+        // The holds are flagged (Status::STANCE_HOLD).
+        assert!(held > 0, "{}: no sample flagged STANCE_HOLD", w.name);
     }
 }
