@@ -294,20 +294,28 @@ fn calibrated(w: &Walk) -> Config {
         thigh_deg: &w.thigh_deg[..n],
         knee_deg: Some(&w.knee_deg[..n]),
     };
-    let cal = calibrate(&walk, None).expect("calibrates");
+    calibrated_with_events(&w.name, &walk, &w.heel_strikes_s, CALIBRATION_S)
+}
+
+/// `walk` (the first `until_s` of a recording) calibrated, with
+/// `sync.heel_strike_phase` from the heel strikes before `until_s` (the
+/// population default when too few are).
+fn calibrated_with_events(
+    name: &str,
+    walk: &CoreWalk<'_>,
+    heel_strikes_s: &[f64],
+    until_s: f64,
+) -> Config {
+    let cal = calibrate(walk, None).expect("calibrates");
     let mut cfg = cal.config();
     let default_phase = cfg.sync.heel_strike_phase;
-    let hs: Vec<f64> = w
-        .heel_strikes_s
+    let hs: Vec<f64> = heel_strikes_s
         .iter()
         .copied()
-        .filter(|&h| h < CALIBRATION_S)
+        .filter(|&h| h < until_s)
         .collect();
-    if let Some(p) = heel_strike_phase(&walk, &cfg, &hs) {
-        println!(
-            "{}: heel_strike_phase {p:.3} (population default {default_phase:.3})",
-            w.name
-        );
+    if let Some(p) = heel_strike_phase(walk, &cfg, &hs) {
+        println!("{name}: heel_strike_phase {p:.3} (population default {default_phase:.3})");
         cfg.sync.heel_strike_phase = p;
     }
     cfg
@@ -514,16 +522,7 @@ fn treadmill_strides_from_2_5_to_1_4_to_3_s_keep_the_targets() {
             thigh_deg: &thigh[..nc],
             knee_deg: None,
         };
-        let cal = calibrate(&walk, None).expect("calibrates on the 2.5 s strides");
-        let mut base = cal.config();
-        let hs: Vec<f64> = heel_strikes_s
-            .iter()
-            .copied()
-            .filter(|&h| h < calibration_s)
-            .collect();
-        if let Some(p) = heel_strike_phase(&walk, &base, &hs) {
-            base.sync.heel_strike_phase = p;
-        }
+        let base = calibrated_with_events(&w.name, &walk, &heel_strikes_s, calibration_s);
         for mode in [
             SyncMode::PhaseLock,
             SyncMode::Paper,
@@ -549,7 +548,7 @@ fn treadmill_strides_from_2_5_to_1_4_to_3_s_keep_the_targets() {
                 "{:<34} treadmill {:<14} T_cal {:.2} s  lost {}/{:<3} cycle {:.3}/{:.3} s = {:.2}x  standing {:.2} s  phase {:.2} %  stance holds {}",
                 w.name,
                 mode.name(),
-                cal.gait.cycle_time_s,
+                base.gait.cycle_time_s,
                 c.lost_cycles,
                 c.wearer_cycles,
                 c.reference.rmse,
