@@ -62,6 +62,8 @@ pub struct ClosedLoopRow {
     pub axial_load_n: f64,
     /// Load fraction of body weight the plant was given for this step.
     pub load_fraction: f64,
+    /// The foot was on its forefoot (pre-swing) over this step.
+    pub pre_swing: bool,
     /// What the generator produced.
     pub output: Output,
     /// What the plant did over the step that follows.
@@ -85,7 +87,8 @@ pub enum ClosedLoopError {
 
 /// Contact at `t_s` from sorted events: stance from a heel strike to the
 /// next toe-off, ramped over [`EVENT_RAMP_S`] after the heel strike and
-/// before the toe-off. Before the first event the phase is the opposite of
+/// before the toe-off; the unloading ramp is pre-swing
+/// ([`Contact::PreSwing`], the foot on its forefoot). Before the first event the phase is the opposite of
 /// that event's (a walk that starts with a toe-off starts in stance).
 pub fn contact_from_events(heel_strikes_s: &[f64], toe_offs_s: &[f64], t_s: f64) -> Contact {
     let last = |v: &[f64]| {
@@ -112,8 +115,13 @@ pub fn contact_from_events(heel_strikes_s: &[f64], toe_offs_s: &[f64], t_s: f64)
     }
     let up = hs.map_or(1.0, |h| ((t_s - h) / EVENT_RAMP_S).clamp(0.0, 1.0));
     let down = next(toe_offs_s).map_or(1.0, |o| ((o - t_s) / EVENT_RAMP_S).clamp(0.0, 1.0));
-    Contact::Load {
-        fraction: up.min(down),
+    if down < 1.0 && down <= up {
+        // The unloading ramp is pre-swing: the foot on its forefoot.
+        Contact::PreSwing { fraction: down }
+    } else {
+        Contact::Load {
+            fraction: up.min(down),
+        }
     }
 }
 
@@ -194,11 +202,8 @@ pub fn simulate(
             knee_plant_deg: knee,
             knee_plant_rate_deg_s: knee_rate,
             axial_load_n: load,
-            load_fraction: match contact_k {
-                Contact::Swing => 0.0,
-                Contact::Stance => 1.0,
-                Contact::Load { fraction } => fraction,
-            },
+            load_fraction: contact_k.fraction(),
+            pre_swing: matches!(contact_k, Contact::PreSwing { .. }),
             output,
             plant: plant_out,
         });
@@ -220,15 +225,18 @@ mod tests {
     fn event_contact_is_stance_from_heel_strike_to_toe_off_with_ramps() {
         let hs = [1.0, 2.0];
         let to = [1.6, 2.6];
-        let f = |t: f64| match contact_from_events(&hs, &to, t) {
-            Contact::Swing => 0.0,
-            Contact::Stance => 1.0,
-            Contact::Load { fraction } => fraction,
-        };
+        let f = |t: f64| contact_from_events(&hs, &to, t).fraction();
         assert_eq!(f(0.5), 0.0, "before a heel strike that comes first: swing");
         assert!((f(1.05) - 0.5).abs() < 1e-9, "loading ramp");
         assert_eq!(f(1.3), 1.0);
         assert!((f(1.55) - 0.5).abs() < 1e-9, "unloading ramp");
+        assert!(
+            matches!(
+                contact_from_events(&hs, &to, 1.55),
+                Contact::PreSwing { .. }
+            ),
+            "the unloading ramp is pre-swing"
+        );
         assert_eq!(f(1.8), 0.0);
         assert_eq!(f(2.2), 1.0);
         assert_eq!(f(3.0), 0.0);
@@ -238,7 +246,7 @@ mod tests {
             "a walk starting with a toe-off starts in stance"
         );
         assert!(
-            matches!(contact_from_events(&[1.0], &[0.5], 0.45), Contact::Load { fraction } if (fraction - 0.5).abs() < 1e-9),
+            matches!(contact_from_events(&[1.0], &[0.5], 0.45), Contact::PreSwing { fraction } if (fraction - 0.5).abs() < 1e-9),
             "... and unloads before it"
         );
     }

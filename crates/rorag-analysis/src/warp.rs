@@ -102,6 +102,23 @@ pub struct WarpedWalk {
     pub source_t_s: Vec<f64>,
 }
 
+impl WarpedWalk {
+    /// The output times of events at source times `source_s` (e.g. a
+    /// walk's heel strikes), interpolated on the warp's own time map; events
+    /// outside the warped span are dropped.
+    pub fn output_times(&self, source_s: &[f64]) -> Vec<f64> {
+        let (Some(&first), Some(&last)) = (self.source_t_s.first(), self.source_t_s.last()) else {
+            return Vec::new();
+        };
+        source_s
+            .iter()
+            .copied()
+            .filter(|&s| s >= first && s <= last)
+            .map(|s| interpolate(&self.source_t_s, &self.t_s, s))
+            .collect()
+    }
+}
+
 /// Resamples `(t_s, thigh, knee)` at `rate_hz` with the playback `profile`,
 /// until the source runs out. The integral uses the trapezoid rule per
 /// output step. `t_s` strictly increasing; `knee` may be empty.
@@ -212,5 +229,24 @@ impl core::str::FromStr for SpeedProfile {
         } else {
             Err(ProfileParseError)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn events_follow_the_warp() {
+        let t: Vec<f64> = (0..=1000).map(|k| f64::from(k) * 0.01).collect();
+        let x: Vec<f64> = t.iter().map(|t| t.sin()).collect();
+        let w = warp(&t, &x, &[], &SpeedProfile::Constant(2.0), 100.0);
+        let out = w.output_times(&[-1.0, 1.0, 3.0, 11.0]);
+        assert_eq!(out.len(), 2, "events outside the source are dropped");
+        assert!(
+            (out[0] - 0.5).abs() < 1e-9 && (out[1] - 1.5).abs() < 1e-9,
+            "{out:?}"
+        );
+        assert!(WarpedWalk::default().output_times(&[1.0]).is_empty());
     }
 }

@@ -35,6 +35,47 @@ pub fn variant_name(v: PlantVariant) -> &'static str {
     }
 }
 
+/// Heel strikes and toe-offs of a walk, s (both empty without events).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WalkEvents {
+    /// Heel strikes, s.
+    pub heel_strikes_s: Vec<f64>,
+    /// Toe-offs, s.
+    pub toe_offs_s: Vec<f64>,
+}
+
+impl WalkEvents {
+    /// The events file beside a walk (`<stem>_events.csv`); none without
+    /// one, or when it lacks either kind (contact then comes from the
+    /// thigh's motion).
+    pub fn beside(input: &Path) -> Result<Self, OfflineError> {
+        let Some(p) = rorag_formats::data::events_file(input) else {
+            return Ok(Self::default());
+        };
+        let e = load_events(&p).map_err(|e| OfflineError::Replay(e.to_string()))?;
+        let (hs, to) = (e.times(EventKind::HeelStrike), e.times(EventKind::ToeOff));
+        if hs.is_empty() || to.is_empty() {
+            return Ok(Self::default());
+        }
+        Ok(Self {
+            heel_strikes_s: hs,
+            toe_offs_s: to,
+        })
+    }
+
+    /// Contact from these events, or from the thigh without any.
+    pub fn contact(&self) -> ContactTiming<'_> {
+        if self.heel_strikes_s.is_empty() {
+            ContactTiming::FromThigh
+        } else {
+            ContactTiming::Events {
+                heel_strikes_s: &self.heel_strikes_s,
+                toe_offs_s: &self.toe_offs_s,
+            }
+        }
+    }
+}
+
 /// A closed-loop run of a walk file with a config, contact from the events
 /// file beside the walk (`<stem>_events.csv`) when there is one, else from
 /// the thigh. Returns the rows and the events' source.
@@ -56,23 +97,11 @@ pub fn run_walk(
         ..PlantConfig::default()
     })
     .map_err(|e| OfflineError::Usage(format!("plant: {e}")))?;
-    let events = match rorag_formats::data::events_file(input) {
-        Some(p) => Some(load_events(&p).map_err(|e| OfflineError::Replay(e.to_string()))?),
-        None => None,
-    };
-    let (hs, to) = events.as_ref().map_or((Vec::new(), Vec::new()), |e| {
-        (e.times(EventKind::HeelStrike), e.times(EventKind::ToeOff))
-    });
-    let (contact, source) = if hs.is_empty() || to.is_empty() {
-        (ContactTiming::FromThigh, "the thigh's motion")
-    } else {
-        (
-            ContactTiming::Events {
-                heel_strikes_s: &hs,
-                toe_offs_s: &to,
-            },
-            "the events file",
-        )
+    let events = WalkEvents::beside(input)?;
+    let contact = events.contact();
+    let source = match contact {
+        ContactTiming::FromThigh => "the thigh's motion",
+        ContactTiming::Events { .. } => "the events file",
     };
     let knee = walk
         .knee_deg

@@ -6,6 +6,7 @@
 //! is refused. [`crate::Plant::new`] validates the whole set once.
 
 use crate::error::{PlantConfigError, above_within, within};
+use crate::forefoot::ForefootConfig;
 use rorag_core::mr_damper::BinghamModel;
 
 /// Which test rig the plant reproduces.
@@ -434,6 +435,8 @@ pub struct PlantConfig {
     pub stops: StopConfig,
     /// Wearer (walk variant only).
     pub body: BodyConfig,
+    /// The forefoot in pre-swing (walk variant only).
+    pub forefoot: ForefootConfig,
     /// Gravitational acceleration, m/s^2.
     pub gravity_m_s2: f64,
     /// Largest internal integration step, s.
@@ -456,6 +459,7 @@ impl Default for PlantConfig {
             damper: MrDamperConfig::default(),
             stops: StopConfig::default(),
             body: BodyConfig::default(),
+            forefoot: ForefootConfig::default(),
             gravity_m_s2: GRAVITY_M_S2,
             max_sub_step_s: MAX_SUB_STEP_S,
         }
@@ -479,6 +483,7 @@ impl PlantConfig {
         self.damper.validate()?;
         self.stops.validate()?;
         self.body.validate()?;
+        self.forefoot.validate()?;
         within("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
         above_within("max_sub_step_s", self.max_sub_step_s, 0.0, 0.01)
     }

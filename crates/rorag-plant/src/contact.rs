@@ -22,6 +22,25 @@ pub enum Contact {
         /// Ground reaction / body weight.
         fraction: f64,
     },
+    /// Pre-swing: the foot on its forefoot carrying `fraction` of body
+    /// weight (as [`Contact::Load`]); the forefoot holds its place on the
+    /// ground as far as friction lets it ([`crate::ForefootConfig`]).
+    PreSwing {
+        /// Ground reaction / body weight.
+        fraction: f64,
+    },
+}
+
+impl Contact {
+    /// The load fraction this contact gives (1 for [`Contact::Stance`], 0
+    /// in swing), before the plant's sanitation.
+    pub fn fraction(&self) -> f64 {
+        match *self {
+            Contact::Swing => 0.0,
+            Contact::Stance => 1.0,
+            Contact::Load { fraction } | Contact::PreSwing { fraction } => fraction,
+        }
+    }
 }
 
 /// Settings of [`ContactDetector`].
@@ -190,7 +209,10 @@ impl ContactDetector {
         }
         match self.phase {
             DetectedPhase::Swing => Contact::Swing,
-            _ => Contact::Load {
+            DetectedPhase::Stance => Contact::Load {
+                fraction: self.load_fraction(),
+            },
+            DetectedPhase::PreSwing => Contact::PreSwing {
                 fraction: self.load_fraction(),
             },
         }

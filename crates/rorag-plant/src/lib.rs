@@ -6,6 +6,7 @@ mod config;
 mod contact;
 mod driver;
 mod error;
+mod forefoot;
 mod plant;
 mod thigh;
 
@@ -16,6 +17,7 @@ pub use config::{
 pub use contact::{Contact, ContactDetector, ContactDetectorConfig, DetectedPhase};
 pub use driver::{Driver, KneeReading};
 pub use error::{PlantConfigError, Reason};
+pub use forefoot::ForefootConfig;
 pub use plant::{
     MAX_KNEE_RATE_RAD_S, MAX_SUB_STEPS, MAX_THIGH_ACCEL_DEG_S2, MAX_THIGH_RATE_DEG_S, Plant,
     PlantInput, PlantOutput, PlantState,

@@ -133,12 +133,16 @@ fn contact_detector_finds_events_from_thigh_motion() {
             last = det.phase();
             events.push((t, last));
         }
-        if let Contact::Load { fraction } = c {
-            if (1.0..4.0).contains(&t) && fraction > 0.0 {
-                loaded_steps += 1;
-            }
-            max_fraction = max_fraction.max(fraction);
+        // The unloading ramp is pre-swing, on the forefoot.
+        assert_eq!(
+            matches!(c, Contact::PreSwing { .. }),
+            det.phase() == DetectedPhase::PreSwing
+        );
+        let fraction = c.fraction();
+        if (1.0..4.0).contains(&t) && fraction > 0.0 {
+            loaded_steps += 1;
         }
+        max_fraction = max_fraction.max(fraction);
     }
     println!("events {events:?}");
     let strikes: Vec<f64> = events

@@ -22,6 +22,8 @@ fn all_finite(o: &PlantOutput) -> bool {
         o.coil_power_w,
         o.extension_impact_deg_s,
         o.flexion_impact_deg_s,
+        o.forefoot_traction_n,
+        o.hip_speed_m_s,
     ]
     .iter()
     .all(|x| x.is_finite())
@@ -46,6 +48,7 @@ fn any_contact() -> impl Strategy<Value = Contact> {
         Just(Contact::Swing),
         Just(Contact::Stance),
         any_f64().prop_map(|fraction| Contact::Load { fraction }),
+        any_f64().prop_map(|fraction| Contact::PreSwing { fraction }),
     ]
 }
 

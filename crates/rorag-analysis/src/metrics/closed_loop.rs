@@ -18,7 +18,9 @@
 //! - **terminal impact**: the knee's speed when it reaches the extension
 //!   stop, largest per stride;
 //! - **stance flexion**: per stride, the knee's largest flexion while loaded
-//!   (the plant bearing weight: the `walk` variant); a **buckle** is a
+//!   (the plant bearing weight: the `walk` variant), from heel strike to
+//!   pre-swing (where the knee is meant to flex, the body's weight passing
+//!   to the other leg over the forefoot; docs/PLANT.md); a **buckle** is a
 //!   stance flexion beyond [`BUCKLE_FLEXION_DEG`] (a knee that lands
 //!   collapsed included), or a loaded knee still flexing
 //!   ([`BUCKLE_RATE_DEG_S`]) [`BUCKLE_TIME_S`] after loading;
@@ -106,10 +108,12 @@ struct Stride {
     coil_energy_j: f64,
 }
 
-/// The leg bears weight on this row: loaded by the contact timing, and the
-/// plant has ground (the `walk` variant: the bench carries no weight).
+/// The leg bears weight on this row: loaded by the contact timing, the
+/// plant has ground (the `walk` variant: the bench carries no weight), and
+/// the foot is not yet on its forefoot (pre-swing flexes the knee by
+/// design, the weight passing to the other leg).
 fn bearing(r: &ClosedLoopRow) -> bool {
-    r.load_fraction >= LOADED_FRACTION && r.plant.contact
+    r.load_fraction >= LOADED_FRACTION && r.plant.contact && !r.pre_swing
 }
 
 /// The figures of one stride, `rows[a..b]` (`b` the next heel strike).
@@ -246,4 +250,75 @@ fn whole_record_figures(
     let reference: Vec<f64> = scored.iter().map(|r| r.output.knee_ref_deg).collect();
     m.delay_s = knee_metrics(&t, &reference, &plant, f64::NEG_INFINITY, MAX_DELAY_S)
         .map_or(f64::NAN, |k| k.lag_s);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rorag_core::{Output, Status, SyncMode};
+    use rorag_plant::PlantOutput;
+
+    /// Two strides of 1 s at 100 Hz: stance straight (0-0.5 s), pre-swing
+    /// (0.5-0.6 s, loaded, the knee bending to 40 deg), swing back to
+    /// straight, the knee in swing at `swing_deg` peak.
+    fn stride_rows(pre_swing_flag: bool) -> Vec<ClosedLoopRow> {
+        (0..300)
+            .map(|k| {
+                let t = f64::from(k) * 0.01;
+                let p = t.fract();
+                let (fraction, knee) = if p < 0.5 {
+                    (1.0, 0.0)
+                } else if p < 0.6 {
+                    (1.0 - (p - 0.5) / 0.1 * 0.5, (p - 0.5) / 0.1 * 40.0)
+                } else {
+                    (
+                        0.0,
+                        40.0 + 20.0 * ((p - 0.6) / 0.4 * core::f64::consts::PI).sin()
+                            - 40.0 * (p - 0.6) / 0.4,
+                    )
+                };
+                ClosedLoopRow {
+                    t_s: t,
+                    thigh_deg: 0.0,
+                    wearer_knee_deg: knee,
+                    knee_plant_deg: knee,
+                    knee_plant_rate_deg_s: 0.0,
+                    axial_load_n: 0.0,
+                    load_fraction: fraction,
+                    pre_swing: pre_swing_flag && (0.5..0.6).contains(&p),
+                    output: Output {
+                        t_ns: 0,
+                        thigh_ref_deg: 0.0,
+                        knee_ref_deg: knee,
+                        damper_current_a: 0.0,
+                        omega_rad_s: 0.0,
+                        thigh_filtered_deg: 0.0,
+                        phase_a: false,
+                        phase_b: false,
+                        mode: SyncMode::PhaseLock,
+                        status: Status::default(),
+                        gait_state: GaitState::Walking,
+                        gait_phase: p,
+                    },
+                    plant: PlantOutput {
+                        contact: fraction > 0.0,
+                        ..PlantOutput::default()
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// Pre-swing bends the knee by design: flexion there, under the load
+    /// that is passing to the other leg, is no buckle. The same flexion
+    /// in stance is.
+    #[test]
+    fn pre_swing_flexion_is_no_buckle() {
+        let m = closed_loop_metrics(&stride_rows(true), 0.0, 2.0, 5.0);
+        assert_eq!(m.buckles, 0, "{m:?}");
+        assert!(m.max_stance_flexion_deg < 1.0, "{m:?}");
+        let m = closed_loop_metrics(&stride_rows(false), 0.0, 2.0, 5.0);
+        assert!(m.buckles > 0, "{m:?}");
+        assert!(m.max_stance_flexion_deg > 25.0, "{m:?}");
+    }
 }

@@ -20,6 +20,7 @@ use rorag_core::{Config, DamperLaw, Generator};
 use rorag_plant::{Plant, PlantConfig, PlantVariant};
 
 use super::CALIBRATION_S;
+use crate::closed_loop::WalkEvents;
 use crate::error::OfflineError;
 
 /// The cadences scored, as playback rates of the recording.
@@ -50,14 +51,21 @@ fn plant(variant: PlantVariant) -> Result<Plant, OfflineError> {
     .map_err(|e| OfflineError::Usage(format!("plant: {e}")))
 }
 
-/// The closed-loop figures of `cfg` on `(t, thigh, knee)` from `from_s`.
+/// A walk as the closed loop plays it: `(t, thigh, knee)` and its contact.
+#[derive(Clone, Copy)]
+struct Played<'a> {
+    t_s: &'a [f64],
+    thigh_deg: &'a [f64],
+    knee_deg: &'a [f64],
+    contact: ContactTiming<'a>,
+}
+
+/// The closed-loop figures of `cfg` on a walk from `from_s`.
 fn score(
     cfg: &Config,
     variant: PlantVariant,
     load_cell: LoadCell,
-    t: &[f64],
-    thigh: &[f64],
-    knee: &[f64],
+    walk: Played<'_>,
     from_s: f64,
 ) -> Result<ClosedLoopMetrics, OfflineError> {
     let mut g = Generator::new(cfg).map_err(|e| OfflineError::Usage(e.to_string()))?;
@@ -65,10 +73,10 @@ fn score(
     let rows = simulate(
         &mut g,
         &p,
-        t,
-        thigh,
-        knee,
-        ContactTiming::FromThigh,
+        walk.t_s,
+        walk.thigh_deg,
+        walk.knee_deg,
+        walk.contact,
         load_cell,
     )
     .map_err(|e| OfflineError::Usage(e.to_string()))?;
@@ -83,12 +91,10 @@ fn score(
 /// The `passive` law's current calibrated on a window in closed loop: the
 /// one of 21 in `[i_min, i_max]` with the lowest RMSE against the wearer's
 /// knee and no buckle (the lowest RMSE if every one buckles).
-pub fn calibrate_passive(
+fn calibrate_passive(
     cfg: &Config,
     variant: PlantVariant,
-    t: &[f64],
-    thigh: &[f64],
-    knee: &[f64],
+    walk: Played<'_>,
 ) -> Result<f64, OfflineError> {
     let d = &cfg.damper;
     let mut best = (true, f64::INFINITY, d.passive_current_a);
@@ -97,7 +103,7 @@ pub fn calibrate_passive(
         let mut c = cfg.clone();
         c.damper.law = DamperLaw::Passive;
         c.damper.passive_current_a = i;
-        let m = score(&c, variant, LoadCell::Absent, t, thigh, knee, 0.0)?;
+        let m = score(&c, variant, LoadCell::Absent, walk, 0.0)?;
         let key = (m.buckles > 0, m.wearer_rmse_deg, i);
         if m.wearer_rmse_deg.is_finite() && (key.0, key.1) < (best.0, best.1) {
             best = key;
@@ -136,16 +142,17 @@ pub fn evaluate_walk(
     let base = cal.config();
     let dts: Vec<f64> = walk.t_s.windows(2).map(|w| w[1] - w[0]).collect();
     let rate_hz = 1.0 / rorag_analysis::signal::median(&dts).unwrap_or(0.005);
+    let events = WalkEvents::beside(path)?;
     let mut cases = Vec::new();
     for variant in [PlantVariant::Bench, PlantVariant::Walk] {
         let mut cfg = base.clone();
-        cfg.damper.passive_current_a = calibrate_passive(
-            &cfg,
-            variant,
-            &walk.t_s[..n],
-            &walk.thigh_deg[..n],
-            &knee[..n],
-        )?;
+        let window = Played {
+            t_s: &walk.t_s[..n],
+            thigh_deg: &walk.thigh_deg[..n],
+            knee_deg: &knee[..n],
+            contact: events.contact(),
+        };
+        cfg.damper.passive_current_a = calibrate_passive(&cfg, variant, window)?;
         for &cadence in &CADENCES {
             progress(&format!(
                 "{name} {} cadence {cadence}",
@@ -159,6 +166,16 @@ pub fn evaluate_walk(
                 rate_hz,
             );
             let from_s = CALIBRATION_S / cadence;
+            let warped_events = WalkEvents {
+                heel_strikes_s: w.output_times(&events.heel_strikes_s),
+                toe_offs_s: w.output_times(&events.toe_offs_s),
+            };
+            let played = Played {
+                t_s: &w.t_s,
+                thigh_deg: &w.thigh_deg,
+                knee_deg: &w.knee_deg,
+                contact: warped_events.contact(),
+            };
             for law in DamperLaw::ALL {
                 for load_cell in [true, false] {
                     if law != DamperLaw::Rorag && load_cell {
@@ -171,8 +188,7 @@ pub fn evaluate_walk(
                     } else {
                         LoadCell::Absent
                     };
-                    let metrics =
-                        score(&c, variant, cell, &w.t_s, &w.thigh_deg, &w.knee_deg, from_s)?;
+                    let metrics = score(&c, variant, cell, played, from_s)?;
                     cases.push(Case {
                         walk: name.clone(),
                         cadence,
@@ -197,7 +213,7 @@ pub fn report(cases: &[Case]) -> String {
         "Regenerate: `cargo run --release -p rorag-cli -- evaluate --plant --output BENCHMARKS.md`.\n\n\
          The controller and the simulated knee of `rorag-plant` in one process: the knee fed back is \
          the plant's. Every walk calibrated on its first {CALIBRATION_S} s, then played at 1x, 0.6x and 1.5x \
-         of its cadence; contact from the thigh's motion. `bench`: a fixed hip (the paper's thigh \
+         of its cadence; contact from the walk's heel strikes and toe-offs (`<stem>_events.csv`, warped with the walk), else from the thigh's motion. `bench`: a fixed hip (the paper's thigh \
          simulator); `walk`: the hip moving and body weight on the foot in stance. `cell`: the samples \
          carry the plant's axial load. `passive`'s current calibrated in closed loop on the same window. \
          Delay: `knee_plant` behind `knee_ref` (cross-correlation); RMSE against `knee_ref` (all, swing) \

@@ -38,6 +38,7 @@ pub struct PlantState {
     load_fraction: f64,
     damper_torque_nm: f64,
     stuck: bool,
+    rocker: Rocker,
 }
 
 impl PlantState {
@@ -69,6 +70,12 @@ impl PlantState {
     /// The damper held the knee at the end of the last step.
     pub fn stuck(&self) -> bool {
         self.stuck
+    }
+
+    /// The hip's forward speed measured over the last stance, m/s (0
+    /// before the first; [`crate::ForefootConfig`]).
+    pub fn hip_speed_m_s(&self) -> f64 {
+        self.rocker.hip_speed_m_s
     }
 }
 
@@ -143,6 +150,7 @@ struct StepConstants {
     coil_half: f64,
     coil_full: f64,
     load_fraction: f64,
+    traction: Option<rocker::Traction>,
 }
 
 /// Per-step accumulation.
@@ -255,6 +263,7 @@ impl Plant {
             load_fraction: 0.0,
             damper_torque_nm: 0.0,
             stuck: false,
+            rocker: Rocker::default(),
         }
     }
 
@@ -305,12 +314,20 @@ impl Plant {
         if input.current_a.is_finite() {
             state.command_a = clamp_current(input.current_a, self.cfg.damper.max_current_a);
         }
-        state.load_fraction = match (self.cfg.variant, input.contact) {
-            (PlantVariant::Bench, _) | (_, Contact::Swing) => 0.0,
-            (_, Contact::Stance) => 1.0,
-            (_, Contact::Load { fraction }) if fraction.is_finite() => fraction.clamp(0.0, 3.0),
-            (_, Contact::Load { .. }) => state.load_fraction,
+        let fraction = |f: f64| {
+            if f.is_finite() {
+                f.clamp(0.0, 3.0)
+            } else {
+                state.load_fraction
+            }
         };
+        let (load_fraction, pre_swing) = match (self.cfg.variant, input.contact) {
+            (PlantVariant::Bench, _) | (_, Contact::Swing) => (0.0, false),
+            (_, Contact::Stance) => (1.0, false),
+            (_, Contact::Load { fraction: f }) => (fraction(f), false),
+            (_, Contact::PreSwing { fraction: f }) => (fraction(f), true),
+        };
+        state.load_fraction = load_fraction;
 
         let max_h = self.cfg.max_sub_step_s;
         let max_dt = max_h * f64::from(MAX_SUB_STEPS);
@@ -329,6 +346,7 @@ impl Plant {
         } else {
             0
         };
+        self.update_rocker(state, pre_swing, &thigh_start, dt);
         let mut events = StepEvents::default();
         if n > 0 {
             let h = dt / f64::from(n);
@@ -344,6 +362,7 @@ impl Plant {
                 coil_half,
                 coil_full: coil_half * coil_half,
                 load_fraction: state.load_fraction,
+                traction: self.traction_constants(state),
             };
             let t0 = ThighRad::from_deg(&thigh_start);
             let t1 = ThighRad::from_deg(&thigh_end);
@@ -378,7 +397,8 @@ impl Plant {
         st.effective_current_a = k.command_a + (st.effective_current_a - k.command_a) * k.coil_full;
 
         let theta_half = st.knee_rad + 0.5 * h * st.knee_rate_rad_s;
-        let torque_other = self.torque_other_nm(theta_half, thigh, k.load_fraction);
+        let torque_other = self.torque_other_nm(theta_half, thigh, k.load_fraction)
+            + self.forefoot_torque_nm(st, k, theta_half, thigh);
         let alpha_free = thigh.accel + torque_other / i_k;
         let omega_free = st.knee_rate_rad_s + h * alpha_free;
 
@@ -434,57 +454,6 @@ impl Plant {
         st.knee_rad = theta;
         st.knee_rate_rad_s = omega;
     }
-
-    fn output(
-        &self,
-        st: &PlantState,
-        thigh: &ThighKinematics,
-        events: &StepEvents,
-        dt_clamped: bool,
-    ) -> PlantOutput {
-        let theta_t = thigh.angle_deg * DEG;
-        let phi = theta_t - st.knee_rad;
-        let (moment, axial) = self.load_geometry(
-            libm::sin(theta_t),
-            libm::cos(theta_t),
-            libm::sin(phi),
-            libm::cos(phi),
-            st.load_fraction,
-        );
-        let i = st.effective_current_a;
-        let eps = 1.0e-12;
-        PlantOutput {
-            knee_deg: st.knee_rad / DEG,
-            knee_rate_deg_s: st.knee_rate_rad_s / DEG,
-            shank_deg: phi / DEG,
-            axial_load_n: axial,
-            load_moment_nm: moment,
-            contact: st.load_fraction > 0.0,
-            damper_torque_nm: st.damper_torque_nm,
-            damper_power_w: (-st.damper_torque_nm * st.knee_rate_rad_s).max(0.0),
-            stuck: st.stuck,
-            effective_current_a: i,
-            coil_power_w: i * i * self.cfg.damper.coil_resistance_ohm,
-            at_extension_stop: st.knee_rad <= self.extension_rad + eps,
-            at_flexion_stop: st.knee_rad >= self.flexion_rad - eps,
-            extension_impact_deg_s: events.extension_impact_rad_s / DEG,
-            flexion_impact_deg_s: events.flexion_impact_rad_s / DEG,
-            dt_clamped,
-        }
-    }
-}
-
-/// Finite thigh kinematics within the guards.
-fn clamp_thigh(t: &ThighKinematics) -> ThighKinematics {
-    ThighKinematics {
-        angle_deg: t.angle_deg.clamp(-180.0, 180.0),
-        rate_deg_s: t
-            .rate_deg_s
-            .clamp(-MAX_THIGH_RATE_DEG_S, MAX_THIGH_RATE_DEG_S),
-        accel_deg_s2: t
-            .accel_deg_s2
-            .clamp(-MAX_THIGH_ACCEL_DEG_S2, MAX_THIGH_ACCEL_DEG_S2),
-    }
 }
 
 #[cfg(test)]
@@ -492,5 +461,9 @@ mod tests;
 
 mod io;
 mod loads;
+mod rocker;
+
+use io::clamp_thigh;
+use rocker::Rocker;
 
 pub use io::{PlantInput, PlantOutput};
