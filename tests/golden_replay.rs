@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "c20050924505bbf3feab05468dc0c541c6ee57d9cc9681f82bd4e83f4c21b8cb",
+        "9cb8eb6e60011294776505d2fa801a611f342022d9eeec7ed75095f4a1fa3f66",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "9ed0af32a3424dd5be750813eacbb88e861757b616970ed48ef66302ae8f7f81",
+        "9f80baf3ba9a4f94398d5795d0f8b4a248521fd139c08227c22d24d6ab486752",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "76bca7c675a3f5ebcc7955edaa67eb12a688db4b5cdc845e819e92b7dcbc97e1",
+        "b3d3955d0ce2ff2f33ab08fa1d98311ba92b7bad7b5d603dd6c505a68b26490f",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "9b89f77beb0ac004eba93f0814a804432b44cbb032f1886a80238bb6a615fd77",
+        "86f58eb42cdda5baf5190216998a91a754f2c50278c46bba658b300e4f07f5a9",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "4a9fe7a5095c9bb433bc978c3a32fbf24982538c4ff53258f7771782d903a4cb",
+        "9a8dcb4fd08055072fdfa73ec92e1d544c109774845f90d78eb42df8cd2ffbe7",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "7148efaea7874e7582fdd0c61ad4190c806475299bc0444283d2db2ea17b3f6d",
+        "ef43ef3fac8a0f518666a2b9bebfaaacf2c2ab5a7774d58460167795f6fbb0cd",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "26e805a50b6035dec6d3f0e15129dbd332be76429b2574e85610fea3afa2906f",
+        "dece2200bbb4340691770845600eee2c4b638ddf91c33ac1e8455bae6eefe0b8",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "7f18fc932b26b6bdf7394ffeb5974f31ea2cb559f4fcfda757214bad1faba501",
+        "85cc2a5a7203be948dfc4f528886e9021f302d60ba861c3ff58e68e7d838402d",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "54623b57624247367df8abe0dc70b8f4405a039bd49d5fc221c07c13e2ae7d03",
+        "16a51dee8fe5277a93e9207c6990102d49f0c31b8b47aea7916df795aa26d856",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "04c2703c11f8f4b357b837f16d7942914541b6a9241889cd3014f2555c792e0d",
+        "09072881a733b1ae0c927ad2b06f1a13b3d5524004a214e484f88bbe5f6feaf9",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "ec522ac8ba622732ece3f37173aa1b69a36f3a91ed5b93ba613c70c2e8612db0",
+        "96266d1fa5e0b880a994d1cee4b73de6ff02461cd1039af0f492ecaa2fd9216e",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "8995b9ca5de6adec919b5c828d58a5117bcd1a51a694f3f3fa01b26197204d3c",
+        "38c8865f5be3e2d39037e3dfcaab910a35b8e8a62bb5267ff4b23b8cffca4591",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "f838a14d66fa3220df64177042e197f870337d5a42f9812c1952e30c7cdd63d2";
+    "44cb0885915e041d167a9c85e07e2e833f2354754347109077d2cd5c7741b27e";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

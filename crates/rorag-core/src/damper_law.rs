@@ -17,49 +17,106 @@
 //!
 //! # Support: is the leg loaded?
 //!
-//! With an axial load (`axial_load_n` finite, the pylon's load cell): loaded
-//! above `load_on_n`, unloaded again below half of it (hysteresis against a
-//! noisy cell). Thigh-only, from the gait phase `p` (0 at heel strike) and
-//! the thigh's rate: loaded from the heel strike (the phase wraps from near 1
-//! to near 0) until `p >= release_phase` (default 0.3, the end of mid-stance)
-//! **and** the thigh swings forward faster than
-//! [`release_thigh_rate_deg_s`]. The thigh moves backward through stance
-//! until its peak extension in terminal stance; opposite heel strike, when
-//! the body's weight passes to the other leg, is at 50 % of the cycle and
-//! toe-off at about 62 % (Perry & Burnfield 2010, Gait Analysis: Normal and
-//! Pathological Function, 2nd ed., the phases of gait): the knee may break
-//! from then on, as the sound knee does in pre-swing. Requiring the thigh to
-//! move forward means a wearer who stops with the trailing leg back (the
-//! phase past the release, the thigh still) keeps a held knee; and a thigh
-//! that stays still for [`still_hold_s`] (a tenth of a stride, longer than a
-//! walking thigh ever dwells at a turning point) counts as loaded too: a
-//! wearer who stops dead with the foot in the air is about to stand on it.
-//! So does a thigh moving back faster than the release rate: the foot lands
-//! as the thigh reverses from its peak flexion, and the gait phase's heel
-//! strike may come a few samples later than the ground does.
+//! The phases of gait (Perry & Burnfield 2010, Gait Analysis: Normal and
+//! Pathological Function, 2nd ed.), with the gait phase `p` 0 at heel
+//! strike: the thigh moves back through stance to its peak extension near
+//! 50 %, where the other heel strikes and the body's weight starts passing
+//! to the other leg; pre-swing, on the forefoot, ends at toe-off (about
+//! 62 %), and the sound knee flexes to about 40 deg in it. A knee held stiff
+//! through pre-swing starts its swing with neither the flexion nor the
+//! speed it needs, and then reaches the next heel strike still flexed.
+//!
+//! **Pre-swing**, the release cue: `p` within `[release_phase,
+//! PRE_SWING_END_PHASE)` (default 0.3 to 0.75: past mid-stance, before
+//! mid-swing) and the thigh swinging forward faster than
+//! [`release_thigh_rate_deg_s`] **and faster than on the last step**: out of
+//! its peak extension and accelerating, as only a walking thigh is there. A
+//! wearer who stops decelerates the thigh instead.
+//!
+//! **Stopping**, the re-hold cue: a released knee whose thigh slows down
+//! before it reaches the middle of its swing ([`LawInput::thigh_centre_deg`]):
+//! a walking thigh accelerates forward from its peak extension to about its
+//! mid-swing, so one that slows earlier is stopping, and its wearer is about
+//! to stand on the leg.
+//!
+//! With an axial load (`axial_load_n` finite, the pylon's load cell):
+//! loaded above `load_on_n`; unloaded below half of it (hysteresis against
+//! a noisy cell), or on the pre-swing cue while the cell still reads the
+//! weight that is passing to the other leg. A knee released that way is
+//! held again on the stopping cue; once the cell reads less than half of
+//! `load_on_n` (toe-off) the next loading holds it.
+//!
+//! Thigh-only: loaded from the heel strike (the phase wraps from near 1 to
+//! near 0), on a thigh still for [`still_hold_s`] (a tenth of a stride,
+//! longer than a walking thigh ever dwells at a turning point: a wearer who
+//! stops dead, even with the foot in the air, is about to stand on it), on
+//! a thigh moving back faster than the release rate (the foot lands as the
+//! thigh reverses from its peak flexion, and the gait phase's heel strike
+//! may come a few samples after the ground's), and on the stopping cue.
+//! Released on the pre-swing cue, or, inside the same window, once flag `A`
+//! says the wearer's thigh has left its stance half while it swings forward
+//! (the hysteresis of a quarter swing: a thigh that accelerated too gently
+//! for the cue).
 //!
 //! # The `rorag` law
 //!
 //! ```text
-//! loaded:      i = max(i_track, i_stance)
-//! unloaded:    i = i_track
-//! tau_d   = I (wn^2 e + 2 zeta wn e')        e = knee_ref - knee  [rad], I = shank inertia about the knee
+//! loaded, the knee not extending:  i = max(i_track, i_stop, i_stance)
+//! otherwise:                       i = max(i_track, i_stop)
+//! e       = knee_ref - knee,  e' = knee_ref' - knee'            [rad, rad/s]
+//! tau_d   = I (K^2/4 (e + T e') + K e')                          I = shank inertia about the knee
 //! i_track = smallest i with tau_y(i) + c(i) |knee'| >= |tau_d|   if tau_d knee' < 0 (the damper can resist)
-//!         = i_min                                                otherwise (it cannot push)
-//! wn = 1 / (2 tau_coil),  zeta = 1 / sqrt(2)
+//!         = i_min                                                otherwise (it cannot push), or the reference
+//!                                                                already moves the other way
+//! i_stop  = smallest i with tau_y(i) + c(i) knee' >= I knee'^2 / (2 d),  d = knee_peak - knee - T knee'
+//!           while the knee flexes (i_max once d <= 0)
+//! T = tau_coil + 1 / (2 pi knee_cutoff_hz),   K = pi / (6 T)
 //! ```
 //!
-//! `tau_d` is the torque a second-order tracking loop of natural frequency
-//! `wn` and damping `zeta` (maximally flat) would apply to a shank of inertia
-//! `I`. A damper
-//! can only take energy out, so only the part of `tau_d` that opposes the
-//! knee's motion is asked for, through the Bingham model's inverse
-//! ([`crate::mr_damper::BinghamModel::current_for_resistance_a`]). The coil
-//! is a first-order lag of time constant `tau_coil`; at `wn tau_coil = 1/2`
-//! it costs the loop `atan(1/2)` = 27 deg of phase, which keeps the loop well
-//! damped while its bandwidth stays as high as the coil allows (33 rad/s,
-//! 5.3 Hz, at 15 ms). The delay the closed loop reaches is measured, not
-//! assumed: `rorag evaluate --plant`.
+//! `tau_d` is the torque a critically damped tracking loop would apply to a
+//! shank of inertia `I`. A damper can only take energy out, so only the
+//! part of `tau_d` that opposes the knee's motion is asked for, through the
+//! Bingham model's inverse
+//! ([`crate::mr_damper::BinghamModel::current_for_resistance_a`]).
+//!
+//! ## Gains
+//!
+//! The law acts on the knee through two lags: the coil (a first-order lag
+//! of time constant `tau_coil`, the current behind the command) and the
+//! knee filter (first order at `knee_cutoff_hz`, the measured rate behind
+//! the knee's). Their sum `T` (31 ms with the defaults, 15 ms + 16 ms) is
+//! what the loop cannot see. The inner loop is a velocity loop: torque
+//! `I K e'` on an inertia `I` is an integrator of crossover `K`, and the
+//! two lags cost it `atan(K tau_coil) + atan(K tau_filter)`, about `K T`,
+//! of phase at the crossover. `K = pi / (6 T)` spends 30 deg there and
+//! keeps a 60 deg phase margin (17 rad/s with the defaults): a margin well
+//! below that is what makes a brake chatter between 0 and `i_max`, since
+//! every overshoot is braked late and then held. The position gain `K^2 / 4`
+//! makes the loop critically damped (`s^2 + K s + K^2/4 = (s + K/2)^2`).
+//! The error is predicted `T` ahead at its present rate (`e + T e'`): what
+//! the lags hide, to first order. The delay the closed loop reaches is
+//! measured, not assumed: `rorag evaluate --plant`.
+//!
+//! ## What the tracking loop does not brake
+//!
+//! - A knee the reference has already turned away from (the two rates of
+//!   opposite sign): it is about to reverse by itself. Braked, its measured
+//!   rate (a filter's lag behind) keeps the brake on as it stops, and the
+//!   yield torque then holds it where it stopped, at the top of the swing,
+//!   while the reference extends without it.
+//! - A loaded knee that extends: extension is the safe direction, and a
+//!   knee held while it still extends at heel strike lands flexed, where
+//!   body weight has a lever on it.
+//!
+//! ## The swing-flexion stop
+//!
+//! The pre-swing gives the shank more speed than a linear loop with a
+//! 60 deg margin can take out before the reference's peak (`knee_peak`,
+//! `knee_offset + Ak4`, known from calibration): a knee flexing at `w`
+//! stops within `d` under a resistance `I w^2 / (2 d)` (its kinetic energy
+//! over the distance), `d` counted from where the knee will be once the
+//! lags `T` have passed. `i_stop` asks for that much; past the peak, all of
+//! it.
 //!
 //! `i_stance` (default `i_max`) holds the loaded knee: at 2 A the default
 //! damper's yield torque (50 N m) holds a 75 kg wearer's weight on a knee
@@ -84,6 +141,12 @@ pub struct LawInput {
     pub knee_deg: f64,
     /// Its rate, deg/s.
     pub knee_rate_deg_s: f64,
+    /// The knee reference's swing peak, deg: `knee_offset + Ak4`.
+    pub knee_peak_deg: f64,
+    /// Filtered thigh angle, deg (flexion positive).
+    pub thigh_deg: f64,
+    /// Centre of the calibrated thigh swing, deg: `At / 2 - ht`.
+    pub thigh_centre_deg: f64,
     /// Filtered thigh rate, deg/s (flexion positive).
     pub thigh_rate_deg_s: f64,
     /// Gait phase, `[0, 1)` per stride, 0 at heel strike.
@@ -126,6 +189,10 @@ pub struct LawState {
     pub fsm: FsmPhase,
     /// How long the thigh has been still, s.
     pub still_s: f64,
+    /// The thigh rate of the last step, deg/s.
+    pub last_thigh_rate_deg_s: f64,
+    /// Released for pre-swing while the load cell still reads load.
+    pub pre_swing_release: bool,
 }
 
 impl Default for LawState {
@@ -136,6 +203,8 @@ impl Default for LawState {
             last_phase: 0.0,
             fsm: FsmPhase::Stance,
             still_s: 0.0,
+            last_thigh_rate_deg_s: 0.0,
+            pre_swing_release: false,
         }
     }
 }
@@ -161,52 +230,135 @@ pub fn still_hold_s(cycle_time_s: f64) -> f64 {
     0.1 * cycle_time_s
 }
 
+/// Gait phase after which a loaded knee is not released, the end of the
+/// window that starts at `release_phase`: mid-swing (73 % of the cycle,
+/// Perry & Burnfield 2010). The thigh's peak extension comes near 50 % and
+/// toe-off at about 62 %, so pre-swing is well inside; after mid-swing a
+/// thigh that moves forward is terminal swing's last wobble before the heel
+/// strike, and a knee held there stays held into stance.
+pub const PRE_SWING_END_PHASE: f64 = 0.75;
+
 /// Below this knee speed the knee counts as at rest and the tracking law
 /// asks for no resistance, deg/s: a tenth of a degree per 100 ms, far below
 /// any motion the law tracks (swing rates are hundreds of deg/s) and above
 /// the filtered rate's numerical residue at a stop.
 pub const REST_SPEED_DEG_S: f64 = 1.0;
 
-/// Natural frequency of the `rorag` tracking loop, rad/s: `1 / (2
-/// tau_coil)` (module docs), with `tau_coil` taken as at least 5 ms (a
-/// coil reported without lag still has the driver's and the sample's).
-#[inline]
-pub fn tracking_bandwidth_rad_s(coil_time_constant_s: f64) -> f64 {
+/// Gains of the `rorag` tracking law (module docs, "Gains"), fixed with
+/// the configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackingGains {
+    /// Velocity gain `K`, 1/s.
+    pub velocity_gain_per_s: f64,
+    /// Position gain `K^2 / 4`, 1/s^2 (critically damped).
+    pub position_gain_per_s2: f64,
+    /// How far ahead the law predicts the error, s: the loop's lag `T`.
+    pub lookahead_s: f64,
+}
+
+/// The `rorag` law's gains from the loop's lag (module docs, "Gains"):
+/// `T = tau_coil + 1 / (2 pi knee_cutoff_hz)`, `K = pi / (6 T)`, with
+/// `tau_coil` taken as at least 5 ms (a coil reported without lag still
+/// has the driver's and the sample's).
+pub fn tracking_gains(coil_time_constant_s: f64, knee_cutoff_hz: f64) -> TrackingGains {
     let tau = if coil_time_constant_s > 0.005 {
         coil_time_constant_s
     } else {
         0.005
     };
-    0.5 / tau
+    let lag_s = tau + 1.0 / (2.0 * core::f64::consts::PI * knee_cutoff_hz);
+    let k = core::f64::consts::PI / (6.0 * lag_s);
+    TrackingGains {
+        velocity_gain_per_s: k,
+        position_gain_per_s2: 0.25 * k * k,
+        lookahead_s: lag_s,
+    }
 }
 
 /// Updates whether the leg is loaded (module docs, "Support").
 #[inline]
 pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput) -> bool {
     let p = input.gait_phase;
+    let rate = input.thigh_rate_deg_s;
+    let in_pre_swing_window = p >= cfg.release_phase && p < PRE_SWING_END_PHASE;
+    // Pre-swing: the thigh out of its peak extension, swinging forward
+    // faster and faster.
+    let pre_swing = in_pre_swing_window
+        && rate > input.release_thigh_rate_deg_s
+        && rate > state.last_thigh_rate_deg_s;
+    // A released thigh that slows down before it reaches the middle of its
+    // swing is not walking on into swing: a stop.
+    let stopping = rate < state.last_thigh_rate_deg_s && input.thigh_deg < input.thigh_centre_deg;
     if input.axial_load_n.is_finite() {
+        let load = input.axial_load_n;
+        let off = load < 0.5 * cfg.load_on_n;
         if state.loaded {
-            state.loaded = !(input.axial_load_n < 0.5 * cfg.load_on_n);
-        } else {
-            state.loaded = input.axial_load_n > cfg.load_on_n;
+            if off || pre_swing {
+                state.loaded = false;
+                state.pre_swing_release = !off;
+            }
+        } else if state.pre_swing_release {
+            // Released for pre-swing while the cell still reads the
+            // weight passing to the other leg.
+            if off {
+                state.pre_swing_release = false;
+            } else if stopping {
+                state.loaded = true;
+                state.pre_swing_release = false;
+            }
+        } else if load > cfg.load_on_n {
+            state.loaded = true;
         }
-    } else if update_still(state, input) >= input.still_hold_s
-        || state.last_phase - p > 0.5
-        || input.thigh_rate_deg_s < -input.release_thigh_rate_deg_s
-    {
-        // A stop (a thigh still for a while), a heel strike, or the thigh
-        // moving back (the swing is over: the foot lands as the thigh
-        // reverses from its peak flexion).
-        state.loaded = true;
-    } else if state.loaded
-        && p >= cfg.release_phase
-        && input.thigh_rate_deg_s > input.release_thigh_rate_deg_s
-        && !input.wearer_in_stance
-    {
-        state.loaded = false;
+    } else {
+        if update_still(state, input) >= input.still_hold_s
+            || state.last_phase - p > 0.5
+            || rate < -input.release_thigh_rate_deg_s
+        {
+            // A stop (a thigh still for a while), a heel strike, or the
+            // thigh moving back (the swing is over: the foot lands as the
+            // thigh reverses from its peak flexion).
+            state.loaded = true;
+        } else if state.loaded
+            && (pre_swing
+                || (in_pre_swing_window
+                    && rate > input.release_thigh_rate_deg_s
+                    && !input.wearer_in_stance))
+        {
+            state.loaded = false;
+        }
+        if !state.loaded && stopping {
+            state.loaded = true;
+        }
     }
     state.last_phase = p;
+    state.last_thigh_rate_deg_s = rate;
     state.loaded
+}
+
+/// The swing-flexion stop's current, A (module docs): what stops a knee
+/// flexing at `w` within the room `d` left below the reference's swing
+/// peak once the loop's lag has passed, `I w^2 / (2 d)` through the
+/// Bingham inverse; the most the damper has once there is no room. 0 for a
+/// knee that does not flex (or a NaN).
+#[inline]
+pub fn stop_current_a(
+    model: &crate::mr_damper::BinghamModel,
+    inertia_kg_m2: f64,
+    gains: &TrackingGains,
+    input: &LawInput,
+) -> f64 {
+    const DEG: f64 = core::f64::consts::PI / 180.0;
+    let w = input.knee_rate_deg_s * DEG;
+    if !(input.knee_rate_deg_s >= REST_SPEED_DEG_S) {
+        return 0.0;
+    }
+    let room = (input.knee_peak_deg - input.knee_deg) * DEG - w * gains.lookahead_s;
+    let tau = if room > 1.0e-3 {
+        0.5 * inertia_kg_m2 * w * w / room
+    } else {
+        f64::INFINITY
+    };
+    model.current_for_resistance_a(tau, w)
 }
 
 /// Advances how long the thigh has been still (slower than the release
@@ -229,19 +381,22 @@ fn update_still(state: &mut LawState, input: &LawInput) -> f64 {
 pub fn tracking_current_a(
     model: &crate::mr_damper::BinghamModel,
     inertia_kg_m2: f64,
-    wn_rad_s: f64,
+    gains: &TrackingGains,
     input: &LawInput,
 ) -> f64 {
     const DEG: f64 = core::f64::consts::PI / 180.0;
-    const ZETA: f64 = core::f64::consts::FRAC_1_SQRT_2;
-    let e = (input.knee_ref_deg - input.knee_deg) * DEG;
     let e_rate = (input.knee_ref_rate_deg_s - input.knee_rate_deg_s) * DEG;
-    let tau = inertia_kg_m2 * (wn_rad_s * wn_rad_s * e + 2.0 * ZETA * wn_rad_s * e_rate);
+    let e = (input.knee_ref_deg - input.knee_deg) * DEG + gains.lookahead_s * e_rate;
+    let tau = inertia_kg_m2 * (gains.position_gain_per_s2 * e + gains.velocity_gain_per_s * e_rate);
     let w = input.knee_rate_deg_s * DEG;
     // A knee at rest (a stop, or a held knee) is not resisted: there is no
     // motion to oppose, and a filtered rate a hair off zero would otherwise
-    // ask for full current against a motion that does not exist.
-    if tau * w < 0.0 && libm::fabs(input.knee_rate_deg_s) >= REST_SPEED_DEG_S {
+    // ask for full current against a motion that does not exist. Nor is a
+    // knee the reference already moves away from (module docs): braked, it
+    // would be held where it stops.
+    let leaving = input.knee_ref_rate_deg_s * input.knee_rate_deg_s < 0.0
+        && libm::fabs(input.knee_ref_rate_deg_s) >= REST_SPEED_DEG_S;
+    if tau * w < 0.0 && libm::fabs(input.knee_rate_deg_s) >= REST_SPEED_DEG_S && !leaving {
         model.current_for_resistance_a(libm::fabs(tau), libm::fabs(w))
     } else {
         0.0
@@ -249,22 +404,27 @@ pub fn tracking_current_a(
 }
 
 /// The current of the configured law, A, within `[i_min, i_max]`, before
-/// the slew limit (module docs). `model` is `cfg.model()`, `wn_rad_s`
-/// [`tracking_bandwidth_rad_s`] of the coil: both fixed with the
+/// the slew limit (module docs). `model` is `cfg.model()`, `gains`
+/// [`tracking_gains`] of the coil and the knee filter: both fixed with the
 /// configuration, passed in so that a step does not rebuild them.
 #[inline]
 pub fn law_current_a(
     cfg: &DamperConfig,
     model: &crate::mr_damper::BinghamModel,
-    wn_rad_s: f64,
+    gains: &TrackingGains,
     state: &mut LawState,
     input: &LawInput,
 ) -> f64 {
     let loaded = update_support(cfg, state, input);
     let i = match cfg.law {
         DamperLaw::Rorag => {
-            let track = tracking_current_a(model, cfg.shank_inertia_kg_m2, wn_rad_s, input);
-            if loaded {
+            let inertia = cfg.shank_inertia_kg_m2;
+            let track = tracking_current_a(model, inertia, gains, input)
+                .max(stop_current_a(model, inertia, gains, input));
+            // A loaded knee that extends is let extend: extension is the
+            // safe direction, and holding a knee that is still extending at
+            // heel strike would land it flexed.
+            if loaded && input.knee_rate_deg_s >= -REST_SPEED_DEG_S {
                 track.max(cfg.loaded_current_a())
             } else {
                 track

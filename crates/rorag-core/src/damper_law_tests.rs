@@ -8,6 +8,9 @@ fn input(p: f64, thigh_rate: f64, load: f64) -> LawInput {
         knee_ref_rate_deg_s: 0.0,
         knee_deg: 0.0,
         knee_rate_deg_s: 0.0,
+        knee_peak_deg: 65.0,
+        thigh_deg: 0.0,
+        thigh_centre_deg: 10.0,
         thigh_rate_deg_s: thigh_rate,
         gait_phase: p,
         axial_load_n: load,
@@ -49,35 +52,36 @@ fn thigh_only_support_releases_after_the_release_phase_only_with_the_thigh_forwa
 fn a_load_cell_decides_with_hysteresis_whatever_the_phase() {
     let cfg = DamperConfig::default();
     let mut s = LawState::default();
+    // A thigh at rest: no pre-swing cue, the cell alone decides.
     assert!(
-        update_support(&cfg, &mut s, &input(0.7, 50.0, 100.0)),
+        update_support(&cfg, &mut s, &input(0.7, 0.0, 100.0)),
         "above half"
     );
-    assert!(!update_support(&cfg, &mut s, &input(0.7, 50.0, 70.0)));
+    assert!(!update_support(&cfg, &mut s, &input(0.7, 0.0, 70.0)));
     assert!(
-        !update_support(&cfg, &mut s, &input(0.1, 50.0, 140.0)),
+        !update_support(&cfg, &mut s, &input(0.1, 0.0, 140.0)),
         "below on"
     );
-    assert!(update_support(&cfg, &mut s, &input(0.1, 50.0, 160.0)));
+    assert!(update_support(&cfg, &mut s, &input(0.1, 0.0, 160.0)));
 }
 
 #[test]
 fn tracking_resists_only_against_the_motion() {
     let m = crate::mr_damper::BinghamModel::default();
-    let wn = tracking_bandwidth_rad_s(0.015);
+    let g = tracking_gains(0.015, 10.0);
     let mut x = input(0.7, 0.0, f64::NAN);
     // Flexing past the reference: brake.
     x.knee_deg = 50.0;
     x.knee_ref_deg = 45.0;
     x.knee_rate_deg_s = 200.0;
-    assert!(tracking_current_a(&m, 0.236, wn, &x) > 0.0);
+    assert!(tracking_current_a(&m, 0.236, &g, &x) > 0.0);
     // Flexing behind the reference: the damper cannot help.
     x.knee_ref_deg = 60.0;
     x.knee_ref_rate_deg_s = 300.0;
-    assert_eq!(tracking_current_a(&m, 0.236, wn, &x), 0.0);
+    assert_eq!(tracking_current_a(&m, 0.236, &g, &x), 0.0);
     // NaN anywhere: no resistance asked (the fault guard acts upstream).
     x.knee_deg = f64::NAN;
-    assert_eq!(tracking_current_a(&m, 0.236, wn, &x), 0.0);
+    assert_eq!(tracking_current_a(&m, 0.236, &g, &x), 0.0);
 }
 
 #[test]
@@ -113,14 +117,41 @@ fn the_derived_thresholds_have_their_formulas() {
     assert_eq!(release_thigh_rate_deg_s(40.0, 1.25), 0.1 * pi * 40.0 / 1.25);
     assert!((release_thigh_rate_deg_s(45.0, 1.1) - 12.852).abs() < 1e-3);
     assert_eq!(still_hold_s(1.3), 0.1 * 1.3);
-    assert_eq!(tracking_bandwidth_rad_s(0.015), 0.5 / 0.015);
+    let g = tracking_gains(0.015, 10.0);
+    let lag = 0.015 + 1.0 / (2.0 * pi * 10.0);
+    assert_eq!(g.lookahead_s, lag);
+    assert_eq!(g.velocity_gain_per_s, pi / (6.0 * lag));
+    assert!((g.velocity_gain_per_s - 16.93).abs() < 0.01);
     assert_eq!(
-        tracking_bandwidth_rad_s(0.0),
-        100.0,
+        g.position_gain_per_s2,
+        0.25 * g.velocity_gain_per_s * g.velocity_gain_per_s
+    );
+    let floor = 0.005 + 1.0 / (2.0 * pi * 10.0);
+    assert_eq!(
+        tracking_gains(0.0, 10.0).lookahead_s,
+        floor,
         "a coil without lag: 5 ms"
     );
-    assert_eq!(tracking_bandwidth_rad_s(0.002), 100.0);
-    assert_eq!(tracking_bandwidth_rad_s(0.02), 25.0);
+    assert_eq!(tracking_gains(0.002, 10.0).lookahead_s, floor);
+    assert_eq!(
+        tracking_gains(0.02, 5.0).lookahead_s,
+        0.02 + 1.0 / (2.0 * pi * 5.0)
+    );
+}
+
+/// The loop's phase margin at the velocity gain's crossover is 60 deg
+/// (module docs, "Gains"): the two first-order lags cost no more than
+/// 30 deg there, for any split of `T` between the coil and the filter.
+#[test]
+fn the_gains_keep_a_sixty_degree_margin() {
+    for (coil, cutoff) in [(0.015, 10.0), (0.005, 50.0), (0.05, 2.0), (0.03, 5.3)] {
+        let g = tracking_gains(coil, cutoff);
+        let k = g.velocity_gain_per_s;
+        let tau_f = 1.0 / (2.0 * core::f64::consts::PI * cutoff);
+        let lag_deg = ((k * coil).atan() + (k * tau_f).atan()).to_degrees();
+        assert!(lag_deg <= 30.0 + 1e-9, "{coil} s, {cutoff} Hz: {lag_deg}");
+        assert!(lag_deg > 25.0, "{coil} s, {cutoff} Hz: {lag_deg}");
+    }
 }
 
 #[test]
@@ -143,6 +174,8 @@ fn the_support_thresholds_hold_at_their_boundaries() {
     let mut s = LawState::default();
     let mut x = input(0.75, 20.0, f64::NAN);
     x.release_thigh_rate_deg_s = 10.0;
+    // Ahead of the swing's centre: a slowing thigh there is no stop.
+    x.thigh_deg = 20.0;
     assert!(!{
         s.loaded = false;
         update_support(&cfg, &mut s, &x)
@@ -191,6 +224,8 @@ fn a_still_thigh_is_a_stop_after_exactly_the_hold_time() {
         last_phase: 0.7,
         ..LawState::default()
     };
+    // Ahead of the swing's centre, where a slowing thigh is no stop.
+    x.thigh_deg = 20.0;
     for _ in 0..3 {
         update_support(&cfg, &mut s, &x);
     }
@@ -229,13 +264,10 @@ fn a_law_asking_beyond_the_limits_is_clamped() {
         passive_current_a: 5.0,
         ..DamperConfig::default()
     };
-    let (m, wn) = (
-        cfg.model(),
-        tracking_bandwidth_rad_s(cfg.coil_time_constant_s),
-    );
+    let (m, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
     let x = input(0.6, 0.0, 0.0);
     assert_eq!(
-        law_current_a(&cfg, &m, wn, &mut LawState::default(), &x),
+        law_current_a(&cfg, &m, &g, &mut LawState::default(), &x),
         cfg.i_max_a
     );
     let low = DamperConfig {
@@ -243,7 +275,7 @@ fn a_law_asking_beyond_the_limits_is_clamped() {
         ..cfg
     };
     assert_eq!(
-        law_current_a(&low, &m, wn, &mut LawState::default(), &x),
+        law_current_a(&low, &m, &g, &mut LawState::default(), &x),
         low.i_min_a
     );
 }
@@ -281,5 +313,145 @@ fn the_fsm_targets_are_exclusive() {
         fsm_current_a(&cfg, &mut s, false, &x),
         0.0,
         "at the extension target"
+    );
+}
+
+/// The pre-swing cue (module docs, "Support"): a thigh out of its peak
+/// extension and accelerating forward, inside the window; a thigh that
+/// slows before mid-swing holds the knee again.
+#[test]
+fn pre_swing_releases_an_accelerating_thigh_and_a_slowing_one_holds_again() {
+    let cfg = DamperConfig::default();
+    let mut s = LawState::default();
+    let at = |p: f64, rate: f64| LawInput {
+        thigh_deg: -10.0,
+        ..input(p, rate, f64::NAN)
+    };
+    assert!(update_support(&cfg, &mut s, &at(0.5, 0.0)));
+    assert!(
+        !update_support(&cfg, &mut s, &at(0.51, 6.0)),
+        "past the release rate and faster than the step before"
+    );
+    assert!(
+        update_support(&cfg, &mut s, &at(0.52, 5.5)),
+        "slower again behind the centre: a stop"
+    );
+    // The same motion after mid-swing releases nothing.
+    let mut s = LawState::default();
+    update_support(&cfg, &mut s, &at(PRE_SWING_END_PHASE, 0.0));
+    assert!(update_support(
+        &cfg,
+        &mut s,
+        &at(PRE_SWING_END_PHASE + 0.01, 50.0)
+    ));
+    // Nor before the release phase.
+    let mut s = LawState::default();
+    update_support(&cfg, &mut s, &at(cfg.release_phase - 0.02, 0.0));
+    assert!(update_support(
+        &cfg,
+        &mut s,
+        &at(cfg.release_phase - 0.01, 50.0)
+    ));
+}
+
+/// With a load cell, the pre-swing cue releases a knee whose cell still
+/// reads the weight passing to the other leg; that load does not hold it
+/// again, a stop does, and toe-off re-arms the cell.
+#[test]
+fn a_load_cell_releases_in_pre_swing_until_toe_off_or_a_stop() {
+    let cfg = DamperConfig::default();
+    let heavy = 700.0;
+    let at = |p: f64, rate: f64, load: f64, thigh: f64| LawInput {
+        thigh_deg: thigh,
+        ..input(p, rate, load)
+    };
+    let mut s = LawState::default();
+    assert!(update_support(&cfg, &mut s, &at(0.5, 0.0, heavy, -10.0)));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 6.0, heavy, -10.0)));
+    assert!(s.pre_swing_release);
+    assert!(
+        !update_support(&cfg, &mut s, &at(0.52, 8.0, heavy, -9.0)),
+        "the load still on does not hold it again"
+    );
+    assert!(
+        update_support(&cfg, &mut s, &at(0.53, 7.0, heavy, -9.0)),
+        "a slowing thigh behind the centre does"
+    );
+    assert!(!s.pre_swing_release);
+    // Released again, then toe-off: the next loading holds.
+    let mut s = LawState::default();
+    update_support(&cfg, &mut s, &at(0.5, 0.0, heavy, -10.0));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 6.0, heavy, -10.0)));
+    assert!(!update_support(&cfg, &mut s, &at(0.6, 100.0, 10.0, 0.0)));
+    assert!(!s.pre_swing_release, "toe-off ends the pre-swing release");
+    assert!(update_support(&cfg, &mut s, &at(0.02, -50.0, heavy, 20.0)));
+}
+
+#[test]
+fn the_swing_flexion_stop_asks_for_the_energy_over_the_room() {
+    let m = crate::mr_damper::BinghamModel::default();
+    let g = tracking_gains(0.015, 10.0);
+    let inertia = 0.236;
+    let deg = core::f64::consts::PI / 180.0;
+    let mut x = input(0.7, 0.0, f64::NAN);
+    x.knee_peak_deg = 60.0;
+    x.knee_deg = 30.0;
+    x.knee_rate_deg_s = -200.0;
+    assert_eq!(stop_current_a(&m, inertia, &g, &x), 0.0, "extending");
+    x.knee_rate_deg_s = f64::NAN;
+    assert_eq!(stop_current_a(&m, inertia, &g, &x), 0.0, "NaN");
+    x.knee_rate_deg_s = 300.0;
+    let w = 300.0 * deg;
+    let room = 30.0 * deg - w * g.lookahead_s;
+    let i = stop_current_a(&m, inertia, &g, &x);
+    let want = 0.5 * inertia * w * w / room;
+    assert!(
+        (m.resistance_nm(i, w) - want).abs() < 1e-6,
+        "{} vs {want}",
+        m.resistance_nm(i, w)
+    );
+    x.knee_deg = 50.0;
+    assert!(stop_current_a(&m, inertia, &g, &x) > i, "less room, more");
+    x.knee_deg = 61.0;
+    assert_eq!(
+        stop_current_a(&m, inertia, &g, &x),
+        m.max_current_a,
+        "past the peak"
+    );
+}
+
+#[test]
+fn tracking_lets_a_knee_go_that_the_reference_has_turned_from() {
+    let m = crate::mr_damper::BinghamModel::default();
+    let g = tracking_gains(0.015, 10.0);
+    let mut x = input(0.7, 0.0, f64::NAN);
+    // Flexing past a reference that still flexes: brake.
+    x.knee_deg = 62.0;
+    x.knee_ref_deg = 58.0;
+    x.knee_rate_deg_s = 100.0;
+    x.knee_ref_rate_deg_s = 20.0;
+    assert!(tracking_current_a(&m, 0.236, &g, &x) > 0.0);
+    // The reference already extends: let the knee turn by itself.
+    x.knee_ref_rate_deg_s = -20.0;
+    assert_eq!(tracking_current_a(&m, 0.236, &g, &x), 0.0);
+}
+
+#[test]
+fn a_loaded_knee_that_extends_is_not_held() {
+    let cfg = DamperConfig::default();
+    let (m, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
+    let mut x = input(0.05, -50.0, f64::NAN);
+    x.knee_deg = 10.0;
+    x.knee_ref_deg = 0.0;
+    x.knee_rate_deg_s = -100.0;
+    let mut s = LawState::default();
+    let i = law_current_a(&cfg, &m, &g, &mut s, &x);
+    assert!(s.loaded);
+    assert!(i < cfg.loaded_current_a(), "{i}");
+    x.knee_rate_deg_s = 0.0;
+    assert_eq!(
+        law_current_a(&cfg, &m, &g, &mut s, &x),
+        cfg.loaded_current_a(),
+        "held once it stops extending"
     );
 }

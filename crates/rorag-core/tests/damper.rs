@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use rorag_core::damper_law::{
-    LawInput, LawState, law_current_a, tracking_bandwidth_rad_s, tracking_current_a, update_support,
+    LawInput, LawState, law_current_a, tracking_current_a, tracking_gains, update_support,
 };
 use rorag_core::{DamperConfig, DamperLaw};
 
@@ -25,6 +25,9 @@ fn input(knee_ref: f64, ref_rate: f64, knee: f64, rate: f64) -> LawInput {
         knee_ref_rate_deg_s: ref_rate,
         knee_deg: knee,
         knee_rate_deg_s: rate,
+        knee_peak_deg: 65.0,
+        thigh_deg: 0.0,
+        thigh_centre_deg: 10.0,
         thigh_rate_deg_s: 0.0,
         gait_phase: 0.7,
         axial_load_n: 0.0,
@@ -44,7 +47,7 @@ proptest! {
     ) {
         let cfg = DamperConfig { law: DamperLaw::ALL[law], ..DamperConfig::default() };
         let model = cfg.model();
-        let wn = tracking_bandwidth_rad_s(cfg.coil_time_constant_s);
+        let g = tracking_gains(cfg.coil_time_constant_s, 10.0);
         let mut state = LawState::default();
         for _ in 0..3 {
             let x = LawInput {
@@ -53,7 +56,7 @@ proptest! {
                 axial_load_n: load,
                 ..input(r, rr, k, kr)
             };
-            let i = law_current_a(&cfg, &model, wn, &mut state, &x);
+            let i = law_current_a(&cfg, &model, &g, &mut state, &x);
             prop_assert!(i >= cfg.i_min_a && i <= cfg.i_max_a, "{i}");
         }
     }
@@ -63,12 +66,15 @@ proptest! {
         r in -90.0..90.0f64, rr in -500.0..500.0f64, k in -90.0..90.0f64, kr in -500.0..500.0f64,
     ) {
         let cfg = DamperConfig::default();
-        let wn = tracking_bandwidth_rad_s(cfg.coil_time_constant_s);
+        let g = tracking_gains(cfg.coil_time_constant_s, 10.0);
         let i_k = cfg.shank_inertia_kg_m2;
         let deg = core::f64::consts::PI / 180.0;
-        let tau = i_k * (wn * wn * (r - k) * deg + 2.0 * core::f64::consts::FRAC_1_SQRT_2 * wn * (rr - kr) * deg);
-        let i = tracking_current_a(&cfg.model(), i_k, wn, &input(r, rr, k, kr));
-        if tau * kr >= 0.0 || kr.abs() < rorag_core::damper_law::REST_SPEED_DEG_S {
+        let e_rate = (rr - kr) * deg;
+        let e = (r - k) * deg + g.lookahead_s * e_rate;
+        let tau = i_k * (g.position_gain_per_s2 * e + g.velocity_gain_per_s * e_rate);
+        let i = tracking_current_a(&cfg.model(), i_k, &g, &input(r, rr, k, kr));
+        let leaving = rr * kr < 0.0 && rr.abs() >= rorag_core::damper_law::REST_SPEED_DEG_S;
+        if tau * kr >= 0.0 || kr.abs() < rorag_core::damper_law::REST_SPEED_DEG_S || leaving {
             prop_assert_eq!(i, 0.0);
         } else {
             // The resistance asked is the tracking torque, through the model.
@@ -83,10 +89,7 @@ proptest! {
 #[test]
 fn a_loaded_leg_is_held_whatever_the_reference_asks() {
     let cfg = DamperConfig::default();
-    let (model, wn) = (
-        cfg.model(),
-        tracking_bandwidth_rad_s(cfg.coil_time_constant_s),
-    );
+    let (model, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
     let mut state = LawState::default();
     // A load cell reading body weight, the reference asking for 40 deg more
     // flexion than the knee has (what would release it).
@@ -95,7 +98,7 @@ fn a_loaded_leg_is_held_whatever_the_reference_asks() {
         ..input(45.0, 300.0, 5.0, 0.0)
     };
     assert_eq!(
-        law_current_a(&cfg, &model, wn, &mut state, &x),
+        law_current_a(&cfg, &model, &g, &mut state, &x),
         cfg.loaded_current_a()
     );
     // Unloaded (load below half the threshold): the same reference frees it.
@@ -103,14 +106,14 @@ fn a_loaded_leg_is_held_whatever_the_reference_asks() {
         axial_load_n: 10.0,
         ..x
     };
-    assert_eq!(law_current_a(&cfg, &model, wn, &mut state, &x), cfg.i_min_a);
+    assert_eq!(law_current_a(&cfg, &model, &g, &mut state, &x), cfg.i_min_a);
     // The passive law ignores the load, the fsm holds with its stance current.
     let passive = DamperConfig {
         law: DamperLaw::Passive,
         ..cfg.clone()
     };
     assert_eq!(
-        law_current_a(&passive, &model, wn, &mut LawState::default(), &x),
+        law_current_a(&passive, &model, &g, &mut LawState::default(), &x),
         passive.passive_current_a
     );
     let fsm = DamperConfig {
@@ -122,7 +125,7 @@ fn a_loaded_leg_is_held_whatever_the_reference_asks() {
         ..x
     };
     assert_eq!(
-        law_current_a(&fsm, &model, wn, &mut LawState::default(), &loaded),
+        law_current_a(&fsm, &model, &g, &mut LawState::default(), &loaded),
         fsm.fsm_stance_current_a
     );
 }

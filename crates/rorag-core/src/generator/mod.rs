@@ -259,6 +259,7 @@ impl Generator {
             knee_ref_deg: refs.knee_ref_deg,
             knee_ref_rate_deg_per_s: refs.knee_ref_rate_deg_per_s,
             knee: c.knee,
+            thigh_deg: c.thigh_deg,
             thigh_rate_deg_per_s: c.thigh_rate_deg_per_s,
             gait_state: w.gait_state,
             gait_phase: w.gait_phase,

@@ -13,8 +13,8 @@
 use crate::config::Config;
 use crate::damper::DamperConfig;
 use crate::damper_law::{
-    LawInput, LawState, law_current_a, release_thigh_rate_deg_s, still_hold_s,
-    tracking_bandwidth_rad_s,
+    LawInput, LawState, TrackingGains, law_current_a, release_thigh_rate_deg_s, still_hold_s,
+    tracking_gains,
 };
 use crate::gait_state::GaitState;
 use crate::mr_damper::BinghamModel;
@@ -26,9 +26,17 @@ use crate::stage::conditioning::FilteredKnee;
 pub struct DamperControl {
     damper: DamperConfig,
     model: BinghamModel,
-    bandwidth_rad_s: f64,
+    gains: TrackingGains,
     release_thigh_rate_deg_s: f64,
     still_hold_s: f64,
+    thigh_centre_deg: f64,
+    knee_peak_deg: f64,
+}
+
+/// Centre of the calibrated thigh swing, deg: the thigh reference's range
+/// is `[-ht, At - ht]` (MODEL.md §3), its middle `At / 2 - ht`.
+fn thigh_centre_deg(gait: &crate::GaitParams) -> f64 {
+    0.5 * gait.thigh_amplitude_deg - gait.thigh_offset_deg
 }
 
 /// The damper stage's state: the law's memory. The slew limit's memory is
@@ -50,6 +58,8 @@ pub struct DamperInput {
     /// The filtered knee angle and rate; `None` when the knee angle is
     /// missing or invalid.
     pub knee: Option<FilteredKnee>,
+    /// The filtered thigh angle, degrees (flexion positive).
+    pub thigh_deg: f64,
     /// The filtered thigh's rate, degrees per second (flexion positive).
     pub thigh_rate_deg_per_s: f64,
     /// What the wearer is doing.
@@ -82,12 +92,14 @@ impl DamperControl {
         Self {
             damper: cfg.damper.clone(),
             model: cfg.damper.model(),
-            bandwidth_rad_s: tracking_bandwidth_rad_s(cfg.damper.coil_time_constant_s),
+            gains: tracking_gains(cfg.damper.coil_time_constant_s, cfg.filter.knee_cutoff_hz),
             release_thigh_rate_deg_s: release_thigh_rate_deg_s(
                 cfg.gait.thigh_amplitude_deg,
                 cfg.gait.cycle_time_s,
             ),
             still_hold_s: still_hold_s(cfg.gait.cycle_time_s),
+            thigh_centre_deg: thigh_centre_deg(&cfg.gait),
+            knee_peak_deg: cfg.gait.knee_offset_deg + cfg.gait.knee_swing_extension(),
         }
     }
 
@@ -95,10 +107,12 @@ impl DamperControl {
     pub fn configure(&mut self, cfg: &Config) {
         self.damper.clone_from(&cfg.damper);
         self.model = cfg.damper.model();
-        self.bandwidth_rad_s = tracking_bandwidth_rad_s(cfg.damper.coil_time_constant_s);
+        self.gains = tracking_gains(cfg.damper.coil_time_constant_s, cfg.filter.knee_cutoff_hz);
         self.release_thigh_rate_deg_s =
             release_thigh_rate_deg_s(cfg.gait.thigh_amplitude_deg, cfg.gait.cycle_time_s);
         self.still_hold_s = still_hold_s(cfg.gait.cycle_time_s);
+        self.thigh_centre_deg = thigh_centre_deg(&cfg.gait);
+        self.knee_peak_deg = cfg.gait.knee_offset_deg + cfg.gait.knee_swing_extension();
     }
 
     /// One step (module docs).
@@ -115,6 +129,9 @@ impl DamperControl {
                 knee_ref_rate_deg_s: input.knee_ref_rate_deg_per_s,
                 knee_deg: knee.angle_deg,
                 knee_rate_deg_s: knee.rate_deg_per_s,
+                thigh_deg: input.thigh_deg,
+                thigh_centre_deg: self.thigh_centre_deg,
+                knee_peak_deg: self.knee_peak_deg,
                 thigh_rate_deg_s: input.thigh_rate_deg_per_s,
                 gait_phase: input.gait_phase,
                 axial_load_n: input.axial_load_n.unwrap_or(f64::NAN),
@@ -123,13 +140,7 @@ impl DamperControl {
                 dt_s: input.dt_s,
                 wearer_in_stance: input.phase_a,
             };
-            let wanted = law_current_a(
-                d,
-                &self.model,
-                self.bandwidth_rad_s,
-                &mut state.law,
-                &law_input,
-            );
+            let wanted = law_current_a(d, &self.model, &self.gains, &mut state.law, &law_input);
             let limited = d.slew_limited(input.last_command_a, wanted, input.dt_s);
             if knee.settled {
                 limited
