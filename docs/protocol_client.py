@@ -18,7 +18,7 @@ import time
 
 import iceoryx2 as iox2
 
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3
 EVENT_SAMPLE, EVENT_PARAMS = 1, 2
 STATUS_TIMEOUT_COMMAND = 1 << 16
 PARAMS_SET_GAIT, PARAMS_SET_MODE = 1 << 0, 1 << 1
@@ -27,7 +27,7 @@ ACK_APPLIED = 0
 
 
 class SensorSample(ctypes.Structure):
-    """`rorag::SensorSample`, 40 bytes."""
+    """`rorag::SensorSample`, 48 bytes."""
 
     _fields_ = [
         ("layout_version", ctypes.c_uint32),
@@ -36,6 +36,7 @@ class SensorSample(ctypes.Structure):
         ("t_ns", ctypes.c_uint64),
         ("thigh_deg", ctypes.c_double),
         ("knee_deg", ctypes.c_double),
+        ("axial_load_n", ctypes.c_double),
     ]
 
     @staticmethod
@@ -163,7 +164,7 @@ def event(node, name):
 def main() -> int:
     instance = sys.argv[1] if len(sys.argv) > 1 else "rorag"
     n = int(sys.argv[2]) if len(sys.argv) > 2 else 300
-    assert ctypes.sizeof(SensorSample) == 40 and ctypes.sizeof(Command) == 96
+    assert ctypes.sizeof(SensorSample) == 48 and ctypes.sizeof(Command) == 96
     assert ctypes.sizeof(ParamsRequest) == 88 and ctypes.sizeof(ParamsAck) == 128
     assert ctypes.sizeof(DaemonStatus) == 200
 
@@ -192,7 +193,10 @@ def main() -> int:
         while time.monotonic_ns() < t0 + k * 1_000_000:
             pass
         phase = 2 * math.pi * k * 1e-3 / 1.1
-        sample = SensorSample(LAYOUT_VERSION, 0, k, time.monotonic_ns(), 10 + 20 * math.cos(phase), 30 - 30 * math.cos(phase))
+        # No load cell in this client: axial_load_n NaN.
+        sample = SensorSample(
+            LAYOUT_VERSION, 0, k, time.monotonic_ns(), 10 + 20 * math.cos(phase), 30 - 30 * math.cos(phase), math.nan
+        )
         sensor.send_copy(sample)
         wake.notify_with_custom_event_id(iox2.EventId.new(EVENT_SAMPLE))
         drain()
@@ -219,7 +223,7 @@ def main() -> int:
     ok &= good
     print(f"params: ack {ack}: {'ok' if good else 'FAILED'}")
 
-    sample = SensorSample(LAYOUT_VERSION, 0, n, time.monotonic_ns(), 10.0, 0.0)
+    sample = SensorSample(LAYOUT_VERSION, 0, n, time.monotonic_ns(), 10.0, 0.0, math.nan)
     sensor.send_copy(sample)
     wake.notify_with_custom_event_id(iox2.EventId.new(EVENT_SAMPLE))
     deadline = time.monotonic() + 2

@@ -13,7 +13,7 @@
 //!   daemon ignores `P/wake`, so the sensor does not notify it.)
 //! - `iceoryx2_event`: `rorag run` with `wait = "event"`; the sensor
 //!   notifies `P/wake` after each sample and sleeps on `P/command/event`.
-//! - `udp_busy` / `udp_blocking`: the same 40-byte sample and 96-byte
+//! - `udp_busy` / `udp_blocking`: the same 48-byte sample and 96-byte
 //!   command (the `#[repr(C)]` layouts of [`rorag_protocol`]) over
 //!   a connected UDP loopback socket pair, non-blocking and spinning or
 //!   blocking on both sides. The answering side is a child process (this

@@ -1,4 +1,4 @@
-//! The UDP baseline: the same 40-byte sample and 96-byte command over a
+//! The UDP baseline: the same 48-byte sample and 96-byte command over a
 //! connected loopback socket pair; the answering side is this binary
 //! re-executed ([`udp_child`]) running the same `Generator::process`.
 
@@ -23,19 +23,19 @@ use crate::{
 
 const SAMPLE_BYTES: usize = core::mem::size_of::<SensorSample>();
 const COMMAND_BYTES: usize = core::mem::size_of::<Command>();
-const _: () = assert!(SAMPLE_BYTES == 40 && COMMAND_BYTES == 96);
+const _: () = assert!(SAMPLE_BYTES == 48 && COMMAND_BYTES == 96);
 
 /// The sample's wire bytes: its `#[repr(C)]` layout, as iceoryx2 carries it.
 fn sample_bytes(s: &SensorSample) -> [u8; SAMPLE_BYTES] {
-    // SAFETY: SensorSample is `#[repr(C)]`, 40 bytes, without padding
-    // (u32, u32, u64, u64, f64, f64), so all its bytes are initialized.
+    // SAFETY: SensorSample is `#[repr(C)]`, 48 bytes, without padding
+    // (u32, u32, u64, u64, f64, f64, f64), so all its bytes are initialized.
     unsafe { core::mem::transmute_copy(s) }
 }
 
 /// A sample from its wire bytes (`None` for another size).
 fn sample_from_bytes(b: &[u8]) -> Option<SensorSample> {
     let b: &[u8; SAMPLE_BYTES] = b.try_into().ok()?;
-    // SAFETY: 40 bytes; every bit pattern is a valid u32/u64/f64.
+    // SAFETY: 48 bytes; every bit pattern is a valid u32/u64/f64.
     Some(unsafe { core::ptr::read_unaligned(b.as_ptr().cast::<SensorSample>()) })
 }
 

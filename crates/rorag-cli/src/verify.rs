@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use rorag_core::{Generator, Output};
-use rorag_protocol::{ACK_APPLIED, Command, SensorSample};
+use rorag_protocol::{ACK_APPLIED, Command};
 use rorag_record::steps::{self, StepInput};
 use rorag_record::{Recording, RecordingError};
 
@@ -110,8 +110,7 @@ pub fn recompute_commands(rec: &Recording) -> Result<(Vec<ReplayedStep>, u64), V
         }
         match input {
             StepInput::Sample(s) => {
-                let sample =
-                    SensorSample::new(s.sequence, s.t_ns, s.thigh_deg, s.knee_deg, s.flags);
+                let sample = s.sample();
                 if let Some(command) = lp.on_sample(&sample, s.t_ns) {
                     out.push(ReplayedStep {
                         step,
@@ -121,8 +120,7 @@ pub fn recompute_commands(rec: &Recording) -> Result<(Vec<ReplayedStep>, u64), V
                 }
             }
             StepInput::Dropped(s) => {
-                let sample =
-                    SensorSample::new(s.sequence, s.t_ns, s.thigh_deg, s.knee_deg, s.flags);
+                let sample = s.sample();
                 lp.on_dropped(&sample);
             }
             StepInput::Timeout(_) => out.push(ReplayedStep {

@@ -9,6 +9,8 @@ use rorag_daemon::recorder::{Record, RecorderSetup, RecordingInfo, spawn};
 use rorag_daemon::testing::core_config as core;
 
 /// Records 3000 samples (one NaN) and one timeout; `drop_step` is left out.
+/// The samples carry an axial load (none for the first 1000: a sensor
+/// without a load cell, whose NaN must replay as such).
 fn record(dir: &std::path::Path, drop_step: Option<u64>) -> Vec<PathBuf> {
     let path = dir.join("unit.mcap");
     let setup = RecorderSetup {
@@ -34,7 +36,14 @@ fn record(dir: &std::path::Path, drop_step: Option<u64>) -> Vec<PathBuf> {
         } else {
             10.0 + 20.0 * phase.cos() + 1e-7 * (k as f64).sqrt()
         };
-        let sample = SensorSample::new(k, t_ns, thigh, 30.0 - 30.0 * phase.cos(), 0);
+        let load_n = if k < 1000 {
+            f64::NAN
+        } else {
+            (700.0 * phase.sin()).max(0.0) + 1e-6 * (k as f64).sqrt()
+        };
+        let sample =
+            rorag_protocol::SensorSample::new(k, t_ns, thigh, 30.0 - 30.0 * phase.cos(), 0)
+                .with_axial_load_n(load_n);
         let command = lp.on_sample(&sample, t_ns).unwrap();
         if drop_step != Some(command.step) {
             while !handle.push(Record::Step {

@@ -23,7 +23,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use rorag_core::{GaitParams, Output, SyncMode};
 
 /// Version of every payload layout in this file. Bumped on any change.
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 
 /// Event id the sensor sends on `P/wake` after publishing a sample.
 pub const EVENT_SAMPLE: usize = 1;
@@ -63,10 +63,22 @@ pub struct SensorSample {
     pub thigh_deg: f64,
     /// Prosthetic knee angle, degrees, flexion positive (NaN if absent).
     pub knee_deg: f64,
+    /// Axial load on the pylon, N, compression positive; NaN when the
+    /// sensor has no load cell. The core uses it only when finite and within
+    /// [`rorag_core::input::AXIAL_LOAD_LIMIT_N`] (docs/MODEL.md §6: the
+    /// damper law's stance detection). (Layout 3.)
+    pub axial_load_n: f64,
 }
 
 impl SensorSample {
-    /// A sample of the current layout.
+    /// A sample of the current layout from a sensor without a load cell
+    /// (`axial_load_n` NaN); [`Self::with_axial_load_n`] adds one.
+    ///
+    /// ```
+    /// let s = rorag_protocol::SensorSample::new(1, 10, 5.0, 3.0, 0);
+    /// assert!(s.axial_load_n.is_nan());
+    /// assert_eq!(s.with_axial_load_n(600.0).to_core().axial_load_n, 600.0);
+    /// ```
     pub fn new(sequence: u64, t_ns: u64, thigh_deg: f64, knee_deg: f64, flags: u32) -> Self {
         Self {
             layout_version: LAYOUT_VERSION,
@@ -75,10 +87,21 @@ impl SensorSample {
             t_ns,
             thigh_deg,
             knee_deg,
+            axial_load_n: f64::NAN,
         }
     }
 
-    /// The core's view of this sample (a flagged-absent knee becomes NaN).
+    /// This sample with the load cell's reading `axial_load_n` (N,
+    /// compression positive; NaN: none).
+    #[must_use]
+    pub fn with_axial_load_n(mut self, axial_load_n: f64) -> Self {
+        self.axial_load_n = axial_load_n;
+        self
+    }
+
+    /// The core's view of this sample (a flagged-absent knee becomes NaN;
+    /// the axial load is passed as it is: the core decides whether it is
+    /// usable).
     pub fn to_core(&self) -> rorag_core::Sample {
         let knee_deg = if self.flags & SENSOR_FLAG_NO_KNEE != 0 {
             f64::NAN
@@ -89,7 +112,7 @@ impl SensorSample {
             t_ns: self.t_ns,
             thigh_deg: self.thigh_deg,
             knee_deg,
-            axial_load_n: f64::NAN,
+            axial_load_n: self.axial_load_n,
         }
     }
 }
@@ -409,8 +432,11 @@ mod tests {
     #[test]
     fn layouts_are_fixed() {
         // The sizes docs/PROTOCOL.md states; a change here is a layout change.
-        assert_eq!(core::mem::size_of::<SensorSample>(), 40);
+        assert_eq!(core::mem::size_of::<SensorSample>(), 48);
         assert_eq!(core::mem::align_of::<SensorSample>(), 8);
+        assert_eq!(core::mem::offset_of!(SensorSample, t_ns), 16);
+        assert_eq!(core::mem::offset_of!(SensorSample, knee_deg), 32);
+        assert_eq!(core::mem::offset_of!(SensorSample, axial_load_n), 40);
         assert_eq!(core::mem::size_of::<Command>(), 96);
         assert_eq!(core::mem::offset_of!(Command, gait_phase), 88);
         assert_eq!(core::mem::offset_of!(Command, gait_state), 75);
@@ -431,6 +457,20 @@ mod tests {
         assert!(s.to_core().knee_deg.is_nan());
         let s = SensorSample::new(1, 10, 5.0, 3.0, 0);
         assert_eq!(s.to_core().knee_deg, 3.0);
+    }
+
+    #[test]
+    fn the_axial_load_reaches_the_core_as_sent() {
+        let s = SensorSample::new(1, 10, 5.0, 3.0, 0);
+        assert!(s.to_core().axial_load_n.is_nan(), "no load cell: NaN");
+        let loaded = s.with_axial_load_n(712.5);
+        assert_eq!(loaded.layout_version, LAYOUT_VERSION);
+        assert_eq!(loaded.to_core().axial_load_n, 712.5);
+        // The knee flag does not touch the load.
+        let mut no_knee = loaded;
+        no_knee.flags = SENSOR_FLAG_NO_KNEE;
+        assert_eq!(no_knee.to_core().axial_load_n, 712.5);
+        assert!(no_knee.to_core().knee_deg.is_nan());
     }
 
     #[test]

@@ -7,14 +7,17 @@
 //!
 //! | topic | one message per | fields |
 //! |---|---|---|
-//! | `/rorag/sensor` | received sample | `step, sequence, t_ns, thigh_deg, knee_deg, flags` |
+//! | `/rorag/sensor` | received sample | `step, sequence, t_ns, thigh_deg, knee_deg, axial_load_n, flags, dropped` |
 //! | `/rorag/command` | published command (samples and timeouts) | all of [`Command`] + `timeout`, `mode_name` |
 //! | `/rorag/timing` | processed sample | `step, sequence, recv_ns, sent_ns, loop_ns, e2e_ns` |
 //! | `/rorag/status` | status period | all of [`DaemonStatus`] |
 //! | `/rorag/params` | parameter request | the request, the ack's result, message, revision, step |
 //!
-//! Non-finite angles are written as JSON `null` and read back as NaN (the
-//! core treats every non-finite value alike, so replay stays bit-identical).
+//! Non-finite angles and loads are written as JSON `null` and read back as
+//! NaN (the core treats every non-finite value alike, so replay stays
+//! bit-identical). A sensor message of a layout-2 recording has no
+//! `axial_load_n`: it reads as NaN, the sensor had no load cell, which is
+//! what the daemon of that layout fed the core.
 //! The status message is the protocol's [`DaemonStatus`] itself, so a field
 //! added to the payload is recorded with it. [`CommandMsg::of`] destructures
 //! [`Command`] field by field (the message adds `timeout` and `mode_name`):
@@ -24,6 +27,7 @@ use serde::{Deserialize, Deserializer, Serialize};
 
 use rorag_protocol::{
     Command, DaemonStatus, LAYOUT_VERSION, ParamsAck, ParamsRequest, STATUS_TIMEOUT_COMMAND,
+    SensorSample,
 };
 
 /// Topic names.
@@ -63,12 +67,55 @@ pub struct SensorMsg {
     /// Knee angle, degrees (null if non-finite).
     #[serde(deserialize_with = "nan_if_null")]
     pub knee_deg: f64,
+    /// Axial load on the pylon, N, compression positive (null if non-finite:
+    /// no load cell; absent, so NaN, in recordings of layout 2).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub axial_load_n: f64,
     /// Sensor flags.
     pub flags: u32,
     /// Dropped unanswered: part of a backlog older than one deadline behind
     /// the newest sample (the loop was stalled). Absent in older recordings.
     #[serde(default)]
     pub dropped: bool,
+}
+
+impl SensorMsg {
+    /// The message of a received sample at daemon step `step` (`dropped`:
+    /// part of a stale backlog, not answered).
+    pub fn of(sample: &SensorSample, step: u64, dropped: bool) -> Self {
+        let SensorSample {
+            layout_version: _,
+            flags,
+            sequence,
+            t_ns,
+            thigh_deg,
+            knee_deg,
+            axial_load_n,
+        } = *sample;
+        Self {
+            step,
+            sequence,
+            t_ns,
+            thigh_deg,
+            knee_deg,
+            axial_load_n,
+            flags,
+            dropped,
+        }
+    }
+
+    /// The sample as the daemon received it (of the current layout): what
+    /// replay feeds the control loop, so the core sees the same values.
+    pub fn sample(&self) -> SensorSample {
+        SensorSample::new(
+            self.sequence,
+            self.t_ns,
+            self.thigh_deg,
+            self.knee_deg,
+            self.flags,
+        )
+        .with_axial_load_n(self.axial_load_n)
+    }
 }
 
 /// `/rorag/command` message.
@@ -429,6 +476,30 @@ mod tests {
         assert_eq!(props["step"]["type"], "integer");
         assert_eq!(props["timeout"]["type"], "boolean");
         assert_eq!(props["mode_name"]["type"], "string");
+    }
+
+    #[test]
+    fn sensor_messages_carry_the_load_and_layout_2_ones_read_as_no_load_cell() {
+        let sample = SensorSample::new(4, 1_000, 12.5, 3.25, 0).with_axial_load_n(640.5);
+        let msg = SensorMsg::of(&sample, 9, false);
+        let text = serde_json::to_string(&msg).unwrap();
+        assert!(text.contains("\"axial_load_n\":640.5"), "{text}");
+        let back: SensorMsg = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.sample(), sample);
+        assert_eq!(back.step, 9);
+        // No load cell: null on the wire, NaN back.
+        let none = SensorMsg::of(&SensorSample::new(5, 2_000, 1.0, 2.0, 0), 10, false);
+        let text = serde_json::to_string(&none).unwrap();
+        assert!(text.contains("\"axial_load_n\":null"), "{text}");
+        let back: SensorMsg = serde_json::from_str(&text).unwrap();
+        assert!(back.sample().axial_load_n.is_nan());
+        // A layout-2 message, as those files hold it.
+        let old =
+            r#"{"step":3,"sequence":2,"t_ns":5000,"thigh_deg":1.5,"knee_deg":null,"flags":1}"#;
+        let back: SensorMsg = serde_json::from_str(old).unwrap();
+        assert!(back.axial_load_n.is_nan());
+        assert!(back.knee_deg.is_nan() && !back.dropped);
+        assert_eq!(back.sample().layout_version, LAYOUT_VERSION);
     }
 
     #[test]

@@ -275,3 +275,110 @@ fn random_bytes_are_not_a_recording() {
     ));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_axial_load_round_trips_through_a_file_and_none_reads_as_nan() {
+    let dir = temp_dir("load-round-trip");
+    let path = dir.join("load.mcap");
+    let options = WriterOptions {
+        path: path.clone(),
+        chunk_size_bytes: 64 * 1024,
+        rotate_size_bytes: 0,
+        rotate_duration_s: 0.0,
+    };
+    let info = RecordingInfo {
+        core_toml: "x".into(),
+        file_toml: String::new(),
+        instance: "unit".into(),
+    };
+    let loads = [712.25, f64::NAN, -3.5, f64::INFINITY];
+    let mut w = SegmentWriter::open(&options, &info).unwrap();
+    for (k, &load) in loads.iter().enumerate() {
+        let k = k as u64;
+        let t_ns = (k + 1) * 1_000_000;
+        let record = Record::Step {
+            sample: SensorSample::new(k, t_ns, 1.0, 2.0, 0).with_axial_load_n(load),
+            command: Command {
+                t_ns,
+                sequence: k,
+                step: k + 1,
+                ..Default::default()
+            },
+            recv_ns: t_ns,
+            sent_ns: t_ns,
+        };
+        w.write(&record).unwrap();
+    }
+    w.finish().unwrap();
+    let rec = read(&[path]).unwrap();
+    let back: Vec<f64> = rec.sensor.iter().map(|s| s.sample().axial_load_n).collect();
+    assert_eq!(back[0].to_bits(), 712.25f64.to_bits());
+    assert!(back[1].is_nan(), "no load cell: NaN");
+    assert_eq!(back[2], -3.5);
+    // Not finite: written as null, read as NaN; the core treats both as
+    // "no load" (`rorag_core::input::axial_load_usable`).
+    assert!(back[3].is_nan());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A file as the layout-2 recorder wrote it: sensor messages without
+/// `axial_load_n`.
+#[test]
+fn a_layout_2_recording_reads_with_no_load_cell() {
+    let dir = temp_dir("layout-2");
+    let path = dir.join("old.mcap");
+    {
+        let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut w = mcap::Writer::new(file).unwrap();
+        let mut meta = std::collections::BTreeMap::new();
+        meta.insert("layout_version".to_string(), "2".to_string());
+        w.write_metadata(&mcap::records::Metadata {
+            name: "rorag".into(),
+            metadata: meta,
+        })
+        .unwrap();
+        let mut cfg = std::collections::BTreeMap::new();
+        cfg.insert("core_toml".to_string(), "x".to_string());
+        cfg.insert("file_toml".to_string(), String::new());
+        w.write_metadata(&mcap::records::Metadata {
+            name: "config".into(),
+            metadata: cfg,
+        })
+        .unwrap();
+        let sid = w
+            .add_schema("rorag.SensorSample", "jsonschema", b"{}")
+            .unwrap();
+        let ch = w
+            .add_channel(
+                sid,
+                crate::messages::topic::SENSOR,
+                "json",
+                &Default::default(),
+            )
+            .unwrap();
+        for k in 0..3u32 {
+            let text = format!(
+                r#"{{"step":{},"sequence":{k},"t_ns":{},"thigh_deg":1.5,"knee_deg":2.5,"flags":0}}"#,
+                k + 1,
+                (u64::from(k) + 1) * 1_000_000
+            );
+            let header = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: k,
+                log_time: u64::from(k),
+                publish_time: u64::from(k),
+            };
+            w.write_to_known_channel(&header, text.as_bytes()).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let rec = read(&[path]).unwrap();
+    assert_eq!(rec.sensor.len(), 3);
+    for s in &rec.sensor {
+        let sample = s.sample();
+        assert!(sample.axial_load_n.is_nan(), "{s:?}");
+        assert_eq!((sample.thigh_deg, sample.knee_deg), (1.5, 2.5));
+        assert!(sample.to_core().axial_load_n.is_nan());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -326,16 +326,7 @@ impl SegmentWriter {
                 recv_ns,
                 sent_ns,
             } => {
-                let s = SensorMsg {
-                    step: command.step,
-                    sequence: sample.sequence,
-                    t_ns: sample.t_ns,
-                    thigh_deg: sample.thigh_deg,
-                    knee_deg: sample.knee_deg,
-                    flags: sample.flags,
-                    dropped: false,
-                };
-                put(seg, c_sensor, &s)?;
+                put(seg, c_sensor, &SensorMsg::of(sample, command.step, false))?;
                 put(seg, c_command, &CommandMsg::of(command))?;
                 let t = TimingMsg {
                     step: command.step,
@@ -349,16 +340,7 @@ impl SegmentWriter {
                 3
             }
             Record::Dropped { sample, step, .. } => {
-                let s = SensorMsg {
-                    step: *step,
-                    sequence: sample.sequence,
-                    t_ns: sample.t_ns,
-                    thigh_deg: sample.thigh_deg,
-                    knee_deg: sample.knee_deg,
-                    flags: sample.flags,
-                    dropped: true,
-                };
-                put(seg, c_sensor, &s)?;
+                put(seg, c_sensor, &SensorMsg::of(sample, *step, true))?;
                 1
             }
             Record::Timeout { command, .. } => {

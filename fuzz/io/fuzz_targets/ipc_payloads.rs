@@ -1,6 +1,6 @@
 //! IPC payload decoding into the control loop: arbitrary bytes
 //! read as the `repr(C)` payloads a client may publish (`SensorSample`,
-//! 40 bytes; `ParamsRequest`, 88 bytes; native byte order, as iceoryx2
+//! 48 bytes; `ParamsRequest`, 88 bytes; native byte order, as iceoryx2
 //! shares them), fed to `ControlLoop::on_sample` / `on_params`, interleaved
 //! with receive-clock advances and sensor deadlines (`on_deadline`).
 //!
@@ -34,8 +34,8 @@ fn f64_at(b: &[u8], at: usize) -> f64 {
     f64::from_bits(u64_at(b, at))
 }
 
-/// `SensorSample` from its 40 `repr(C)` bytes.
-fn sensor(b: &[u8; 40]) -> SensorSample {
+/// `SensorSample` from its 48 `repr(C)` bytes.
+fn sensor(b: &[u8; 48]) -> SensorSample {
     SensorSample {
         layout_version: u32_at(b, 0),
         flags: u32_at(b, 4),
@@ -43,6 +43,7 @@ fn sensor(b: &[u8; 40]) -> SensorSample {
         t_ns: u64_at(b, 16),
         thigh_deg: f64_at(b, 24),
         knee_deg: f64_at(b, 32),
+        axial_load_n: f64_at(b, 40),
     }
 }
 
@@ -104,7 +105,7 @@ fn run(u: &mut Unstructured) -> Result<()> {
             // A sample of plausible shape: the current layout, stamps
             // following the receive clock, angles raw from the bytes.
             0..=4 => {
-                let mut b = [0u8; 40];
+                let mut b = [0u8; 48];
                 u.fill_buffer(&mut b)?;
                 let mut s = sensor(&b);
                 s.layout_version = LAYOUT_VERSION;
@@ -118,14 +119,19 @@ fn run(u: &mut Unstructured) -> Result<()> {
                 if u.arbitrary::<bool>()? {
                     s.thigh_deg = f64::from(u.arbitrary::<i16>()?) / 200.0;
                     s.knee_deg = f64::from(u.arbitrary::<u16>()?) / 1000.0;
+                    s.axial_load_n = if u.arbitrary::<bool>()? {
+                        f64::from(u.arbitrary::<i16>()?) / 10.0
+                    } else {
+                        f64::NAN
+                    };
                 }
                 let c = lp.on_sample(&s, now_ns).expect("current layout is answered");
                 check_command(&lp, &c);
                 assert_eq!(c.sequence, s.sequence);
             }
-            // Any 40 bytes at all as a sample.
+            // Any 48 bytes at all as a sample.
             5 => {
-                let mut b = [0u8; 40];
+                let mut b = [0u8; 48];
                 u.fill_buffer(&mut b)?;
                 let s = sensor(&b);
                 now_ns = now_ns.saturating_add(u64::from(u.arbitrary::<u16>()?));

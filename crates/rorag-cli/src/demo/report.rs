@@ -300,8 +300,7 @@ fn baseline_cycles(
     let mut g = Generator::new(&base_cfg).map_err(failed)?;
     let mut base_ref = Vec::with_capacity(run.t_s.len());
     for s in &rec.sensor {
-        let sample =
-            rorag_protocol::SensorSample::new(s.sequence, s.t_ns, s.thigh_deg, s.knee_deg, s.flags);
+        let sample = s.sample();
         let o = g.process(sample.to_core());
         if !o.status.has(Status::REJECTED) && by_step.contains_key(&s.step) {
             base_ref.push(o.thigh_ref_deg);
