@@ -170,6 +170,7 @@ fn every_status_path_is_hashed() {
         t_s: Vec::new(),
         thigh_deg: Vec::new(),
         knee_deg: Some(Vec::new()),
+        axial_load_n: None,
     };
     for (k, &t) in stop.t_s.iter().enumerate() {
         if (36.0..36.15).contains(&t) {

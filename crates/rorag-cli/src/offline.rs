@@ -121,7 +121,8 @@ pub fn calibrate_file(
     })
 }
 
-/// Runs `cfg` (with `mode`, if given) over `walk`: one output per row.
+/// Runs `cfg` (with `mode`, if given) over `walk`: one output per row, the
+/// walk's `axial_load_n` column (when it has one) fed to the core.
 pub fn process_walk(
     cfg: &ConfigFile,
     mode: Option<SyncMode>,
@@ -132,12 +133,16 @@ pub fn process_walk(
         core.sync.mode = m;
     }
     let mut generator = Generator::new(&core).map_err(|e| OfflineError::Usage(e.to_string()))?;
-    Ok(rorag_analysis::replay::process_rows(
+    let mut outputs = Vec::with_capacity(walk.len());
+    rorag_analysis::replay::process_rows_each(
         &mut generator,
         &walk.t_s,
         &walk.thigh_deg,
         walk.knee_deg.as_deref(),
-    ))
+        walk.axial_load_n.as_deref(),
+        |o| outputs.push(*o),
+    );
+    Ok(outputs)
 }
 
 /// Writes `rorag replay` output to `path`

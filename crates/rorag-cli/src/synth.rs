@@ -261,6 +261,8 @@ pub fn apply_scenario(
         knee_deg: walk.knee_deg.as_ref().map(|_| sc.knee_deg),
         t_s: sc.t_s,
         thigh_deg: sc.thigh_deg,
+        // The synthetic walker has no load cell.
+        axial_load_n: None,
     };
     Ok((out, sc.standing))
 }

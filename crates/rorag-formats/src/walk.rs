@@ -6,12 +6,16 @@
 //! rows and duplicate columns refused with `file:line`, blank lines
 //! skipped, a header-only file refused):
 //!
-//! - Header `t_s,thigh_deg[,knee_deg]`, in any order; other columns are
-//!   ignored.
+//! - Header `t_s,thigh_deg[,knee_deg][,axial_load_n]`, in any order;
+//!   other columns are ignored.
 //! - `t_s` (seconds) and `thigh_deg` (degrees) must be numbers in every row;
 //!   an empty cell is an error with `file:line`.
 //! - `knee_deg` is optional; an empty cell means "not measured" and reads as
 //!   NaN (the core then flags `KNEE_MISSING`, MODEL.md §5).
+//! - `axial_load_n` is optional: the pylon's load cell, N, compression
+//!   positive; an empty cell (or no column) means no load cell and reads as
+//!   NaN (the damper law then decides stance from the thigh, MODEL.md §6).
+//!   A cell that is not a number is an error with `file:line`.
 //! - `NaN`, `inf` spelled out read as such: rows are kept as written, since
 //!   replay re-runs every row and the core rejects the bad ones exactly as
 //!   the daemon would.
@@ -24,7 +28,7 @@ use crate::table::{CsvError, Table, open};
 pub type WalkError = CsvError;
 
 /// The header a walk file needs (for messages).
-pub const WALK_HEADER: &str = "t_s,thigh_deg[,knee_deg]";
+pub const WALK_HEADER: &str = "t_s,thigh_deg[,knee_deg][,axial_load_n]";
 
 /// A loaded walk. Rows are kept as written.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -36,6 +40,9 @@ pub struct Walk {
     /// Knee angle, degrees, when the file has a `knee_deg` column (empty
     /// cells are NaN).
     pub knee_deg: Option<Vec<f64>>,
+    /// Axial load, N, when the file has an `axial_load_n` column (empty
+    /// cells are NaN: not measured).
+    pub axial_load_n: Option<Vec<f64>>,
 }
 
 impl Walk {
@@ -47,6 +54,29 @@ impl Walk {
     /// Whether the walk has no rows.
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
+    }
+
+    /// The axial load of row `i`, N (NaN without a load cell column).
+    pub fn axial_load_at(&self, i: usize) -> f64 {
+        self.axial_load_n
+            .as_ref()
+            .and_then(|l| l.get(i).copied())
+            .unwrap_or(f64::NAN)
+    }
+
+    /// The axial load at each of `source_t_s` (times of this walk, s), by
+    /// linear interpolation, as [`rorag_analysis::warp::warp`] resamples the
+    /// angles (its `source_t_s`); None without a load column.
+    pub fn axial_load_at_times(&self, source_t_s: &[f64]) -> Option<Vec<f64>> {
+        let load = self.axial_load_n.as_deref()?;
+        let n = load.len().min(self.t_s.len());
+        let (t, load) = (&self.t_s[..n], &load[..n]);
+        Some(
+            source_t_s
+                .iter()
+                .map(|&s| rorag_analysis::signal::interpolate(t, load, s))
+                .collect(),
+        )
     }
 
     /// The core's view of it.
@@ -70,6 +100,10 @@ impl Walk {
                 .knee_deg
                 .as_ref()
                 .map(|k| keep.iter().map(|&i| k[i]).collect()),
+            axial_load_n: self
+                .axial_load_n
+                .as_ref()
+                .map(|l| keep.iter().map(|&i| l[i]).collect()),
         }
     }
 }
@@ -86,8 +120,10 @@ pub fn read_csv<R: std::io::Read>(input: R, path: &Path) -> Result<Walk, WalkErr
     let t_col = table.require("t_s")?;
     let thigh_col = table.require("thigh_deg")?;
     let knee_col = table.find("knee_deg");
+    let load_col = table.find("axial_load_n");
     let mut walk = Walk {
         knee_deg: knee_col.map(|_| Vec::new()),
+        axial_load_n: load_col.map(|_| Vec::new()),
         ..Walk::default()
     };
     while let Some(row) = table.next_row()? {
@@ -96,6 +132,9 @@ pub fn read_csv<R: std::io::Read>(input: R, path: &Path) -> Result<Walk, WalkErr
         if let (Some(col), Some(knee)) = (knee_col, walk.knee_deg.as_mut()) {
             knee.push(row.number_or(col, "knee_deg", Some(f64::NAN))?);
         }
+        if let (Some(col), Some(load)) = (load_col, walk.axial_load_n.as_mut()) {
+            load.push(row.number_or(col, "axial_load_n", Some(f64::NAN))?);
+        }
     }
     if walk.is_empty() {
         return Err(table.empty());
@@ -103,26 +142,29 @@ pub fn read_csv<R: std::io::Read>(input: R, path: &Path) -> Result<Walk, WalkErr
     Ok(walk)
 }
 
-/// Writes a walk as CSV (`t_s,thigh_deg[,knee_deg]`), numbers in shortest
-/// round-trip form (a NaN knee angle as `NaN`, which [`load_csv`] reads
-/// back as NaN).
+/// Writes a walk as CSV (`t_s,thigh_deg[,knee_deg][,axial_load_n]`),
+/// numbers in shortest round-trip form (a NaN knee angle or load as `NaN`,
+/// which [`load_csv`] reads back as NaN).
 pub fn write_csv(path: &Path, walk: &Walk) -> std::io::Result<()> {
     use std::io::Write;
     let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
     let knee = walk.knee_deg.as_deref();
-    writeln!(
-        out,
-        "{}",
-        if knee.is_some() {
-            "t_s,thigh_deg,knee_deg"
-        } else {
-            "t_s,thigh_deg"
-        }
-    )?;
+    let load = walk.axial_load_n.as_deref();
+    write!(out, "t_s,thigh_deg")?;
+    if knee.is_some() {
+        write!(out, ",knee_deg")?;
+    }
+    if load.is_some() {
+        write!(out, ",axial_load_n")?;
+    }
+    writeln!(out)?;
     for i in 0..walk.len() {
         write!(out, "{:?},{:?}", walk.t_s[i], walk.thigh_deg[i])?;
         if let Some(k) = knee {
-            write!(out, ",{:?}", k[i])?;
+            write!(out, ",{:?}", k.get(i).copied().unwrap_or(f64::NAN))?;
+        }
+        if let Some(l) = load {
+            write!(out, ",{:?}", l.get(i).copied().unwrap_or(f64::NAN))?;
         }
         writeln!(out)?;
     }
@@ -213,6 +255,26 @@ mod tests {
     }
 
     #[test]
+    fn the_axial_load_column_is_optional_and_checked() {
+        let w = read("t_s,thigh_deg,axial_load_n,knee_deg\n0,1,700.5,2\n0.01,2,,3\n").unwrap();
+        let load = w.axial_load_n.as_deref().unwrap();
+        assert_eq!(load[0], 700.5);
+        assert!(load[1].is_nan(), "an empty load cell is no load");
+        assert_eq!(w.axial_load_at(0), 700.5);
+        assert!(w.axial_load_at(5).is_nan());
+        let none = read("t_s,thigh_deg\n0,1\n").unwrap();
+        assert_eq!(none.axial_load_n, None);
+        assert!(none.axial_load_at(0).is_nan(), "no column: NaN");
+        let e = read("t_s,thigh_deg,axial_load_n\n0,1,700\n0.01,2,heavy\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "w.csv:3: column `axial_load_n`: `heavy` is not a number"
+        );
+        let v = w.window(0.005, 1.0);
+        assert!(v.axial_load_n.unwrap()[0].is_nan());
+    }
+
+    #[test]
     fn nan_spelled_out_is_kept() {
         let w = read("t_s,thigh_deg\n0,NaN\n").unwrap();
         assert!(w.thigh_deg[0].is_nan());
@@ -227,6 +289,7 @@ mod tests {
             t_s: vec![0.0, 0.1 + 0.2, 1e-9],
             thigh_deg: vec![-12.5, 1.0 / 3.0, 7.0],
             knee_deg: Some(vec![f64::NAN, 2.0, 1e300]),
+            axial_load_n: Some(vec![650.25, f64::NAN, -1.5]),
         };
         write_csv(&path, &walk).unwrap();
         let back = load_csv(&path).unwrap();
@@ -234,6 +297,8 @@ mod tests {
         assert_eq!(back.thigh_deg, walk.thigh_deg);
         let (a, b) = (back.knee_deg.unwrap(), walk.knee_deg.unwrap());
         assert!(a[0].is_nan() && a[1..] == b[1..]);
+        let load = back.axial_load_n.unwrap();
+        assert!(load[0] == 650.25 && load[1].is_nan() && load[2] == -1.5);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -207,9 +207,10 @@ impl Generator {
     }
 
     /// Runs every row through the core (`rorag replay`'s loop) with the GIL
-    /// released. Arrays must be contiguous float64, 1-D, of equal length.
+    /// released. Arrays must be contiguous float64, 1-D, of equal length;
+    /// `axial_load` (N, NaN entries: none) is the optional load cell's.
     /// With `raise_invalid`, nothing runs if any row would be rejected.
-    #[pyo3(signature = (t, thigh, knee = None, raise_invalid = true))]
+    #[pyo3(signature = (t, thigh, knee = None, raise_invalid = true, axial_load = None))]
     fn process<'py>(
         &mut self,
         py: Python<'py>,
@@ -217,6 +218,7 @@ impl Generator {
         thigh: PyReadonlyArray1<'py, f64>,
         knee: Option<PyReadonlyArray1<'py, f64>>,
         raise_invalid: bool,
+        axial_load: Option<PyReadonlyArray1<'py, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let contiguous =
             |name: &str| input_error(py, format!("{name} must be a C-contiguous array"), None);
@@ -226,12 +228,20 @@ impl Generator {
             Some(k) => Some(k.as_slice().map_err(|_| contiguous("knee"))?),
             None => None,
         };
-        if thigh.len() != t.len() || knee.is_some_and(|k| k.len() != t.len()) {
+        let load = match &axial_load {
+            Some(l) => Some(l.as_slice().map_err(|_| contiguous("axial_load"))?),
+            None => None,
+        };
+        if thigh.len() != t.len()
+            || knee.is_some_and(|k| k.len() != t.len())
+            || load.is_some_and(|l| l.len() != t.len())
+        {
             let knee_len = knee.map_or(String::new(), |k| format!(", knee has {}", k.len()));
+            let load_len = load.map_or(String::new(), |l| format!(", axial_load has {}", l.len()));
             return Err(input_error(
                 py,
                 format!(
-                    "arrays differ in length: t has {}, thigh has {}{knee_len}",
+                    "arrays differ in length: t has {}, thigh has {}{knee_len}{load_len}",
                     t.len(),
                     thigh.len()
                 ),
@@ -251,7 +261,7 @@ impl Generator {
                 let limit = inner.config().filter.angle_limit_deg;
                 let mut first_bad = None;
                 let mut i = 0;
-                process_rows_each(inner, t, thigh, knee, |o| {
+                process_rows_each(inner, t, thigh, knee, load, |o| {
                     if raise_invalid
                         && first_bad.is_none()
                         && (o.status.has(Status::REJECTED)
@@ -270,6 +280,7 @@ impl Generator {
                             &t[..bad],
                             &thigh[..bad],
                             knee.map(|k| &k[..bad]),
+                            load.map(|l| &l[..bad]),
                             |_| {},
                         );
                         *inner = before;
@@ -286,12 +297,14 @@ impl Generator {
     }
 
     /// Replays recorded control-loop steps in order: `kinds[i]` 0 is the
-    /// sample `(t_ns[i], thigh[i], knee[i])` (integer nanoseconds, exactly as
-    /// recorded: no conversion through seconds), 1 a sensor timeout (its row
-    /// of `t_ns`/`thigh`/`knee` is ignored). Returns the columns of
-    /// `process`, one row per step (`t_s` of the output, `thigh_deg` NaN for
-    /// a timeout). Nothing is refused: rejected samples are flagged as in the
+    /// sample `(t_ns[i], thigh[i], knee[i], axial_load[i])` (integer
+    /// nanoseconds, exactly as recorded: no conversion through seconds;
+    /// `axial_load` None: no load cell), 1 a sensor timeout (its row of
+    /// `t_ns`/`thigh`/`knee` is ignored). Returns the columns of `process`,
+    /// one row per step (`t_s` of the output, `thigh_deg` NaN for a
+    /// timeout). Nothing is refused: rejected samples are flagged as in the
     /// daemon.
+    #[pyo3(signature = (kinds, t_ns, thigh, knee, axial_load = None))]
     fn replay_steps<'py>(
         &mut self,
         py: Python<'py>,
@@ -299,6 +312,7 @@ impl Generator {
         t_ns: PyReadonlyArray1<'py, u64>,
         thigh: PyReadonlyArray1<'py, f64>,
         knee: PyReadonlyArray1<'py, f64>,
+        axial_load: Option<PyReadonlyArray1<'py, f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let contiguous =
             |name: &str| input_error(py, format!("{name} must be a C-contiguous array"), None);
@@ -306,10 +320,15 @@ impl Generator {
         let t_ns = t_ns.as_slice().map_err(|_| contiguous("t_ns"))?;
         let thigh = thigh.as_slice().map_err(|_| contiguous("thigh"))?;
         let knee = knee.as_slice().map_err(|_| contiguous("knee"))?;
+        let load = match &axial_load {
+            Some(l) => Some(l.as_slice().map_err(|_| contiguous("axial_load"))?),
+            None => None,
+        };
         let n = kinds.len();
         if [t_ns.len(), thigh.len(), knee.len()]
             .iter()
             .any(|&l| l != n)
+            || load.is_some_and(|l| l.len() != n)
         {
             return Err(input_error(
                 py,
@@ -339,7 +358,7 @@ impl Generator {
                                 t_ns: t_ns[i],
                                 thigh_deg: thigh[i],
                                 knee_deg: knee[i],
-                                axial_load_n: f64::NAN,
+                                axial_load_n: load.map_or(f64::NAN, |l| l[i]),
                             })
                         } else {
                             let o = inner.sensor_timeout();
@@ -359,9 +378,10 @@ impl Generator {
         )
     }
 
-    /// One sample (`knee_deg` None = not measured). With `raise_invalid`, a
-    /// sample the core would reject raises `InputError` and changes nothing.
-    #[pyo3(signature = (t_s, thigh_deg, knee_deg = None, raise_invalid = true))]
+    /// One sample (`knee_deg` None = not measured; `axial_load_n` None = no
+    /// load cell). With `raise_invalid`, a sample the core would reject
+    /// raises `InputError` and changes nothing.
+    #[pyo3(signature = (t_s, thigh_deg, knee_deg = None, raise_invalid = true, axial_load_n = None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -369,8 +389,10 @@ impl Generator {
         thigh_deg: f64,
         knee_deg: Option<f64>,
         raise_invalid: bool,
+        axial_load_n: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let sample = row_sample(t_s, thigh_deg, knee_deg.unwrap_or(f64::NAN));
+        let mut sample = row_sample(t_s, thigh_deg, knee_deg.unwrap_or(f64::NAN));
+        sample.axial_load_n = axial_load_n.unwrap_or(f64::NAN);
         if raise_invalid {
             let limit = self.inner.config().filter.angle_limit_deg;
             let rejection = self.inner.check(&sample).err();

@@ -245,6 +245,7 @@ fn play(walk: &rorag_formats::walk::Walk, options: &DemoOptions, profile: &Speed
         t_s: stream.t_s,
         thigh_deg: stream.thigh_deg,
         knee_deg: walk.knee_deg.as_ref().map(|_| stream.knee_deg),
+        axial_load_n: walk.axial_load_n.as_ref().map(|_| stream.axial_load_n),
     };
     let (played, standing) = if options.stand_s > 0.0 {
         let knee: &[f64] = played.knee_deg.as_deref().unwrap_or(&[]);
@@ -261,6 +262,9 @@ fn play(walk: &rorag_formats::walk::Walk, options: &DemoOptions, profile: &Speed
                     knee_deg: played.knee_deg.as_ref().map(|_| sc.knee_deg),
                     t_s: sc.t_s,
                     thigh_deg: sc.thigh_deg,
+                    // A recorded load has no standing counterpart to splice
+                    // in; with a simulated knee the load is the plant's anyway.
+                    axial_load_n: None,
                 },
                 sc.standing,
             ),

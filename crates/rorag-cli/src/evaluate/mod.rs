@@ -280,6 +280,7 @@ pub fn apply_variant(walk: &Walk, v: &Variant) -> Walk {
         t_s: w.t_s,
         thigh_deg: w.thigh_deg,
         knee_deg: walk.knee_deg.as_ref().map(|_| w.knee_deg),
+        axial_load_n: walk.axial_load_at_times(&w.source_t_s),
     }
 }
 

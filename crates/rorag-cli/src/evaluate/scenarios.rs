@@ -376,6 +376,7 @@ fn write_scenario_trace(
         t_s: sc.t_s.clone(),
         thigh_deg: sc.thigh_deg.clone(),
         knee_deg: Some(sc.knee_deg.clone()),
+        axial_load_n: None,
     };
     let trace = super::ModeResult {
         mode: m.mode,
