@@ -8,7 +8,18 @@
 //! published (as a real sensor would), sent on `P/sensor`, then announced on
 //! `P/wake` ([`EVENT_SAMPLE`]). Ticks are scheduled on an absolute grid
 //! (`clock_nanosleep(TIMER_ABSTIME)`), so the rate does not drift.
+//!
+//! The axial load of each sample: with a simulated knee (`--plant`), the
+//! plant's (0 on the bench, which carries no weight); without one, the
+//! walk's `axial_load_n` column, resampled like the angles; NaN (no load
+//! cell) without either, or with `--no-load-cell`.
+//!
+//! With a simulated knee, `--record FILE` writes the knee's own recording
+//! when the walk ends ([`rorag_record::plant`]): per tick the sample
+//! published, the wearer's recorded knee and the plant's step, which the
+//! daemon's recording cannot hold (its sensor knee is the plant's).
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -22,6 +33,7 @@ use rorag_formats::walk::Walk;
 use rorag_protocol::clock::{monotonic_ns, sleep_until_ns};
 use rorag_protocol::services::{self as ipc, Ipc, IpcError, Services};
 use rorag_protocol::{EVENT_SAMPLE, SENSOR_FLAG_INJECTED_FAULT, SENSOR_FLAG_NO_KNEE, SensorSample};
+use rorag_record::plant::PlantMsg;
 
 mod command;
 
@@ -109,6 +121,12 @@ pub struct SimOptions {
     /// `rorag-plant`'s knee, which is the knee angle published (None: the
     /// walk's recorded knee).
     pub plant: Option<rorag_plant::PlantVariant>,
+    /// The sensor has a load cell: samples carry the plant's axial load
+    /// (with a plant) or the walk's `axial_load_n` column; false: NaN.
+    pub load_cell: bool,
+    /// Write the simulated knee's recording here when the walk ends (needs
+    /// [`Self::plant`]).
+    pub record: Option<PathBuf>,
 }
 
 impl SimOptions {
@@ -128,6 +146,8 @@ impl SimOptions {
             stop: Arc::new(AtomicBool::new(false)),
             published: Arc::new(AtomicU64::new(0)),
             plant: None,
+            load_cell: true,
+            record: None,
         }
     }
 
@@ -153,6 +173,9 @@ impl SimOptions {
             && !(d.is_finite() && d > 0.0)
         {
             return Err("duration must be > 0".into());
+        }
+        if self.record.is_some() && self.plant.is_none() {
+            return Err("--record records the simulated knee: it needs --plant".into());
         }
         Ok(())
     }
@@ -184,6 +207,8 @@ pub struct Stream {
     pub thigh_deg: Vec<f64>,
     /// Knee, degrees (NaN: none).
     pub knee_deg: Vec<f64>,
+    /// Axial load, N (NaN: the walk has no `axial_load_n` column).
+    pub axial_load_n: Vec<f64>,
 }
 
 /// Resamples `walk` at `rate_hz` through `profile`, cut at `duration_s`.
@@ -199,10 +224,15 @@ pub fn resample(
         Some(d) => w.t_s.partition_point(|&t| t < d),
         None => w.t_s.len(),
     };
+    let axial_load_n = match walk.axial_load_at_times(&w.source_t_s[..n]) {
+        Some(load) => load,
+        None => vec![f64::NAN; n],
+    };
     Stream {
         t_s: w.t_s[..n].to_vec(),
         thigh_deg: w.thigh_deg[..n].to_vec(),
         knee_deg: w.knee_deg[..n].to_vec(),
+        axial_load_n,
     }
 }
 
@@ -240,6 +270,9 @@ pub enum SimError {
     /// iceoryx2 failed.
     #[error(transparent)]
     Ipc(#[from] IpcError),
+    /// The simulated knee's recording could not be written.
+    #[error("the simulated knee's recording: {0}")]
+    Record(#[from] rorag_record::WriteError),
 }
 
 /// Publishes `walk` on `options.instance` until it ends, `duration_s`
@@ -270,8 +303,17 @@ pub fn run_sim(walk: &Walk, options: &SimOptions) -> Result<SimSummary, SimError
         knee_plant,
         rng: Rng(options.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1),
         summary: SimSummary::default(),
+        // Reserved before the first tick: the loop only fills it.
+        plant_rows: options
+            .record
+            .as_ref()
+            .map(|_| Vec::with_capacity(stream.t_s.len())),
     };
-    let summary = player.play(&sensor);
+    let (summary, plant_rows) = player.play(&sensor);
+    if let (Some(path), Some(rows)) = (&options.record, plant_rows) {
+        rorag_record::plant::write_plant_recording(path, &options.instance, &rows)?;
+        tracing::info!(file = %path.display(), rows = rows.len(), "simulated knee recorded");
+    }
     tracing::info!(
         published = summary.published,
         skipped = summary.skipped,
@@ -347,13 +389,16 @@ struct Player<'a> {
     knee_plant: Option<KneePlant>,
     rng: Rng,
     summary: SimSummary,
+    /// The simulated knee's recording, one row per tick, when asked for.
+    plant_rows: Option<Vec<PlantMsg>>,
 }
 
 impl Player<'_> {
     /// Publishes one sample per tick of an absolute grid (starting 1 ms
     /// from now), so the rate does not drift, until the stream ends or
-    /// `stop` is set.
-    fn play(mut self, sensor: &Sensor) -> SimSummary {
+    /// `stop` is set. Returns the account and the simulated knee's rows
+    /// (when recorded).
+    fn play(mut self, sensor: &Sensor) -> (SimSummary, Option<Vec<PlantMsg>>) {
         let period_ns = (1e9 / self.options.rate_hz) as u64;
         let t0 = monotonic_ns() + 1_000_000;
         for (k, &t_s) in self.stream.t_s.iter().enumerate() {
@@ -369,11 +414,19 @@ impl Player<'_> {
             }
             let sequence = self.options.first_sequence + k as u64;
             self.summary.last_sequence = sequence;
-            if let Some(plant) = &mut self.knee_plant {
-                plant.step(sensor, self.stream.thigh_deg[k], period_ns as f64 * 1e-9);
-                self.summary.commands = plant.commands;
-            }
-            let Some(sample) = self.sample(k, t_s, sequence) else {
+            let step = match &mut self.knee_plant {
+                Some(plant) => {
+                    let step =
+                        plant.step(sensor, self.stream.thigh_deg[k], period_ns as f64 * 1e-9);
+                    self.summary.commands = plant.commands;
+                    Some(step)
+                }
+                None => None,
+            };
+            let t_ns = monotonic_ns();
+            let sample = self.sample(k, t_s, sequence, t_ns);
+            self.record_tick(k, sequence, t_ns, sample.is_some(), step);
+            let Some(sample) = sample else {
                 continue;
             };
             if ipc::send(&sensor.publisher, sample) {
@@ -384,13 +437,64 @@ impl Player<'_> {
             }
             ipc::notify(&sensor.wake, EVENT_SAMPLE);
         }
-        self.summary
+        (self.summary, self.plant_rows)
     }
 
-    /// Tick `k`'s sample, stamped now as a real sensor would: the stream's
-    /// angles with noise, or NaN in a NaN burst; None (counted skipped) in
-    /// a silence or when randomly dropped.
-    fn sample(&mut self, k: usize, t_s: f64, sequence: u64) -> Option<SensorSample> {
+    /// Adds tick `k` to the simulated knee's recording: `step` (this tick's
+    /// plant step, which used the newest command, the answer to the last
+    /// sample) completes the last row, then the row of this tick's sample.
+    /// Within the capacity reserved: no allocation.
+    fn record_tick(
+        &mut self,
+        k: usize,
+        sequence: u64,
+        t_ns: u64,
+        published: bool,
+        step: Option<knee_plant::PlantStep>,
+    ) {
+        let (Some(rows), Some(plant), Some(step)) =
+            (self.plant_rows.as_mut(), &self.knee_plant, step)
+        else {
+            return;
+        };
+        if let Some(last) = rows.last_mut() {
+            last.load_fraction = step.load_fraction;
+            last.current_a = step.current_a;
+            last.effective_current_a = step.output.effective_current_a;
+            last.contact = step.output.contact;
+            last.extension_impact_deg_s = step.output.extension_impact_deg_s;
+            last.damper_torque_nm = step.output.damper_torque_nm;
+            last.stuck = step.output.stuck;
+        }
+        let reading = plant.reading();
+        if rows.len() < rows.capacity() {
+            rows.push(PlantMsg {
+                sequence,
+                t_ns,
+                published,
+                thigh_deg: self.stream.thigh_deg[k],
+                wearer_knee_deg: self.stream.knee_deg[k],
+                knee_plant_deg: reading.knee_deg,
+                knee_plant_rate_deg_s: reading.knee_rate_deg_s,
+                axial_load_n: reading.axial_load_n,
+                // The step after this sample comes with the next tick.
+                load_fraction: f64::NAN,
+                current_a: f64::NAN,
+                effective_current_a: f64::NAN,
+                contact: false,
+                extension_impact_deg_s: 0.0,
+                damper_torque_nm: f64::NAN,
+                stuck: false,
+                commands: plant.commands,
+            });
+        }
+    }
+
+    /// Tick `k`'s sample, stamped `t_ns` (now, as a real sensor would): the
+    /// stream's angles with noise, or NaN in a NaN burst, and the axial load
+    /// (module docs); None (counted skipped) in a silence or when randomly
+    /// dropped.
+    fn sample(&mut self, k: usize, t_s: f64, sequence: u64, t_ns: u64) -> Option<SensorSample> {
         let options = self.options;
         let silent = options
             .faults
@@ -412,8 +516,14 @@ impl Player<'_> {
             SENSOR_FLAG_NO_KNEE
         };
         let (mut thigh, mut knee) = (self.stream.thigh_deg[k], self.stream.knee_deg[k]);
+        let mut load_n = self.stream.axial_load_n[k];
         if let Some(plant) = &self.knee_plant {
-            knee = plant.knee_deg();
+            let reading = plant.reading();
+            knee = reading.knee_deg;
+            load_n = reading.axial_load_n;
+        }
+        if !options.load_cell {
+            load_n = f64::NAN;
         }
         if options.noise_deg > 0.0 {
             thigh += options.noise_deg * self.rng.normal();
@@ -425,13 +535,7 @@ impl Player<'_> {
             flags |= SENSOR_FLAG_INJECTED_FAULT;
             self.summary.nan += 1;
         }
-        Some(SensorSample::new(
-            sequence,
-            monotonic_ns(),
-            thigh,
-            knee,
-            flags,
-        ))
+        Some(SensorSample::new(sequence, t_ns, thigh, knee, flags).with_axial_load_n(load_n))
     }
 }
 
@@ -449,6 +553,7 @@ mod tests {
             t_s,
             thigh_deg,
             knee_deg: None,
+            axial_load_n: None,
         }
     }
 
@@ -458,6 +563,20 @@ mod tests {
         assert_eq!(s.t_s.len(), 500);
         assert!((s.thigh_deg[250] - 2.5).abs() < 1e-9);
         assert!(s.knee_deg.iter().all(|k| k.is_nan()));
+        assert!(
+            s.axial_load_n.iter().all(|l| l.is_nan()),
+            "no column: no load"
+        );
+        let mut loaded = walk();
+        loaded.axial_load_n = Some(loaded.t_s.iter().map(|t| 100.0 * t).collect());
+        let l = resample(&loaded, 1000.0, &SpeedProfile::Constant(2.0), Some(0.25));
+        assert_eq!(l.axial_load_n.len(), l.t_s.len());
+        // At twice the speed, playback 0.2 s is the walk's 0.4 s.
+        assert!(
+            (l.axial_load_n[200] - 40.0).abs() < 1e-6,
+            "{}",
+            l.axial_load_n[200]
+        );
         // Twice as fast: the 1 s walk lasts 0.5 s.
         let fast = resample(&walk(), 1000.0, &SpeedProfile::Constant(2.0), None);
         assert!(

@@ -1,14 +1,15 @@
 //! RORAG recordings (MCAP): the message types of every channel with their
 //! derived JSON Schemas ([`messages`]), the control loop's [`Record`], the
 //! segment writer ([`writer`]), reading back ([`reader`]), recovering
-//! unfinished files ([`recover`]) and the step-by-step inputs a verifier
-//! replays ([`steps`]).
+//! unfinished files ([`recover`]), the step-by-step inputs a verifier
+//! replays ([`steps`]) and the simulated knee's own file ([`plant`]).
 //!
 //! Depends on the protocol (the payloads it records) and on mcap; not on the
 //! daemon: the daemon's recorder thread feeds [`writer::SegmentWriter`], and
 //! its `verify-recording` drives its control loop over [`steps::inputs`].
 
 pub mod messages;
+pub mod plant;
 pub mod reader;
 pub mod record;
 pub mod recover;

@@ -42,6 +42,9 @@ pub mod topic {
     pub const STATUS: &str = "/rorag/status";
     /// Parameter changes.
     pub const PARAMS: &str = "/rorag/params";
+    /// The simulated knee (`rorag sim --plant --record`; its own file,
+    /// [`crate::plant`]).
+    pub const PLANT: &str = "/rorag/sim/plant";
 }
 
 fn nan() -> f64 {
@@ -208,6 +211,27 @@ impl CommandMsg {
             gait_phase,
             timeout: status & STATUS_TIMEOUT_COMMAND != 0,
             params_revision,
+        }
+    }
+
+    /// The core output this command carried (the daemon's own bits above
+    /// the core's are left in `status`; an unknown mode or gait-state code
+    /// reads as the default one). What an offline figure of a live run, such
+    /// as the demo's closed-loop metrics, is computed on.
+    pub fn output(&self) -> rorag_core::Output {
+        rorag_core::Output {
+            t_ns: self.t_ns,
+            thigh_ref_deg: self.thigh_ref_deg,
+            knee_ref_deg: self.knee_ref_deg,
+            damper_current_a: self.damper_current_a,
+            omega_rad_s: self.omega_rad_s,
+            thigh_filtered_deg: self.thigh_filtered_deg,
+            phase_a: self.phase_a != 0,
+            phase_b: self.phase_b != 0,
+            mode: rorag_core::SyncMode::from_code(self.mode).unwrap_or_default(),
+            status: rorag_core::Status(self.status),
+            gait_state: rorag_core::GaitState::from_code(self.gait_state).unwrap_or_default(),
+            gait_phase: self.gait_phase,
         }
     }
 }
@@ -500,6 +524,28 @@ mod tests {
         assert!(back.axial_load_n.is_nan());
         assert!(back.knee_deg.is_nan() && !back.dropped);
         assert_eq!(back.sample().layout_version, LAYOUT_VERSION);
+    }
+
+    #[test]
+    fn a_command_message_gives_back_the_core_output_it_carried() {
+        let mut g = rorag_core::Generator::new(&rorag_core::Config::default()).unwrap();
+        let mut out = g.process(rorag_core::Sample {
+            t_ns: 1_000_000,
+            thigh_deg: 12.0,
+            knee_deg: 4.0,
+            axial_load_n: f64::NAN,
+        });
+        for k in 2..1500u64 {
+            let t = k as f64 * 1e-3;
+            out = g.process(rorag_core::Sample {
+                t_ns: k * 1_000_000,
+                thigh_deg: 10.0 + 20.0 * (2.0 * core::f64::consts::PI * t / 1.1).cos(),
+                knee_deg: 4.0,
+                axial_load_n: 500.0,
+            });
+        }
+        let c = Command::from_output(&out, 7, 8, 0, 0);
+        assert_eq!(CommandMsg::of(&c).output(), out);
     }
 
     #[test]

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::messages::{CommandMsg, ParamsMsg, SensorMsg, StatusMsg, TimingMsg, topic};
+use crate::plant::PlantMsg;
 
 /// Why a recording could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -68,6 +69,8 @@ pub struct Recording {
     pub status: Vec<StatusMsg>,
     /// `/rorag/params`.
     pub params: Vec<ParamsMsg>,
+    /// `/rorag/sim/plant` (only in the simulator's file, [`crate::plant`]).
+    pub plant: Vec<PlantMsg>,
     /// Why reading stopped early (an unfinished file), if it did.
     pub damage: Option<String>,
 }
@@ -379,6 +382,7 @@ fn read_bytes_unguarded(
             topic::TIMING => rec.timing.push(parse(path, topic::TIMING, &m.data)?),
             topic::STATUS => rec.status.push(parse(path, topic::STATUS, &m.data)?),
             topic::PARAMS => rec.params.push(parse(path, topic::PARAMS, &m.data)?),
+            topic::PLANT => rec.plant.push(parse(path, topic::PLANT, &m.data)?),
             _ => {}
         }
     }

@@ -11,7 +11,7 @@ use crate::error::{CliError, stop_on_signals};
 /// `rorag sim`'s arguments.
 #[derive(clap::Args, Debug)]
 pub struct SimArgs {
-    /// Walk CSV (`t_s,thigh_deg[,knee_deg]`); default: the built-in synthetic walker.
+    /// Walk CSV (`t_s,thigh_deg[,knee_deg][,axial_load_n]`); default: the built-in synthetic walker.
     #[arg(long)]
     pub input: Option<PathBuf>,
     /// Service-name prefix.
@@ -58,6 +58,15 @@ pub struct SimArgs {
     /// commands move it, and its knee is the knee angle published.
     #[arg(long, value_parser = crate::closed_loop::parse_variant)]
     pub plant: Option<rorag_plant::PlantVariant>,
+    /// The sensor has no load cell: publish no axial load (NaN), neither
+    /// the plant's nor the walk's `axial_load_n` column.
+    #[arg(long)]
+    pub no_load_cell: bool,
+    /// With `--plant`: write the simulated knee's recording (MCAP: the
+    /// wearer's knee, the plant's knee and state per tick) to this file
+    /// when the walk ends.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }
 
 /// `rorag sim`: the walk (or the synthetic walker) published at the rate,
@@ -79,6 +88,8 @@ pub fn sim_command(args: SimArgs) -> Result<(), CliError> {
         wait_for_daemon_s,
         fifo_priority,
         plant,
+        no_load_cell,
+        record,
     } = args;
     if !(0..=99).contains(&fifo_priority) {
         return Err(CliError::Usage(
@@ -118,6 +129,8 @@ pub fn sim_command(args: SimArgs) -> Result<(), CliError> {
     options.seed = seed;
     options.wait_for_subscriber_s = wait_for_daemon_s;
     options.plant = plant;
+    options.load_cell = !no_load_cell;
+    options.record = record;
     options.validate().map_err(CliError::Usage)?;
     stop_on_signals(&options.stop)?;
     if fifo_priority > 0 {

@@ -1,12 +1,28 @@
 //! `rorag sim --plant`: the simulated knee that answers the daemon.
 
+use rorag_plant::{Contact, ContactDetector, ContactDetectorConfig, DetectedPhase, PlantOutput};
+
 use super::Sensor;
+
+/// What one tick's plant step did: the plant's report, the load fraction it
+/// was given and the current it integrated with.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PlantStep {
+    pub(super) output: PlantOutput,
+    pub(super) load_fraction: f64,
+    pub(super) current_a: f64,
+}
 
 /// A simulated knee answering the daemon ([`rorag_plant::Driver`]): per
 /// tick it takes the newest command's current and integrates the plant over
 /// one period on the walk's thigh; the knee it reaches is the next sample's.
 pub(super) struct KneePlant {
     driver: rorag_plant::Driver,
+    /// The driver's own contact detector is private; this one, of the same
+    /// configuration and start, is fed the same filtered thigh
+    /// ([`rorag_plant::Driver::thigh`]) at the same steps, so it reports the
+    /// contact the plant was given (the closed-loop figures need it).
+    contact: ContactDetector,
     current_a: f64,
     pub(super) commands: u64,
     started: bool,
@@ -19,17 +35,21 @@ impl KneePlant {
             ..rorag_plant::PlantConfig::default()
         })
         .map_err(|e| format!("plant: {e}"))?;
+        let contact =
+            ContactDetector::new(&ContactDetectorConfig::default(), DetectedPhase::Stance)
+                .map_err(|e| format!("plant: {e}"))?;
         // Until the first command: the safe current the daemon starts with.
         let current_a = rorag_core::DamperConfig::default().i_safe_a;
         Ok(Self {
             driver,
+            contact,
             current_a,
             commands: 0,
             started: false,
         })
     }
 
-    pub(super) fn step(&mut self, sensor: &Sensor, thigh_deg: f64, period_s: f64) {
+    pub(super) fn step(&mut self, sensor: &Sensor, thigh_deg: f64, period_s: f64) -> PlantStep {
         if let Some(commands) = &sensor.commands {
             while let Ok(Some(c)) = commands.receive() {
                 if c.damper_current_a.is_finite() {
@@ -40,11 +60,24 @@ impl KneePlant {
         }
         let since = if self.started { period_s } else { 0.0 };
         self.started = true;
-        self.driver
+        let output = self
+            .driver
             .advance(thigh_deg, since, self.current_a, period_s, None);
+        let load_fraction = match self.contact.update(&self.driver.thigh(), since) {
+            Contact::Swing => 0.0,
+            Contact::Stance => 1.0,
+            Contact::Load { fraction } => fraction,
+        };
+        PlantStep {
+            output,
+            load_fraction,
+            current_a: self.current_a,
+        }
     }
 
-    pub(super) fn knee_deg(&self) -> f64 {
-        self.driver.knee().knee_deg
+    /// What the knee's sensors read now: angle, rate and the pylon's axial
+    /// load (0 in swing and on the bench).
+    pub(super) fn reading(&self) -> rorag_plant::KneeReading {
+        self.driver.knee()
     }
 }
