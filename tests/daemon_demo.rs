@@ -1,5 +1,7 @@
 //! `rorag demo` (the README's main job), shortened: exit 0, the report's
-//! sections, the recording written where asked and bit-identical on replay;
+//! sections (the closed-loop figures of the simulated knee included), the
+//! recording written where asked and bit-identical on replay, the simulated
+//! knee's recording beside it;
 //! its walk stops (quiet standing) and restarts, and on the recording the
 //! daemon meets the standing targets while the wearer stands.
 
@@ -52,7 +54,9 @@ fn demo_runs_records_and_reports() {
         "synchronization (MODEL.md §8",
         "(this run)",
         "previous-cycle (baseline)",
-        "knee shape: RMSE",
+        "knee shape (knee_ref against the sensor's knee, the simulated one): RMSE",
+        "closed loop over ",
+        "from the wearer's knee",
         "standing (",
         "thigh_ref range",
         "at >= i_safe_a",
@@ -68,6 +72,33 @@ fn demo_runs_records_and_reports() {
     }
     assert!(out.exists(), "recording written to --output");
     let rec = rorag_record::read(std::slice::from_ref(&out)).unwrap();
+    // Closed loop with a load cell: every sample carries the plant's load
+    // (0 on the bench), and the simulated knee's file holds one row a tick.
+    assert!(
+        rec.sensor.iter().all(|s| s.axial_load_n == 0.0),
+        "the bench's load reaches the recording"
+    );
+    let mut sim = rorag_record::Recording::default();
+    rorag_record::reader::read_into(&dir.join("short.sim.mcap"), &mut sim, true).unwrap();
+    assert!(
+        sim.plant.len() >= rec.sensor.len(),
+        "{} plant rows for {} samples",
+        sim.plant.len(),
+        rec.sensor.len()
+    );
+    let by_seq: std::collections::HashMap<u64, _> =
+        sim.plant.iter().map(|p| (p.sequence, p)).collect();
+    for s in &rec.sensor {
+        assert_eq!(
+            by_seq[&s.sequence].knee_plant_deg.to_bits(),
+            s.knee_deg.to_bits(),
+            "the sensor's knee is the plant's"
+        );
+    }
+    assert!(
+        sim.plant.iter().any(|p| p.wearer_knee_deg.is_finite()),
+        "the wearer's knee is in the simulator's file"
+    );
     let expected = (walking_s + stand_s) * rate_hz;
     assert!(
         rec.sensor.len() as f64 >= 0.98 * expected,

@@ -9,6 +9,20 @@
 //! from the first motion to lock), loop latency, rejected samples, recorder
 //! drops, and the bit-identical replay check.
 //!
+//! Closed loop by default (`--plant bench`): the simulator's knee is
+//! `rorag-plant`'s, moved by the daemon's commands, with the pylon's load
+//! cell (`--no-load-cell`: without); the sensor's knee is the plant's. The
+//! default is the bench (the paper's thigh simulator), not `walk`: with the
+//! damper law as it is, the `walk` plant's knee hardly leaves full
+//! extension in swing (offline too: `rorag replay --plant walk`, and
+//! BENCHMARKS.md "Closed loop"), which shows the law's limit but not the
+//! loop; `--plant walk` runs it. The
+//! simulator records the wearer's knee and the plant's state beside the
+//! daemon's recording (`<output stem>.sim.mcap`, [`rorag_record::plant`]),
+//! and the report adds the closed-loop figures of `rorag evaluate --plant`
+//! ([`closed_loop`]). `--plant none`: open loop, the walk's own knee is the
+//! sensor's.
+//!
 //! The played walk is made here: the walk resampled at the sample rate
 //! through the speed profile, then [`rorag_analysis::scenario::stop_and_go`]
 //! at [`DEMO_STOP_FRACTION`] of the walking time; the simulator plays it
@@ -24,10 +38,11 @@ use crate::error::CliError;
 use crate::error::stop_on_signals;
 use rorag_daemon::daemon_config::{RunConfig, RunTables};
 
+mod closed_loop;
 mod processes;
 mod report;
 
-use processes::{Daemon, Launch, start_sim, stop_both, watch};
+use processes::{Daemon, Launch, SimPlant, start_sim, stop_both, watch};
 pub use report::{DemoReport, Latency, analyse, print_report};
 
 /// Seconds at the start used for calibration (constant speed there).
@@ -66,6 +81,43 @@ pub struct DemoOptions {
     /// Length of the stop (quiet standing at the first mid-stance after 60 % of the walking time), s; 0: no stop.
     #[arg(long, default_value_t = DEMO_STAND_S)]
     pub stand_s: f64,
+    /// The knee the daemon's current moves: `bench` (simulated, a fixed
+    /// hip: the paper's thigh simulator), `walk` (simulated, the hip moving
+    /// and body weight on the foot) or `none` (open loop: the walk's
+    /// recorded knee is the sensor's).
+    #[arg(long, value_enum, default_value_t = DemoPlant::Bench)]
+    pub plant: DemoPlant,
+    /// The simulated knee has no load cell: the samples carry no axial load.
+    #[arg(long)]
+    pub no_load_cell: bool,
+}
+
+/// `rorag demo --plant`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DemoPlant {
+    /// `rorag-plant`'s `bench` variant: a fixed hip (the paper's thigh simulator).
+    Bench,
+    /// `rorag-plant`'s `walk` variant: the hip moving, body weight on the foot.
+    Walk,
+    /// No simulated knee: open loop on the walk's recorded knee.
+    None,
+}
+
+impl DemoPlant {
+    /// The plant variant, None for open loop.
+    pub fn variant(self) -> Option<rorag_plant::PlantVariant> {
+        match self {
+            Self::Walk => Some(rorag_plant::PlantVariant::Walk),
+            Self::Bench => Some(rorag_plant::PlantVariant::Bench),
+            Self::None => None,
+        }
+    }
+}
+
+/// Where the simulator records the simulated knee: `<output stem>.sim.mcap`
+/// beside the daemon's recording.
+pub fn sim_recording_path(output: &std::path::Path) -> PathBuf {
+    output.with_extension("sim.mcap")
 }
 
 /// Default demo speed profile: constant, a ramp to 25 % faster, constant.
@@ -115,12 +167,29 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         instance,
         fifo,
     };
+    let sim_plant = options.plant.variant().map(|variant| SimPlant {
+        variant,
+        load_cell: !options.no_load_cell,
+        record: sim_recording_path(&options.output),
+    });
     let mut daemon = Daemon::start(&launch, &work.config)?;
-    let mut sim = start_sim(&launch, &work, options.rate_hz, played.play_s)?;
+    let mut sim = start_sim(
+        &launch,
+        &work,
+        options.rate_hz,
+        played.play_s,
+        sim_plant.as_ref(),
+    )?;
     watch(&mut sim, &daemon, &interrupted, &played, &profile);
     let sim_text = stop_both(sim, &mut daemon, &work.sim_log, &interrupted)?;
 
-    let report = read_back(options, &core, &played.standing, &sim_text)?;
+    let report = read_back(
+        options,
+        &core,
+        &played.standing,
+        &sim_text,
+        sim_plant.as_ref(),
+    )?;
     let _ = std::fs::remove_dir_all(&work.dir);
     print_report(&report);
     if report.deadline_misses > 0 {
@@ -311,6 +380,27 @@ fn print_intro(
         );
     }
     println!(
+        "knee: {}",
+        match options.plant.variant() {
+            Some(v) => format!(
+                "closed loop on the simulated `{}` knee (rorag-plant) {} a load cell: the daemon's current moves it, \
+                 its angle{} is the sensor's",
+                crate::closed_loop::variant_name(v),
+                if options.no_load_cell {
+                    "without"
+                } else {
+                    "with"
+                },
+                if options.no_load_cell {
+                    ""
+                } else {
+                    " and axial load"
+                },
+            ),
+            None => "open loop: the walk's recorded knee is the sensor's".to_string(),
+        }
+    );
+    println!(
         "scheduling: {}",
         if fifo {
             "SCHED_FIFO for the simulator and the control loop"
@@ -374,9 +464,14 @@ fn read_back(
     core: &rorag_core::Config,
     standing: &[rorag_analysis::scenario::StandingInterval],
     sim_text: &str,
+    sim_plant: Option<&SimPlant>,
 ) -> Result<DemoReport, CliError> {
     let files = vec![options.output.clone()];
-    let rec = rorag_record::read(&files).map_err(failed)?;
+    let mut rec = rorag_record::read(&files).map_err(failed)?;
+    if let Some(p) = sim_plant {
+        // The simulated knee's own file: its rows join the recording's.
+        rorag_record::reader::read_into(&p.record, &mut rec, false).map_err(failed)?;
+    }
     let final_status = rec.status.last().copied();
     let report = analyse(
         &rec,
@@ -391,6 +486,15 @@ fn read_back(
         + rec.timing.len()
         + rec.status.len()
         + rec.params.len();
+    if let Some(p) = sim_plant {
+        let bytes = std::fs::metadata(&p.record).map_or(0, |m| m.len());
+        println!(
+            "simulated knee: {} ({} rows, {:.1} MB: the wearer's knee, the plant's knee and state)",
+            p.record.display(),
+            rec.plant.len(),
+            bytes as f64 / 1e6
+        );
+    }
     println!(
         "recording: {} ({} messages, {:.1} MB); simulator: {}",
         options.output.display(),

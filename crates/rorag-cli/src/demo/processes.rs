@@ -73,14 +73,24 @@ impl Daemon {
     }
 }
 
+/// The simulated knee of a closed-loop demo: which plant, whether it has a
+/// load cell, and where the simulator records it.
+pub(super) struct SimPlant {
+    pub(super) variant: rorag_plant::PlantVariant,
+    pub(super) load_cell: bool,
+    pub(super) record: PathBuf,
+}
+
 /// Starts the simulated sensor, a real `rorag sim` process playing the
 /// work walk at constant speed for `play_s` (the profile is already in the
-/// walk), one FIFO priority above the control loop when permitted.
+/// walk), one FIFO priority above the control loop when permitted; with
+/// `plant`, closing the loop on the simulated knee and recording it.
 pub(super) fn start_sim(
     launch: &Launch,
     work: &WorkFiles,
     rate_hz: f64,
     play_s: f64,
+    plant: Option<&SimPlant>,
 ) -> Result<Child, CliError> {
     let mut sim_cmd = std::process::Command::new(&launch.exe);
     sim_cmd
@@ -94,6 +104,15 @@ pub(super) fn start_sim(
         .stderr(std::fs::File::create(&work.sim_log).map_err(failed)?);
     if launch.fifo {
         sim_cmd.args(["--fifo-priority", &(DEMO_LOOP_PRIORITY + 1).to_string()]);
+    }
+    if let Some(p) = plant {
+        sim_cmd
+            .args(["--plant", crate::closed_loop::variant_name(p.variant)])
+            .arg("--record")
+            .arg(&p.record);
+        if !p.load_cell {
+            sim_cmd.arg("--no-load-cell");
+        }
     }
     Child::spawn(&mut sim_cmd)
 }

@@ -9,8 +9,8 @@
 use std::collections::HashMap;
 
 use rorag_analysis::metrics::{
-    CycleMetrics, KneeMetrics, StandingMetrics, WARMUP_CYCLES, knee_metrics, standing_metrics,
-    time_to_lock_s, walking_cycle_metrics,
+    ClosedLoopMetrics, CycleMetrics, KneeMetrics, StandingMetrics, WARMUP_CYCLES, knee_metrics,
+    standing_metrics, time_to_lock_s, walking_cycle_metrics,
 };
 use rorag_analysis::scenario::StandingInterval;
 use rorag_core::{Generator, Status, SyncMode};
@@ -85,6 +85,10 @@ pub struct DemoReport {
     pub time_to_lock_s: Option<f64>,
     /// The run's `i_safe_a`, A.
     pub i_safe_a: f64,
+    /// Closed-loop figures (docs/MODEL.md §8, "Closed loop") of the
+    /// simulated knee against `knee_ref` and the wearer's knee; None in open
+    /// loop (no simulator recording).
+    pub closed_loop: Option<ClosedLoopMetrics>,
 }
 
 /// `intervals` (in the played walk's time, sample `k` at `k / rate_hz`)
@@ -135,6 +139,12 @@ pub fn analyse(
     let knee_m = walking_knee_metrics(&run, &intervals, core.gait.cycle_time_s);
     let (standing_m, lock) = standing_figures(&run, &intervals, core.damper.i_safe_a);
     let baseline_cycles = baseline_cycles(rec, core, &by_step, &run, &intervals)?;
+    let closed_loop = (!rec.plant.is_empty()).then(|| {
+        super::closed_loop::metrics(
+            &super::closed_loop::rows(rec, &by_step),
+            core.damper.i_max_a,
+        )
+    });
     Ok(DemoReport {
         mode: core.sync.mode,
         run_cycles,
@@ -152,6 +162,7 @@ pub fn analyse(
         standing: standing_m,
         time_to_lock_s: lock,
         i_safe_a: core.damper.i_safe_a,
+        closed_loop,
     })
 }
 
@@ -356,13 +367,21 @@ pub fn print_report(r: &DemoReport) {
     row("previous-cycle (baseline)".into(), &r.baseline_cycles);
     match &r.knee {
         Some(k) => println!(
-            "knee shape: RMSE {:.2} deg, max {:.2} deg ({:.1} % of range), delay {:.0} ms removed",
+            "knee shape{}: RMSE {:.2} deg, max {:.2} deg ({:.1} % of range), delay {:.0} ms removed",
+            if r.closed_loop.is_some() {
+                " (knee_ref against the sensor's knee, the simulated one)"
+            } else {
+                ""
+            },
             k.rmse_deg,
             k.max_abs_deg,
             k.max_relative_pct,
             k.lag_s * 1e3
         ),
         None => println!("knee shape: no knee angle in the input"),
+    }
+    if let Some(m) = &r.closed_loop {
+        println!("{}", crate::closed_loop::describe(m));
     }
     if let Some(st) = &r.standing {
         let spans: Vec<String> = r
