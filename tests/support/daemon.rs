@@ -350,8 +350,15 @@ impl Client {
 }
 
 /// Sends `n` samples of a slow sine walk starting at `first_sequence`, at
-/// about 1 kHz, stamped with `CLOCK_MONOTONIC`.
+/// about 1 kHz, stamped with `CLOCK_MONOTONIC`, from a sensor without a load
+/// cell.
 pub fn send_walk(client: &mut Client, first_sequence: u64, n: u64) {
+    send_walk_with_load(client, first_sequence, n, f64::NAN);
+}
+
+/// [`send_walk`] from a sensor whose load cell reads `axial_load_n` (N) on
+/// every sample.
+pub fn send_walk_with_load(client: &mut Client, first_sequence: u64, n: u64, axial_load_n: f64) {
     let t0 = rorag_protocol::clock::monotonic_ns();
     for k in 0..n {
         rorag_protocol::clock::sleep_until_ns(t0 + k * 1_000_000);
@@ -359,13 +366,16 @@ pub fn send_walk(client: &mut Client, first_sequence: u64, n: u64) {
         let phase = 2.0 * std::f64::consts::PI * t_s / 1.1;
         let thigh = 10.0 + 20.0 * phase.cos();
         let knee = 30.0 - 30.0 * phase.cos();
-        client.send(SensorSample::new(
-            first_sequence + k,
-            rorag_protocol::clock::monotonic_ns(),
-            thigh,
-            knee,
-            0,
-        ));
+        client.send(
+            SensorSample::new(
+                first_sequence + k,
+                rorag_protocol::clock::monotonic_ns(),
+                thigh,
+                knee,
+                0,
+            )
+            .with_axial_load_n(axial_load_n),
+        );
     }
 }
 
