@@ -10,9 +10,10 @@ use rorag_formats::walk::load_csv;
 
 use crate::errors::from_csv;
 
-/// `rorag.read_walk(path)`: `{"t_s", "thigh_deg"[, "knee_deg"]}` float64
-/// arrays (`knee_deg` only when the file has that column; empty knee cells
-/// are NaN). The file is read with the GIL released.
+/// `rorag.read_walk(path)`: `{"t_s", "thigh_deg"[, "knee_deg"][,
+/// "axial_load_n"]}` float64 arrays (`knee_deg` and `axial_load_n` only when
+/// the file has that column; empty cells are NaN). The file is read with the
+/// GIL released.
 #[pyfunction]
 pub fn read_walk<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
     let walk = py
@@ -23,6 +24,9 @@ pub fn read_walk<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bou
     d.set_item("thigh_deg", walk.thigh_deg.into_pyarray(py))?;
     if let Some(knee) = walk.knee_deg {
         d.set_item("knee_deg", knee.into_pyarray(py))?;
+    }
+    if let Some(load) = walk.axial_load_n {
+        d.set_item("axial_load_n", load.into_pyarray(py))?;
     }
     Ok(d)
 }

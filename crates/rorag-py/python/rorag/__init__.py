@@ -53,7 +53,7 @@ import numpy.typing as _npt
 
 from . import _rorag
 from ._checks import as_column, check_units as _check_units, scalar as _scalar
-from ._frames import is_table as _is_table, split_walk as _split_walk, to_frame as _to_frame
+from ._frames import is_table as _is_table, split_walk as _split_walk, table_load as _table_load, to_frame as _to_frame
 from ._rorag import (
     COLUMNS,
     MODES,
@@ -367,6 +367,7 @@ class Generator:
         thigh: _Optional[ArrayLike] = ...,
         knee: _Optional[ArrayLike] = ...,
         *,
+        axial_load: _Optional[ArrayLike] = ...,
         on_invalid: OnInvalid = ...,
         as_frame: _Literal[False] = ...,
         strict: bool = ...,
@@ -378,6 +379,7 @@ class Generator:
         thigh: _Optional[ArrayLike] = ...,
         knee: _Optional[ArrayLike] = ...,
         *,
+        axial_load: _Optional[ArrayLike] = ...,
         on_invalid: OnInvalid = ...,
         as_frame: _Literal[True],
         strict: bool = ...,
@@ -388,6 +390,7 @@ class Generator:
         thigh: _Optional[ArrayLike] = None,
         knee: _Optional[ArrayLike] = None,
         *,
+        axial_load: _Optional[ArrayLike] = None,
         on_invalid: OnInvalid = "raise",
         as_frame: bool = False,
         strict: bool = False,
@@ -398,7 +401,13 @@ class Generator:
         Input: ``t, thigh[, knee]`` arrays (``t`` in seconds, converted to
         integer ns as the CLI does; angles in degrees; ``knee`` None for a
         thigh-only walk), or one table (``pandas.DataFrame`` or dict) with
-        columns ``t_s``, ``thigh_deg`` and optionally ``knee_deg``.
+        columns ``t_s``, ``thigh_deg`` and optionally ``knee_deg`` and
+        ``axial_load_n``. ``axial_load``: the pylon's load cell, N,
+        compression positive, one per row (NaN entries, or None: no load
+        cell; the damper law then decides stance from the thigh); a table's
+        ``axial_load_n`` column is taken when ``axial_load`` is not given.
+        The load is never a reason to refuse a row: one that is not finite
+        or beyond 10 kN counts as absent, as in the core.
 
         Returns one array per ``rorag replay`` column (:data:`COLUMNS`), one
         entry per input row: float64 except ``phase_a``/``phase_b`` (bool),
@@ -425,10 +434,14 @@ class Generator:
         """
         raise_invalid = _on_invalid(on_invalid)
         source = _walk_arrays(t, thigh, knee)
+        if axial_load is None and _is_table(t):
+            axial_load = _table_load(t)
         tt, th, kn = _columns(*source, strict)
-        out: Output = self._native.process(tt, th, kn, raise_invalid)
+        ld = None if axial_load is None else as_column("axial_load", axial_load, strict=strict)
+        out: Output = self._native.process(tt, th, kn, raise_invalid, ld)
         self._log.append(("process", _private(tt, source), _private(th, source),
-                          None if kn is None else _private(kn, source), raise_invalid))
+                          None if kn is None else _private(kn, source), raise_invalid,
+                          None if ld is None else _private(ld, (*source, axial_load))))
         return _to_frame(out) if as_frame else out
 
     def step(
@@ -437,16 +450,19 @@ class Generator:
         thigh_deg: float,
         knee_deg: _Optional[float] = None,
         *,
+        axial_load_n: _Optional[float] = None,
         on_invalid: OnInvalid = "raise",
     ) -> _Dict[str, _Any]:
-        """One sample (``knee_deg`` None = not measured); returns the row as a
+        """One sample (``knee_deg`` None = not measured; ``axial_load_n`` the
+        load cell's reading, N, None = no load cell); returns the row as a
         dict of Python scalars with the keys of :data:`COLUMNS`. ``on_invalid``
         as for :meth:`process` (with "raise", a bad sample changes nothing)."""
         raise_invalid = _on_invalid(on_invalid)
         knee = None if knee_deg is None else _scalar("knee_deg", knee_deg)
+        load = None if axial_load_n is None else _scalar("axial_load_n", axial_load_n)
         t, th = _scalar("t_s", t_s), _scalar("thigh_deg", thigh_deg)
-        row: _Dict[str, _Any] = self._native.step(t, th, knee, raise_invalid)
-        self._log.append(("step", t, th, knee, raise_invalid))
+        row: _Dict[str, _Any] = self._native.step(t, th, knee, raise_invalid, load)
+        self._log.append(("step", t, th, knee, raise_invalid, load))
         return row
 
     def reset(self) -> None:
@@ -494,17 +510,21 @@ class Generator:
         t_ns: ArrayLike,
         thigh: ArrayLike,
         knee: ArrayLike,
+        axial_load: _Optional[ArrayLike] = None,
     ) -> Output:
         """Replays recorded control-loop steps in order (what
         :meth:`Recording.replay` uses): ``kinds`` 0 = the sample ``(t_ns,
-        thigh, knee)`` with its time in integer nanoseconds as recorded, 1 =
-        a sensor timeout. Rejected samples are flagged, never raised.
-        Returns the :data:`COLUMNS` arrays, one row per step."""
+        thigh, knee, axial_load)`` with its time in integer nanoseconds as
+        recorded (``axial_load`` None: no load cell), 1 = a sensor timeout.
+        Rejected samples are flagged, never raised. Returns the
+        :data:`COLUMNS` arrays, one row per step."""
         k = _np.require(kinds, dtype=_np.uint8, requirements=["C_CONTIGUOUS", "ALIGNED"])
         tn = _np.require(t_ns, dtype=_np.uint64, requirements=["C_CONTIGUOUS", "ALIGNED"])
         th, kn = as_column("thigh", thigh), as_column("knee", knee)
-        out: Output = self._native.replay_steps(k, tn, th, kn)
-        self._log.append(("steps", k.copy(), tn.copy(), th.copy(), kn.copy()))
+        ld = None if axial_load is None else as_column("axial_load", axial_load)
+        out: Output = self._native.replay_steps(k, tn, th, kn, ld)
+        self._log.append(("steps", k.copy(), tn.copy(), th.copy(), kn.copy(),
+                          None if ld is None else ld.copy()))
         return out
 
     def __getstate__(self) -> _Dict[str, _Any]:
@@ -517,10 +537,12 @@ class Generator:
         self._log = []
         for entry in state["log"]:
             kind = entry[0]
+            # Entries of pickles made before the axial load end at index 4.
+            load = entry[5] if len(entry) > 5 else None
             if kind == "process":
-                self._native.process(entry[1], entry[2], entry[3], entry[4])
+                self._native.process(entry[1], entry[2], entry[3], entry[4], load)
             elif kind == "step":
-                self._native.step(entry[1], entry[2], entry[3], entry[4])
+                self._native.step(entry[1], entry[2], entry[3], entry[4], load)
             elif kind == "timeout":
                 self._native.sensor_timeout()
             elif kind == "mode":
@@ -528,7 +550,7 @@ class Generator:
             elif kind == "config":
                 self._native.set_config(entry[1])
             elif kind == "steps":
-                self._native.replay_steps(entry[1], entry[2], entry[3], entry[4])
+                self._native.replay_steps(entry[1], entry[2], entry[3], entry[4], load)
             else:  # pragma: no cover - a pickle of another version
                 raise ValueError(f"unknown generator log entry {kind!r}")
         self._log = list(state["log"])

@@ -49,6 +49,13 @@ def split_walk(
     return table["t_s"], table["thigh_deg"], table["knee_deg"] if "knee_deg" in columns else None
 
 
+def table_load(table: Any) -> Optional[npt.ArrayLike]:
+    """The ``axial_load_n`` column of a walk table (N, the pylon's load
+    cell), or None when it has none."""
+    columns = list(table.keys()) if isinstance(table, Mapping) else list(table.columns)
+    return table["axial_load_n"] if "axial_load_n" in columns else None
+
+
 def to_frame(output: Mapping[str, npt.NDArray[Any]]) -> Any:
     """A ``pandas.DataFrame`` of a ``Generator.process`` output: the columns
     of ``rorag replay`` in its order, the arrays' dtypes kept (no copy of the

@@ -95,6 +95,7 @@ class Generator:
         thigh: _F64,
         knee: Optional[_F64] = None,
         raise_invalid: bool = True,
+        axial_load: Optional[_F64] = None,
     ) -> Dict[str, npt.NDArray[Any]]: ...
     def step(
         self,
@@ -102,6 +103,7 @@ class Generator:
         thigh_deg: float,
         knee_deg: Optional[float] = None,
         raise_invalid: bool = True,
+        axial_load_n: Optional[float] = None,
     ) -> Dict[str, Any]: ...
     def replay_steps(
         self,
@@ -109,6 +111,7 @@ class Generator:
         t_ns: npt.NDArray[np.uint64],
         thigh: _F64,
         knee: _F64,
+        axial_load: Optional[_F64] = None,
     ) -> Dict[str, npt.NDArray[Any]]: ...
     def reset(self) -> None: ...
     def sensor_timeout(self) -> Dict[str, Any]: ...

@@ -199,7 +199,7 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         return import_pandas().DataFrame(self[topic])
 
     def _steps(self) -> Tuple[npt.NDArray[np.uint64], npt.NDArray[np.uint8], npt.NDArray[np.uint64],
-                              npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+                              npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         if PARAMS in self and len(self[PARAMS].get("step", ())):
             raise NotImplementedError(f"{self.path}: the recording changes parameters; replay it with "
                                       "`rorag verify-recording` (the daemon's control loop)")
@@ -218,8 +218,11 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         t_ns = np.concatenate([s["t_ns"][answered], pad.astype(np.uint64)])
         thigh = np.concatenate([s["thigh_deg"][answered].astype(np.float64), pad])
         knee = np.concatenate([knee[answered], pad])
+        # Layout-2 recordings have no axial_load_n: no load cell (NaN).
+        load = s["axial_load_n"].astype(np.float64) if "axial_load_n" in s else np.full(len(s["step"]), np.nan)
+        load = np.concatenate([load[answered], pad])
         order = np.argsort(steps, kind="stable")
-        return (steps[order].astype(np.uint64), kinds[order], t_ns[order], thigh[order], knee[order])
+        return (steps[order].astype(np.uint64), kinds[order], t_ns[order], thigh[order], knee[order], load[order])
 
     def replay(self) -> Dict[str, npt.NDArray[Any]]:
         """Replays the recorded samples and sensor timeouts, in step order,
@@ -229,8 +232,8 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         ``NotImplementedError`` for a recording with parameter changes."""
         from . import Generator
 
-        steps, kinds, t_ns, thigh, knee = self._steps()
-        out = Generator(self.config).replay_steps(kinds, t_ns, thigh, knee)
+        steps, kinds, t_ns, thigh, knee, load = self._steps()
+        out = Generator(self.config).replay_steps(kinds, t_ns, thigh, knee, load)
         out["step"] = steps
         out["t_s"] = np.asarray(out["t_s"], dtype=np.float64) - self.t0_ns * 1e-9  # relative, as the topics' t_s
         return out
