@@ -38,6 +38,7 @@ pub struct Driver {
     contact: ContactDetector,
     last: Option<PlantOutput>,
     kinematics: ThighKinematics,
+    last_contact: Contact,
 }
 
 impl Driver {
@@ -56,6 +57,7 @@ impl Driver {
             )?,
             last: None,
             kinematics: ThighKinematics::default(),
+            last_contact: Contact::Stance,
         })
     }
 
@@ -71,6 +73,12 @@ impl Driver {
             knee_rate_deg_s: self.state.knee_rate_deg_s(),
             axial_load_n: self.last.map_or(0.0, |o| o.axial_load_n),
         }
+    }
+
+    /// The contact the plant was given on the last step (the caller's, or
+    /// the detector's).
+    pub fn contact(&self) -> Contact {
+        self.last_contact
     }
 
     /// The thigh's filtered kinematics of the last sample.
@@ -94,12 +102,13 @@ impl Driver {
             .thigh
             .update(&mut self.thigh_state, thigh_deg, since_last_s);
         let detected = self.contact.update(&self.kinematics, since_last_s);
+        self.last_contact = contact.unwrap_or(detected);
         let out = self.plant.step(
             &mut self.state,
             &PlantInput {
                 thigh: self.kinematics,
                 current_a,
-                contact: contact.unwrap_or(detected),
+                contact: self.last_contact,
             },
             dt_s,
         );
