@@ -109,21 +109,26 @@ fn walking_currents(name: &str, axial_load_n: f64) -> Vec<f64> {
 fn a_load_published_over_iceoryx2_reaches_the_core_and_holds_the_knee() {
     let i_safe_a = rorag_core::Config::default().damper.i_safe_a;
     // The same walk, the load cell reading body weight throughout: the law
-    // holds the knee on every walking sample (a held knee is a current at
-    // or above i_safe_a) ...
+    // holds the knee (a current at or above i_safe_a) but for the pre-swing
+    // release of each stride (docs/MODEL.md §6), which the next landing
+    // ends although the cell never reads a toe-off ...
+    let held = |c: &[f64]| c.iter().filter(|&&i| i >= i_safe_a).count() as f64 / c.len() as f64;
     let loaded = walking_currents("loaded", 800.0);
     assert!(loaded.len() > 1000, "{} walking commands", loaded.len());
-    for &i in &loaded {
-        assert!(i >= i_safe_a, "loaded but released: {i} A");
-    }
-    // ... and reading nothing (the foot always in the air): it releases.
+    // ... and reading nothing (the foot always in the air): it tracks.
     let unloaded = walking_currents("unloaded", 0.0);
     assert!(unloaded.len() > 1000, "{} walking commands", unloaded.len());
-    let released = unloaded.iter().filter(|&&i| i < i_safe_a).count();
+    println!(
+        "held: {:.2} of the loaded walk's samples, {:.2} of the unloaded's",
+        held(&loaded),
+        held(&unloaded)
+    );
+    // Were the load lost on the way, the two runs would be the same.
     assert!(
-        released > unloaded.len() / 4,
-        "{released} of {} unloaded samples released",
-        unloaded.len()
+        held(&loaded) > 0.4 && held(&loaded) > held(&unloaded) + 0.15,
+        "held {:.2} loaded vs {:.2} unloaded",
+        held(&loaded),
+        held(&unloaded)
     );
 }
 

@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "9cb8eb6e60011294776505d2fa801a611f342022d9eeec7ed75095f4a1fa3f66",
+        "82c76dce3a7db69030fd4f26f50714d637a65a3367b99855097bd25f71d9658b",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "9f80baf3ba9a4f94398d5795d0f8b4a248521fd139c08227c22d24d6ab486752",
+        "2dedbf9eaf3547d387e6edc7d330059c9a52732e72b69dabce9f74f511958d86",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "b3d3955d0ce2ff2f33ab08fa1d98311ba92b7bad7b5d603dd6c505a68b26490f",
+        "b7d1f543c53fc46313a52b9ea72f90d32a3c814f632f25d47f4401fe60380fd0",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "86f58eb42cdda5baf5190216998a91a754f2c50278c46bba658b300e4f07f5a9",
+        "713d8b1ab13b7c7b5d07fb4b28333e0bb5352addb7cae99f1dd4eea7435a2bd7",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "9a8dcb4fd08055072fdfa73ec92e1d544c109774845f90d78eb42df8cd2ffbe7",
+        "5fbabf0725d7afef28b91fccbf4c586dca4402525d896d9c6f82a46a3f922252",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "ef43ef3fac8a0f518666a2b9bebfaaacf2c2ab5a7774d58460167795f6fbb0cd",
+        "07a47046bbe7db08ff23cb2b3f0feca90dd51ea6a962184a17766d79cf8daea2",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "dece2200bbb4340691770845600eee2c4b638ddf91c33ac1e8455bae6eefe0b8",
+        "ee8957c5dd18c86893cb00e366fb702ec5fbb9223bf213558ca8e0e17ded8f8e",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "85cc2a5a7203be948dfc4f528886e9021f302d60ba861c3ff58e68e7d838402d",
+        "58c4e61717242e2c052d94e038a116aa09ab58732415584188143fd9279b16b1",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "16a51dee8fe5277a93e9207c6990102d49f0c31b8b47aea7916df795aa26d856",
+        "72ccb6eb0c07ed565875e9c4e4b4e1bcfe9338c286a909bb9df48adfead1f537",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "09072881a733b1ae0c927ad2b06f1a13b3d5524004a214e484f88bbe5f6feaf9",
+        "b6e0865466f93c5a7b1a31bf43a425b1b4fb116f80de04635fd4de0a339ba793",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "96266d1fa5e0b880a994d1cee4b73de6ff02461cd1039af0f492ecaa2fd9216e",
+        "04d11024e984bd1902165b3f38616f022aff2ef5ce744cfa3699d553b9298955",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "38c8865f5be3e2d39037e3dfcaab910a35b8e8a62bb5267ff4b23b8cffca4591",
+        "dfb7a680853306aeaec30ec9b27d58cf8682772d168406e4d7a8f762cd5df546",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "44cb0885915e041d167a9c85e07e2e833f2354754347109077d2cd5c7741b27e";
+    "4d70cb3a24da75fcb6f81e2bf8685253a198d4a20cf170c9a2c7a363ad5fef9b";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

@@ -246,7 +246,12 @@ fn gait_state_does_not_make_the_plain_walks_worse() {
 ///   the recording's events), which is held
 ///   once the thigh has been still for a tenth of a stride
 ///   (`damper_law::still_hold_s`) plus the thigh filter's settling (three
-///   time constants): the wearer puts the foot down no sooner;
+///   time constants): the wearer puts the foot down no sooner; and a stop in
+///   pre-swing (the thigh out of its peak extension, the foot down), where
+///   the law has released the knee for the swing while walking, which is
+///   held as soon as the stopped thigh's filtered rate shows it, at most
+///   `tau ln(4/3)` (7.6 ms at 6 Hz) after the stop, half the coil's own
+///   time constant;
 /// - the run ends standing.
 ///
 /// In the default mode, a stop in mid-stance (the thigh falling through the
@@ -265,8 +270,13 @@ fn a_stop_never_releases_a_loaded_knee_in_any_mode() {
             rorag_analysis::signal::percentile(&w.thigh_deg, 5.0).unwrap(),
             rorag_analysis::signal::percentile(&w.thigh_deg, 95.0).unwrap(),
         );
-        let swing_release_s = rorag_core::damper_law::still_hold_s(stride)
-            + 3.0 / (2.0 * core::f64::consts::PI * cal.config().filter.thigh_cutoff_hz);
+        let thigh_tau_s = 1.0 / (2.0 * core::f64::consts::PI * cal.config().filter.thigh_cutoff_hz);
+        let swing_release_s = rorag_core::damper_law::still_hold_s(stride) + 3.0 * thigh_tau_s;
+        // Released at pre-swing (the thigh at twice the release rate or
+        // more), a knee is held again once the dead-stopped thigh's filtered
+        // rate has fallen by half the release rate: at most
+        // `tau ln(4/3)` after the stop, plus a sample.
+        let pre_swing_release_s = thigh_tau_s * (4.0f64 / 3.0).ln() + dt;
         let (mut mid_stance_stops, mut held_stops) = (0, 0);
         for k in 0..24 {
             let ts = 20.0 + stride * f64::from(k) / 24.0;
@@ -283,6 +293,9 @@ fn a_stop_never_releases_a_loaded_knee_in_any_mode() {
                     .fold(f64::MIN, f64::max)
             };
             let in_swing = last(&w.toe_offs_s) > last(&w.heel_strikes_s);
+            // Pre-swing: the foot down, the thigh out of its peak extension
+            // and still behind the middle of its range.
+            let pre_swing = !in_swing && !falling && th < 0.5 * (lo + hi);
             mid_stance_stops += usize::from(mid_stance);
             let mut t = w.t_s[..i].to_vec();
             let (mut thigh, mut knee) = (w.thigh_deg[..i].to_vec(), w.knee_deg[..i].to_vec());
@@ -316,7 +329,13 @@ fn a_stop_never_releases_a_loaded_knee_in_any_mode() {
                     GaitState::Standing,
                     "{name}"
                 );
-                let allowed = if in_swing { swing_release_s } else { 0.0 };
+                let allowed = if in_swing {
+                    swing_release_s
+                } else if pre_swing {
+                    pre_swing_release_s
+                } else {
+                    0.0
+                };
                 assert!(
                     released_s <= allowed + 1e-9,
                     "{name}: the damper let go for {released_s:.3} s (allowed {allowed:.3} s)"

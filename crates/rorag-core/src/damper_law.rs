@@ -28,23 +28,32 @@
 //!
 //! **Pre-swing**, the release cue: `p` within `[release_phase,
 //! PRE_SWING_END_PHASE)` (default 0.3 to 0.75: past mid-stance, before
-//! mid-swing) and the thigh swinging forward faster than
-//! [`release_thigh_rate_deg_s`] **and faster than on the last step**: out of
-//! its peak extension and accelerating, as only a walking thigh is there. A
-//! wearer who stops decelerates the thigh instead.
+//! mid-swing) and the thigh swinging forward at more than twice
+//! [`release_thigh_rate_deg_s`]: out of its peak extension and on its way
+//! into swing (a sinusoidal thigh gets there 3.2 % of a stride after its
+//! reversal); a wearer who stops at the reversal never gets there.
 //!
-//! **Stopping**, the re-hold cue: a released knee whose thigh slows down
-//! before it reaches the middle of its swing ([`LawInput::thigh_centre_deg`]):
-//! a walking thigh accelerates forward from its peak extension to about its
-//! mid-swing, so one that slows earlier is stopping, and its wearer is about
-//! to stand on the leg.
+//! **Stopping**, the re-hold cue: a released knee whose thigh, still behind
+//! the middle of its swing ([`LawInput::thigh_centre_deg`]), has slowed by
+//! half the release rate from its fastest since the release, or slows at
+//! all while under 2.5 times the release rate (just released). A walking
+//! thigh accelerates forward from its peak extension to about mid-swing, so
+//! one that slows earlier is stopping, and its wearer is about to stand on
+//! the leg. The half-rate margin keeps sensor noise (a first-order filtered
+//! thigh's rate is noisy: 8 deg/s rms for 0.3 deg of white noise at 1 kHz)
+//! from reading as a stop once the thigh is fast; a dead stop shows within
+//! `tau ln(4/3)` of the thigh filter's time constant (7.6 ms at 6 Hz). After
+//! a stop no pre-swing release follows until the next heel strike or a
+//! thigh moving back.
 //!
 //! With an axial load (`axial_load_n` finite, the pylon's load cell):
 //! loaded above `load_on_n`; unloaded below half of it (hysteresis against
 //! a noisy cell), or on the pre-swing cue while the cell still reads the
 //! weight that is passing to the other leg. A knee released that way is
-//! held again on the stopping cue; once the cell reads less than half of
-//! `load_on_n` (toe-off) the next loading holds it.
+//! held again on the stopping cue, and on a heel strike or a thigh moving
+//! back if the cell never read the toe-off (a cell stuck high must not
+//! leave the knee released into the next stance); once the cell reads less
+//! than half of `load_on_n` (toe-off) the next loading holds it.
 //!
 //! Thigh-only: loaded from the heel strike (the phase wraps from near 1 to
 //! near 0), on a thigh still for [`still_hold_s`] (a tenth of a stride,
@@ -189,8 +198,14 @@ pub struct LawState {
     pub fsm: FsmPhase,
     /// How long the thigh has been still, s.
     pub still_s: f64,
+    /// The fastest forward thigh rate since the knee was released, deg/s
+    /// (`-inf` while loaded).
+    pub swing_rate_peak_deg_s: f64,
     /// The thigh rate of the last step, deg/s.
     pub last_thigh_rate_deg_s: f64,
+    /// A stop held the knee again; no pre-swing release until the next
+    /// heel strike or the thigh moving back.
+    pub stopped: bool,
     /// Released for pre-swing while the load cell still reads load.
     pub pre_swing_release: bool,
 }
@@ -203,7 +218,9 @@ impl Default for LawState {
             last_phase: 0.0,
             fsm: FsmPhase::Stance,
             still_s: 0.0,
+            swing_rate_peak_deg_s: f64::NEG_INFINITY,
             last_thigh_rate_deg_s: 0.0,
+            stopped: false,
             pre_swing_release: false,
         }
     }
@@ -281,14 +298,21 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
     let p = input.gait_phase;
     let rate = input.thigh_rate_deg_s;
     let in_pre_swing_window = p >= cfg.release_phase && p < PRE_SWING_END_PHASE;
-    // Pre-swing: the thigh out of its peak extension, swinging forward
-    // faster and faster.
-    let pre_swing = in_pre_swing_window
-        && rate > input.release_thigh_rate_deg_s
-        && rate > state.last_thigh_rate_deg_s;
-    // A released thigh that slows down before it reaches the middle of its
-    // swing is not walking on into swing: a stop.
-    let stopping = rate < state.last_thigh_rate_deg_s && input.thigh_deg < input.thigh_centre_deg;
+    let margin = input.release_thigh_rate_deg_s;
+    // Pre-swing: the thigh out of its peak extension and swinging forward
+    // at twice the release rate (a stop that comes at the reversal never
+    // gets there).
+    let pre_swing = in_pre_swing_window && rate > 2.0 * margin && !state.stopped;
+    // A released thigh that slows down by the release rate from its fastest
+    // before it reaches the middle of its swing is not walking on into
+    // swing: a stop. The margin keeps sensor noise from reading as one.
+    let stopping = !state.loaded
+        && input.thigh_deg < input.thigh_centre_deg
+        && (rate < state.swing_rate_peak_deg_s - 0.5 * margin
+            || (rate < state.last_thigh_rate_deg_s && rate < 2.5 * margin));
+    // A heel strike (the phase wraps from near 1 to near 0), or the thigh
+    // moving back: the swing is over.
+    let landing = state.last_phase - p > 0.5 || rate < -margin;
     if input.axial_load_n.is_finite() {
         let load = input.axial_load_n;
         let off = load < 0.5 * cfg.load_on_n;
@@ -299,10 +323,13 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
             }
         } else if state.pre_swing_release {
             // Released for pre-swing while the cell still reads the
-            // weight passing to the other leg.
+            // weight passing to the other leg: toe-off (the cell reads
+            // none) re-arms the cell; a stop, a heel strike or the thigh
+            // moving back (the swing over) without one holds the knee, as
+            // it would without a cell.
             if off {
                 state.pre_swing_release = false;
-            } else if stopping {
+            } else if stopping || landing {
                 state.loaded = true;
                 state.pre_swing_release = false;
             }
@@ -310,10 +337,7 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
             state.loaded = true;
         }
     } else {
-        if update_still(state, input) >= input.still_hold_s
-            || state.last_phase - p > 0.5
-            || rate < -input.release_thigh_rate_deg_s
-        {
+        if update_still(state, input) >= input.still_hold_s || landing {
             // A stop (a thigh still for a while), a heel strike, or the
             // thigh moving back (the swing is over: the foot lands as the
             // thigh reverses from its peak flexion).
@@ -330,8 +354,19 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
             state.loaded = true;
         }
     }
-    state.last_phase = p;
+    if stopping && state.loaded {
+        state.stopped = true;
+    }
+    if landing {
+        state.stopped = false;
+    }
     state.last_thigh_rate_deg_s = rate;
+    state.swing_rate_peak_deg_s = if state.loaded {
+        f64::NEG_INFINITY
+    } else {
+        state.swing_rate_peak_deg_s.max(rate)
+    };
+    state.last_phase = p;
     state.loaded
 }
 

@@ -317,41 +317,60 @@ fn the_fsm_targets_are_exclusive() {
 }
 
 /// The pre-swing cue (module docs, "Support"): a thigh out of its peak
-/// extension and accelerating forward, inside the window; a thigh that
-/// slows before mid-swing holds the knee again.
+/// extension at twice the release rate (4 deg/s here), inside the window; a
+/// released thigh that slows down before mid-swing holds the knee again,
+/// and no pre-swing release follows until the next heel strike.
 #[test]
-fn pre_swing_releases_an_accelerating_thigh_and_a_slowing_one_holds_again() {
+fn pre_swing_releases_a_thigh_at_twice_the_release_rate_and_a_stop_holds_again() {
     let cfg = DamperConfig::default();
-    let mut s = LawState::default();
+    // Flag A still says stance: only the cue can release.
     let at = |p: f64, rate: f64| LawInput {
         thigh_deg: -10.0,
+        wearer_in_stance: true,
         ..input(p, rate, f64::NAN)
     };
+    let mut s = LawState::default();
     assert!(update_support(&cfg, &mut s, &at(0.5, 0.0)));
     assert!(
-        !update_support(&cfg, &mut s, &at(0.51, 6.0)),
-        "past the release rate and faster than the step before"
+        update_support(&cfg, &mut s, &at(0.505, 8.0)),
+        "exactly twice"
+    );
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 8.5)), "past twice");
+    assert!(!update_support(&cfg, &mut s, &at(0.52, 30.0)), "faster");
+    assert!(
+        !update_support(&cfg, &mut s, &at(0.53, 28.5)),
+        "slower by less than half the release rate: noise"
     );
     assert!(
-        update_support(&cfg, &mut s, &at(0.52, 5.5)),
-        "slower again behind the centre: a stop"
+        update_support(&cfg, &mut s, &at(0.54, 27.5)),
+        "slower by more: a stop"
     );
-    // The same motion after mid-swing releases nothing.
+    assert!(
+        update_support(&cfg, &mut s, &at(0.55, 40.0)),
+        "no second pre-swing release in this stride"
+    );
+    // Just released and slowing while still slow: a stop at once.
     let mut s = LawState::default();
-    update_support(&cfg, &mut s, &at(PRE_SWING_END_PHASE, 0.0));
-    assert!(update_support(
-        &cfg,
-        &mut s,
-        &at(PRE_SWING_END_PHASE + 0.01, 50.0)
-    ));
-    // Nor before the release phase.
+    update_support(&cfg, &mut s, &at(0.5, 0.0));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 9.0)));
+    assert!(update_support(&cfg, &mut s, &at(0.52, 8.9)));
+    // Ahead of the swing's centre a slowing thigh is walking on.
     let mut s = LawState::default();
-    update_support(&cfg, &mut s, &at(cfg.release_phase - 0.02, 0.0));
-    assert!(update_support(
-        &cfg,
-        &mut s,
-        &at(cfg.release_phase - 0.01, 50.0)
-    ));
+    update_support(&cfg, &mut s, &at(0.5, 0.0));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 50.0)));
+    let ahead = LawInput {
+        thigh_deg: 20.0,
+        wearer_in_stance: false,
+        ..at(0.6, 20.0)
+    };
+    assert!(!update_support(&cfg, &mut s, &ahead));
+    // The same thigh after mid-swing, or before the release phase, releases
+    // nothing.
+    for p in [PRE_SWING_END_PHASE + 0.01, cfg.release_phase - 0.01] {
+        let mut s = LawState::default();
+        update_support(&cfg, &mut s, &at(p - 0.005, 0.0));
+        assert!(update_support(&cfg, &mut s, &at(p, 50.0)), "{p}");
+    }
 }
 
 /// With a load cell, the pre-swing cue releases a knee whose cell still
@@ -367,24 +386,42 @@ fn a_load_cell_releases_in_pre_swing_until_toe_off_or_a_stop() {
     };
     let mut s = LawState::default();
     assert!(update_support(&cfg, &mut s, &at(0.5, 0.0, heavy, -10.0)));
-    assert!(!update_support(&cfg, &mut s, &at(0.51, 6.0, heavy, -10.0)));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 20.0, heavy, -10.0)));
     assert!(s.pre_swing_release);
     assert!(
-        !update_support(&cfg, &mut s, &at(0.52, 8.0, heavy, -9.0)),
+        !update_support(&cfg, &mut s, &at(0.52, 30.0, heavy, -9.0)),
         "the load still on does not hold it again"
     );
     assert!(
-        update_support(&cfg, &mut s, &at(0.53, 7.0, heavy, -9.0)),
+        update_support(&cfg, &mut s, &at(0.53, 25.0, heavy, -9.0)),
         "a slowing thigh behind the centre does"
     );
     assert!(!s.pre_swing_release);
     // Released again, then toe-off: the next loading holds.
     let mut s = LawState::default();
     update_support(&cfg, &mut s, &at(0.5, 0.0, heavy, -10.0));
-    assert!(!update_support(&cfg, &mut s, &at(0.51, 6.0, heavy, -10.0)));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 20.0, heavy, -10.0)));
     assert!(!update_support(&cfg, &mut s, &at(0.6, 100.0, 10.0, 0.0)));
     assert!(!s.pre_swing_release, "toe-off ends the pre-swing release");
     assert!(update_support(&cfg, &mut s, &at(0.02, -50.0, heavy, 20.0)));
+    // A cell stuck at body weight never reads the toe-off: the landing
+    // holds the knee all the same.
+    let mut s = LawState::default();
+    update_support(&cfg, &mut s, &at(0.5, 0.0, heavy, -10.0));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 20.0, heavy, -10.0)));
+    assert!(!update_support(&cfg, &mut s, &at(0.7, 150.0, heavy, 20.0)));
+    assert!(
+        update_support(&cfg, &mut s, &at(0.9, -10.0, heavy, 30.0)),
+        "the thigh moving back"
+    );
+    let mut s = LawState::default();
+    update_support(&cfg, &mut s, &at(0.5, 0.0, heavy, -10.0));
+    assert!(!update_support(&cfg, &mut s, &at(0.51, 20.0, heavy, -10.0)));
+    assert!(!update_support(&cfg, &mut s, &at(0.97, 10.0, heavy, 30.0)));
+    assert!(
+        update_support(&cfg, &mut s, &at(0.01, 10.0, heavy, 30.0)),
+        "the heel strike"
+    );
 }
 
 #[test]
