@@ -40,7 +40,8 @@ def main(argv):
         return 1
     src, out = Path(argv[1]), Path(argv[2])
     out.mkdir(parents=True, exist_ok=True)
-    traces = sorted(src.glob("*.csv"))
+    # The closed-loop traces beside these are benches/plot_closed_loop.py's.
+    traces = sorted(p for p in src.glob("*.csv") if "_closed-loop_" not in p.name)
     if not traces:
         print(f"plot_accuracy: no traces in {src}", file=sys.stderr)
         return 1

@@ -38,6 +38,8 @@ pub enum ContactTiming<'a> {
     },
     /// Inferred from the thigh's motion.
     FromThigh,
+    /// Given per row (as many as the walk's rows; a missing one is swing).
+    PerRow(&'a [Contact]),
 }
 
 /// Loading response and pre-swing ramps of event-timed contact, s: 0.1 s
@@ -84,6 +86,33 @@ pub enum ClosedLoopError {
     #[error("thigh kinematics: {0}")]
     Thigh(String),
 }
+
+/// Contact per row of a scenario built from a walk: from the walk's events
+/// at each row's source time ([`contact_from_events`]), and, where the row
+/// has none (NaN: a stand the scenario inserted), standing on both legs,
+/// half the body's weight on this one.
+pub fn contact_of_scenario(
+    heel_strikes_s: &[f64],
+    toe_offs_s: &[f64],
+    source_t_s: &[f64],
+) -> Vec<Contact> {
+    source_t_s
+        .iter()
+        .map(|&s| {
+            if s.is_finite() {
+                contact_from_events(heel_strikes_s, toe_offs_s, s)
+            } else {
+                Contact::Load {
+                    fraction: STANDING_LOAD_FRACTION,
+                }
+            }
+        })
+        .collect()
+}
+
+/// Share of body weight on the prosthesis while standing: half, both legs
+/// loaded alike.
+pub const STANDING_LOAD_FRACTION: f64 = 0.5;
 
 /// Contact at `t_s` from sorted events: stance from a heel strike to the
 /// next toe-off, ramped over [`EVENT_RAMP_S`] after the heel strike and
@@ -177,6 +206,7 @@ pub fn simulate(
             ContactTiming::FromThigh => {
                 detector.update(&kin[k], if k == 0 { 0.0 } else { dts[k - 1] })
             }
+            ContactTiming::PerRow(c) => c.get(k).copied().unwrap_or(Contact::Swing),
         };
         let knee = state.knee_deg();
         let knee_rate = state.knee_rate_deg_s();

@@ -100,8 +100,8 @@ pub fn run_walk(
     let events = WalkEvents::beside(input)?;
     let contact = events.contact();
     let source = match contact {
-        ContactTiming::FromThigh => "the thigh's motion",
         ContactTiming::Events { .. } => "the events file",
+        _ => "the thigh's motion",
     };
     let knee = walk
         .knee_deg

@@ -13,11 +13,13 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use rorag_analysis::calibrate::{Walk as CoreWalk, calibrate};
-use rorag_analysis::closed_loop::{ContactTiming, LoadCell, simulate};
+use rorag_analysis::closed_loop::{
+    ClosedLoopRow, ContactTiming, LoadCell, contact_of_scenario, simulate,
+};
 use rorag_analysis::metrics::{ClosedLoopMetrics, closed_loop_metrics};
 use rorag_analysis::warp::{SpeedProfile, warp};
 use rorag_core::{Config, DamperLaw, Generator};
-use rorag_plant::{Plant, PlantConfig, PlantVariant};
+use rorag_plant::{Contact, Plant, PlantConfig, PlantVariant};
 
 use super::CALIBRATION_S;
 use crate::closed_loop::WalkEvents;
@@ -31,8 +33,9 @@ pub const CADENCES: [f64; 3] = [1.0, 0.6, 1.5];
 pub struct Case {
     /// Walk file stem.
     pub walk: String,
-    /// Playback rate of the recording.
-    pub cadence: f64,
+    /// What was played: `1.0x`, `0.6x`, `1.5x` (the recording at that
+    /// rate of its cadence) or a scenario's name.
+    pub run: String,
     /// Plant variant.
     pub variant: PlantVariant,
     /// Damper law.
@@ -51,6 +54,17 @@ fn plant(variant: PlantVariant) -> Result<Plant, OfflineError> {
     .map_err(|e| OfflineError::Usage(format!("plant: {e}")))
 }
 
+/// One thing played to the closed loop: the recording at a cadence, or a
+/// scenario, with its contact per row.
+struct Run {
+    name: String,
+    t_s: Vec<f64>,
+    thigh_deg: Vec<f64>,
+    knee_deg: Vec<f64>,
+    contact: Vec<Contact>,
+    from_s: f64,
+}
+
 /// A walk as the closed loop plays it: `(t, thigh, knee)` and its contact.
 #[derive(Clone, Copy)]
 struct Played<'a> {
@@ -58,6 +72,37 @@ struct Played<'a> {
     thigh_deg: &'a [f64],
     knee_deg: &'a [f64],
     contact: ContactTiming<'a>,
+}
+
+/// The closed-loop rows of `cfg` on a walk.
+fn rows(
+    cfg: &Config,
+    variant: PlantVariant,
+    load_cell: LoadCell,
+    walk: Played<'_>,
+) -> Result<Vec<ClosedLoopRow>, OfflineError> {
+    let mut g = Generator::new(cfg).map_err(|e| OfflineError::Usage(e.to_string()))?;
+    let p = plant(variant)?;
+    simulate(
+        &mut g,
+        &p,
+        walk.t_s,
+        walk.thigh_deg,
+        walk.knee_deg,
+        walk.contact,
+        load_cell,
+    )
+    .map_err(|e| OfflineError::Usage(e.to_string()))
+}
+
+/// The closed-loop figures of `rows` from `from_s`.
+fn metrics_of(cfg: &Config, rows: &[ClosedLoopRow], from_s: f64) -> ClosedLoopMetrics {
+    closed_loop_metrics(
+        rows,
+        from_s,
+        cfg.damper.i_max_a,
+        PlantConfig::default().damper.coil_resistance_ohm,
+    )
 }
 
 /// The closed-loop figures of `cfg` on a walk from `from_s`.
@@ -68,24 +113,36 @@ fn score(
     walk: Played<'_>,
     from_s: f64,
 ) -> Result<ClosedLoopMetrics, OfflineError> {
-    let mut g = Generator::new(cfg).map_err(|e| OfflineError::Usage(e.to_string()))?;
-    let p = plant(variant)?;
-    let rows = simulate(
-        &mut g,
-        &p,
-        walk.t_s,
-        walk.thigh_deg,
-        walk.knee_deg,
-        walk.contact,
-        load_cell,
-    )
-    .map_err(|e| OfflineError::Usage(e.to_string()))?;
-    Ok(closed_loop_metrics(
-        &rows,
+    Ok(metrics_of(
+        cfg,
+        &rows(cfg, variant, load_cell, walk)?,
         from_s,
-        cfg.damper.i_max_a,
-        PlantConfig::default().damper.coil_resistance_ohm,
     ))
+}
+
+/// Writes a closed-loop run as a trace for `benches/plot_closed_loop.py`.
+pub fn write_trace(path: &Path, rows: &[ClosedLoopRow]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(
+        w,
+        "t_s,thigh_deg,wearer_knee_deg,knee_ref_deg,knee_plant_deg,damper_current_a,load_fraction,gait_state"
+    )?;
+    for r in rows {
+        writeln!(
+            w,
+            "{:?},{:?},{:?},{:?},{:?},{:?},{:?},{}",
+            r.t_s,
+            r.thigh_deg,
+            r.wearer_knee_deg,
+            r.output.knee_ref_deg,
+            r.knee_plant_deg,
+            r.output.damper_current_a,
+            r.load_fraction,
+            r.output.gait_state as u8
+        )?;
+    }
+    w.flush()
 }
 
 /// The `passive` law's current calibrated on a window in closed loop: the
@@ -115,6 +172,7 @@ fn calibrate_passive(
 /// Every case on one walk file.
 pub fn evaluate_walk(
     path: &Path,
+    traces_dir: Option<&Path>,
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<Case>, OfflineError> {
     let walk = rorag_formats::walk::load_csv(path)?;
@@ -153,11 +211,10 @@ pub fn evaluate_walk(
             contact: events.contact(),
         };
         cfg.damper.passive_current_a = calibrate_passive(&cfg, variant, window)?;
+        // The recording at three cadences, then the real-life scenarios,
+        // each with its contact from the walk's own events.
+        let mut runs: Vec<Run> = Vec::new();
         for &cadence in &CADENCES {
-            progress(&format!(
-                "{name} {} cadence {cadence}",
-                crate::closed_loop::variant_name(variant)
-            ));
             let w = warp(
                 &walk.t_s,
                 &walk.thigh_deg,
@@ -165,16 +222,53 @@ pub fn evaluate_walk(
                 &SpeedProfile::Constant(cadence),
                 rate_hz,
             );
+            let contact =
+                contact_of_scenario(&events.heel_strikes_s, &events.toe_offs_s, &w.source_t_s);
             let from_s = CALIBRATION_S / cadence;
-            let warped_events = WalkEvents {
-                heel_strikes_s: w.output_times(&events.heel_strikes_s),
-                toe_offs_s: w.output_times(&events.toe_offs_s),
-            };
+            runs.push(Run {
+                name: format!("{cadence:.1}x"),
+                t_s: w.t_s,
+                thigh_deg: w.thigh_deg,
+                knee_deg: w.knee_deg,
+                contact,
+                from_s,
+            });
+        }
+        for b in super::scenarios::build(&walk) {
+            let contact =
+                contact_of_scenario(&events.heel_strikes_s, &events.toe_offs_s, &b.source_t_s);
+            let sc = b.scenario;
+            runs.push(Run {
+                name: sc.name,
+                t_s: sc.t_s,
+                thigh_deg: sc.thigh_deg,
+                knee_deg: sc.knee_deg,
+                contact,
+                from_s: b.from_s,
+            });
+        }
+        for Run {
+            name: run,
+            t_s,
+            thigh_deg,
+            knee_deg,
+            contact,
+            from_s,
+        } in &runs
+        {
+            progress(&format!(
+                "{name} {} {run}",
+                crate::closed_loop::variant_name(variant)
+            ));
             let played = Played {
-                t_s: &w.t_s,
-                thigh_deg: &w.thigh_deg,
-                knee_deg: &w.knee_deg,
-                contact: warped_events.contact(),
+                t_s,
+                thigh_deg,
+                knee_deg,
+                contact: if events.heel_strikes_s.is_empty() {
+                    ContactTiming::FromThigh
+                } else {
+                    ContactTiming::PerRow(contact)
+                },
             };
             for law in DamperLaw::ALL {
                 for load_cell in [true, false] {
@@ -188,14 +282,24 @@ pub fn evaluate_walk(
                     } else {
                         LoadCell::Absent
                     };
-                    let metrics = score(&c, variant, cell, played, from_s)?;
+                    let r = rows(&c, variant, cell, played)?;
+                    if let Some(dir) = traces_dir.filter(|_| law == DamperLaw::Rorag && load_cell) {
+                        let file = dir.join(format!(
+                            "{name}_closed-loop_{}_{run}.csv",
+                            crate::closed_loop::variant_name(variant)
+                        ));
+                        write_trace(&file, &r).map_err(|source| OfflineError::Write {
+                            path: file.display().to_string(),
+                            source,
+                        })?;
+                    }
                     cases.push(Case {
                         walk: name.clone(),
-                        cadence,
+                        run: run.clone(),
                         variant,
                         law,
                         load_cell,
-                        metrics,
+                        metrics: metrics_of(&c, &r, *from_s),
                     });
                 }
             }
@@ -213,7 +317,8 @@ pub fn report(cases: &[Case]) -> String {
         "Regenerate: `cargo run --release -p rorag-cli -- evaluate --plant --output BENCHMARKS.md`.\n\n\
          The controller and the simulated knee of `rorag-plant` in one process: the knee fed back is \
          the plant's. Every walk calibrated on its first {CALIBRATION_S} s, then played at 1x, 0.6x and 1.5x \
-         of its cadence; contact from the walk's heel strikes and toe-offs (`<stem>_events.csv`, warped with the walk), else from the thigh's motion. `bench`: a fixed hip (the paper's thigh \
+         of its cadence and as the real-life scenarios (`rorag evaluate`'s: a stop of 4 s, a start from standing, \
+         cadence 1 -> 0.6 -> 1.5, thigh swing and offset drift; standing on both legs, half the weight on this one); contact from the walk's heel strikes and toe-offs (`<stem>_events.csv`, warped with the walk), else from the thigh's motion. `bench`: a fixed hip (the paper's thigh \
          simulator); `walk`: the hip moving and body weight on the foot in stance. `cell`: the samples \
          carry the plant's axial load. `passive`'s current calibrated in closed loop on the same window. \
          Delay: `knee_plant` behind `knee_ref` (cross-correlation); RMSE against `knee_ref` (all, swing) \
@@ -223,7 +328,7 @@ pub fn report(cases: &[Case]) -> String {
     );
     let _ = writeln!(
         s,
-        "| walk | cadence | plant | law | delay ms | RMSE ref deg | swing deg | RMSE wearer deg | swing peak deg (wearer) | impact deg/s | stance flex deg | buckles | reversals/stride | coil J/stride |"
+        "| walk | run | plant | law | delay ms | RMSE ref deg | swing deg | RMSE wearer deg | swing peak deg (wearer) | impact deg/s | stance flex deg | buckles | reversals/stride | coil J/stride |"
     );
     let _ = writeln!(
         s,
@@ -233,9 +338,9 @@ pub fn report(cases: &[Case]) -> String {
         let m = &c.metrics;
         let _ = writeln!(
             s,
-            "| {} | {:.1}x | {} | {}{} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} ({:.1}) | {:.0} | {:.1} | {} | {:.1} | {:.1} |",
+            "| {} | {} | {} | {}{} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} ({:.1}) | {:.0} | {:.1} | {} | {:.1} | {:.1} |",
             c.walk,
-            c.cadence,
+            c.run,
             crate::closed_loop::variant_name(c.variant),
             c.law.name(),
             if c.load_cell { " + cell" } else { "" },

@@ -87,9 +87,11 @@ pub fn evaluate_command(args: EvaluateArgs) -> Result<(), OfflineError> {
     if plant {
         let mut cases = Vec::new();
         for path in walk_files(&dir).map_err(|e| OfflineError::Replay(e.to_string()))? {
-            cases.extend(closed_loop::evaluate_walk(&path, |step| {
-                eprintln!("closing the loop on {step}")
-            })?);
+            cases.extend(closed_loop::evaluate_walk(
+                &path,
+                traces_dir.as_deref(),
+                |step| eprintln!("closing the loop on {step}"),
+            )?);
         }
         let text = closed_loop::report(&cases);
         print!("\n{text}");
