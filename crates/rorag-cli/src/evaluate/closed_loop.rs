@@ -169,6 +169,44 @@ fn calibrate_passive(
     Ok(best.2)
 }
 
+/// Currents the `fsm` calibration tries for its swing-flexion and
+/// swing-extension damping, A: from the damper's off state to its top.
+const FSM_CURRENTS_A: [f64; 6] = [0.1, 0.25, 0.5, 1.0, 1.5, 2.0];
+
+/// The `fsm` law calibrated on a window in closed loop, as a prosthetist
+/// sets a commercial knee on its wearer: the targets from the calibrated
+/// knee reference's swing peak `P` (`knee_offset + Ak4`: flexion damping
+/// above 0.8 P, extension damping below 0.3 P, where a knee braked at its
+/// top speed stops within the rest of its range), and the two currents,
+/// each of [`FSM_CURRENTS_A`], the pair with the lowest RMSE against the
+/// wearer's knee and no buckle (the lowest RMSE if every pair buckles).
+fn calibrate_fsm(
+    cfg: &Config,
+    variant: PlantVariant,
+    walk: Played<'_>,
+) -> Result<rorag_core::DamperConfig, OfflineError> {
+    let peak = cfg.gait.knee_offset_deg + cfg.gait.knee_swing_extension();
+    let mut base = cfg.clone();
+    base.damper.law = DamperLaw::Fsm;
+    base.damper.fsm_flexion_target_deg = 0.8 * peak;
+    base.damper.fsm_extension_target_deg = 0.3 * peak;
+    let mut best = (true, f64::INFINITY, base.damper.clone());
+    for &flexion in &FSM_CURRENTS_A {
+        for &extension in &FSM_CURRENTS_A {
+            let mut c = base.clone();
+            c.damper.fsm_flexion_current_a = flexion.min(c.damper.i_max_a);
+            c.damper.fsm_extension_current_a = extension.min(c.damper.i_max_a);
+            let m = score(&c, variant, LoadCell::Absent, walk, 0.0)?;
+            if m.wearer_rmse_deg.is_finite()
+                && (m.buckles > 0, m.wearer_rmse_deg) < (best.0, best.1)
+            {
+                best = (m.buckles > 0, m.wearer_rmse_deg, c.damper.clone());
+            }
+        }
+    }
+    Ok(best.2)
+}
+
 /// Every case on one walk file.
 pub fn evaluate_walk(
     path: &Path,
@@ -211,6 +249,11 @@ pub fn evaluate_walk(
             contact: events.contact(),
         };
         cfg.damper.passive_current_a = calibrate_passive(&cfg, variant, window)?;
+        let fsm = calibrate_fsm(&cfg, variant, window)?;
+        cfg.damper.fsm_flexion_target_deg = fsm.fsm_flexion_target_deg;
+        cfg.damper.fsm_extension_target_deg = fsm.fsm_extension_target_deg;
+        cfg.damper.fsm_flexion_current_a = fsm.fsm_flexion_current_a;
+        cfg.damper.fsm_extension_current_a = fsm.fsm_extension_current_a;
         // The recording at three cadences, then the real-life scenarios,
         // each with its contact from the walk's own events.
         let mut runs: Vec<Run> = Vec::new();
@@ -320,7 +363,7 @@ pub fn report(cases: &[Case]) -> String {
          of its cadence and as the real-life scenarios (`rorag evaluate`'s: a stop of 4 s, a start from standing, \
          cadence 1 -> 0.6 -> 1.5, thigh swing and offset drift; standing on both legs, half the weight on this one); contact from the walk's heel strikes and toe-offs (`<stem>_events.csv`, warped with the walk), else from the thigh's motion. `bench`: a fixed hip (the paper's thigh \
          simulator); `walk`: the hip moving and body weight on the foot in stance. `cell`: the samples \
-         carry the plant's axial load. `passive`'s current calibrated in closed loop on the same window. \
+         carry the plant's axial load. `passive`'s current and `fsm`'s two currents (its targets at 0.8 and 0.3 of the reference's swing peak) calibrated in closed loop on the same window. \
          Delay: `knee_plant` behind `knee_ref` (cross-correlation); RMSE against `knee_ref` (all, swing) \
          and the wearer's knee; swing peak of the plant (the wearer's); impact: knee speed at the \
          extension stop; stance flexion under load and buckles (stance flexion beyond 25 deg, or a \
