@@ -122,3 +122,23 @@ def test_configs_and_generator_state_pickle(walk: Dict[str, np.ndarray], walk_co
     t[:] = 0.0
     c2 = pickle.loads(pickle.dumps(g2))
     assert c2.counters == g2.counters
+
+
+def test_a_study_closes_the_loop_with_plant(walk_paths: List[Path], configs: Dict[str, rorag.Config]) -> None:
+    from rorag.study import CLOSED_LOOP_COLUMNS
+
+    path = walk_paths[0]
+    name, cfg = next(iter(configs.items()))
+    table = rorag.study([path], {name: cfg}, modes=["phase-lock"], progress=False, plant="walk")
+    assert list(table.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS,
+                                   *CLOSED_LOOP_COLUMNS]
+    row = table.iloc[0]
+    # The same figures as rorag.simulate on the walk with its own events.
+    events = rorag.read_events(path.with_name(path.stem + "_events.csv"))
+    direct = rorag.simulate(rorag.read_walk(path), cfg, plant="walk", events=events)["metrics"]
+    for key, value in direct.items():
+        got = row["closed_loop_" + key]
+        assert (math.isnan(got) and math.isnan(value)) or got == value, key
+    assert row["closed_loop_strides"] > 10
+    with pytest.raises(ValueError, match="plant"):
+        rorag.study([path], {name: cfg}, modes=["phase-lock"], progress=False, plant="moon")

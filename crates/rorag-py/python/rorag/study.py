@@ -26,11 +26,33 @@ from ._checks import check_units, input_error
 from ._frames import import_pandas, is_table, split_walk
 from ._types import MODE_NAMES, LockWarning, Mode
 
-__all__ = ["METRIC_COLUMNS", "PARAMETER_COLUMNS", "study"]
+__all__ = ["CLOSED_LOOP_COLUMNS", "METRIC_COLUMNS", "PARAMETER_COLUMNS", "study"]
 
 #: Gait parameters copied into every row (MODEL.md §1): the keys of
 #: ``Config.gait_params()``, from the native module's one list of fields.
 PARAMETER_COLUMNS = tuple(_rorag.Config().gait_params())
+
+#: The closed-loop columns a study with ``plant=`` adds (MODEL.md §8, "Closed
+#: loop"; :func:`rorag.simulate`'s ``metrics``, each prefixed ``closed_loop_``).
+CLOSED_LOOP_COLUMNS = tuple(
+    "closed_loop_" + k
+    for k in (
+        "strides",
+        "delay_s",
+        "tracking_rmse_deg",
+        "swing_rmse_deg",
+        "wearer_rmse_deg",
+        "peak_flexion_error_deg",
+        "plant_peak_flexion_deg",
+        "wearer_peak_flexion_deg",
+        "max_impact_deg_s",
+        "max_stance_flexion_deg",
+        "buckles",
+        "reversals_per_stride",
+        "coil_energy_per_stride_j",
+        "share_at_i_max",
+    )
+)
 
 #: The metric columns of a study row, in order (MODEL.md §8).
 METRIC_COLUMNS = (
@@ -108,19 +130,24 @@ def _load_walk(spec: Any) -> Dict[str, Any]:
     from . import as_column, read_events, read_walk
 
     heel = None
+    toe = None
     if isinstance(spec, (str, os.PathLike)):
         path = Path(spec)
         table: Any = read_walk(path)
         events = path.with_name(path.stem + "_events.csv")
         if events.is_file():
-            heel = read_events(events)["heel_strike"]
+            ev = read_events(events)
+            heel = ev["heel_strike"]
+            toe = ev.get("toe_off")
     elif is_table(spec):
         table = spec
         attrs = getattr(spec, "attrs", None)
         if isinstance(spec, Mapping) and "heel_strikes_s" in spec:
             heel = spec["heel_strikes_s"]
+            toe = spec.get("toe_offs_s")
         elif isinstance(attrs, Mapping) and "heel_strikes_s" in attrs:
             heel = attrs["heel_strikes_s"]
+            toe = attrs.get("toe_offs_s")
     else:
         raise TypeError(f"a walk must be a CSV path or a table with t_s, thigh_deg[, knee_deg], got {type(spec).__name__}")
     t, thigh, knee = split_walk(table, None, None)
@@ -129,6 +156,7 @@ def _load_walk(spec: Any) -> Dict[str, Any]:
         "thigh_deg": as_column("thigh_deg", thigh),
         "knee_deg": None if knee is None else as_column("knee_deg", knee),
         "heel_strikes_s": None if heel is None else as_column("heel_strikes_s", heel),
+        "toe_offs_s": None if toe is None else as_column("toe_offs_s", toe),
     }
 
 
@@ -157,6 +185,16 @@ def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: 
                  heel_strikes_s=walk["heel_strikes_s"], quiet=True)
     c, k, p = m["cycle"], m["knee"], m["gait_phase"]
     nan = math.nan
+    closed: Dict[str, Any] = {}
+    if options.get("plant") is not None:
+        from . import simulate
+
+        cfg = config.copy()
+        cfg.mode = mode  # type: ignore[assignment]
+        hs, to = walk["heel_strikes_s"], walk.get("toe_offs_s")
+        events = None if hs is None or to is None else {"heel_strike": hs, "toe_off": to}
+        sim = simulate(walk, cfg, plant=options["plant"], load_cell=options["load_cell"], events=events)
+        closed = {"closed_loop_" + key: value for key, value in sim["metrics"].items()}
     return {
         "cycle_rmse_s": c["reference"]["rmse"],
         "cycle_max_abs_s": c["reference"]["max_abs"],
@@ -182,6 +220,7 @@ def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: 
         "time_to_lock_s": _nan_if_none(m["time_to_lock_s"]),
         "samples": len(walk["t_s"]),
         "rejected": g.counters["rejected"],
+        **closed,
     }
 
 
@@ -208,6 +247,8 @@ def study(
     on_invalid: str = "raise",
     strict: bool = False,
     max_workers: Optional[int] = None,
+    plant: Optional[str] = None,
+    load_cell: bool = True,
 ) -> Any:
     """Runs every walk x config x mode and returns a tidy ``pandas.DataFrame``,
     one row per run.
@@ -226,7 +267,11 @@ def study(
     (:data:`METRIC_COLUMNS`: cycle-time RMSE / max / cumulative and count,
     the previous-cycle baseline, wearer and lost cycles, knee RMSE / max /
     relative max / lag (with ``knee_lag_at_limit``), gait-phase RMS,
-    ``time_to_lock_s``, samples and rejected rows). A metric that scored
+    ``time_to_lock_s``, samples and rejected rows). With ``plant`` (``"bench"``
+    or ``"walk"``) every run is also closed on the simulated knee
+    (:func:`rorag.simulate`, ``load_cell`` as there, contact from the walk's
+    heel strikes and toe-offs when it has both) and its figures follow, as
+    :data:`CLOSED_LOOP_COLUMNS`. A metric that scored
     nothing is NaN, its ``*_reason`` column says why. Metrics score
     ``t >= from_s`` after ``warmup`` cycles; the knee lag is searched within
     ``+-max_lag_s``. Rows are sorted by walk, config and mode order.
@@ -255,8 +300,10 @@ def study(
             check_units(w["t_s"], w["thigh_deg"], w["knee_deg"], strict=strict)
         except _rorag.InputError as e:
             raise input_error(f"walk {name!r}: {e}") from e
+    if plant is not None and plant not in ("bench", "walk"):
+        raise ValueError(f"unknown plant {plant!r}; valid plants: bench, walk")
     options = {"from_s": float(from_s), "warmup": int(warmup), "max_lag_s": float(max_lag_s),
-               "on_invalid": on_invalid}
+               "on_invalid": on_invalid, "plant": plant, "load_cell": bool(load_cell)}
     jobs = [(wi, ci, mi) for wi in range(len(walk_items)) for ci in range(len(config_items))
             for mi in range(len(mode_list))]
     bar = _progress(len(jobs), progress)
@@ -298,7 +345,9 @@ def study(
         row.update({p: float(params[p]) for p in PARAMETER_COLUMNS})
         row.update(results[(wi, ci, mi)])
         rows.append(row)
-    table = pd.DataFrame(rows, columns=["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS])
+    closed_columns = CLOSED_LOOP_COLUMNS if plant is not None else ()
+    table = pd.DataFrame(rows, columns=["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS,
+                                        *closed_columns])
     never = table[table["time_to_lock_s"].isna()]
     if len(never):
         shown = ", ".join(f"{r.walk}/{r.config}/{r.mode}" for r in never.head(5).itertuples())
