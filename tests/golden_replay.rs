@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "82c76dce3a7db69030fd4f26f50714d637a65a3367b99855097bd25f71d9658b",
+        "2b3f708cc54360d501b218899151ff20d482c5c46aca8d3cbc39de53e5ada171",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "2dedbf9eaf3547d387e6edc7d330059c9a52732e72b69dabce9f74f511958d86",
+        "4760edd5a94680d517dce046b0b5b54696b58a3045e7881d941d5551dc0fe991",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "b7d1f543c53fc46313a52b9ea72f90d32a3c814f632f25d47f4401fe60380fd0",
+        "183e11f770de5169d8e6d6e866808413bc15b8e904b7eadab5333458c4962348",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "713d8b1ab13b7c7b5d07fb4b28333e0bb5352addb7cae99f1dd4eea7435a2bd7",
+        "42baea648a344e797ce89459335ae0e8172c024ae07c541233769007e97d89ac",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "5fbabf0725d7afef28b91fccbf4c586dca4402525d896d9c6f82a46a3f922252",
+        "9fa80ce153b0c431d1bd3f2db13a10e70015baf722c05e657cf5f7d2452bf9d8",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "07a47046bbe7db08ff23cb2b3f0feca90dd51ea6a962184a17766d79cf8daea2",
+        "50a47fbf37cd2d9757c67ca6ab3976cbc8a0c3c6708ba00fcd2f016d5731fdd4",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "ee8957c5dd18c86893cb00e366fb702ec5fbb9223bf213558ca8e0e17ded8f8e",
+        "69c396e46dbb25996f01c79f546ce4216a839c7dfdfb845f242f6c1c8ab54359",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "58c4e61717242e2c052d94e038a116aa09ab58732415584188143fd9279b16b1",
+        "7324cd132c1383e263d0c9761f19bb5eea48bb6fceaaea5be75c3142006dfa02",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "72ccb6eb0c07ed565875e9c4e4b4e1bcfe9338c286a909bb9df48adfead1f537",
+        "bb18d0b1f7649951679c3d10212ce64143d76a5a25c0e3595fa398fe1cb62991",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "b6e0865466f93c5a7b1a31bf43a425b1b4fb116f80de04635fd4de0a339ba793",
+        "e443474ec483b610f8c816fce870c7a41b55247ae5348e32e06dfa3a38217ca1",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "04d11024e984bd1902165b3f38616f022aff2ef5ce744cfa3699d553b9298955",
+        "f898a975f2da314444a9e4a0977ab1ba0edcc2688ad55b8e809a2da7727d7cff",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "dfb7a680853306aeaec30ec9b27d58cf8682772d168406e4d7a8f762cd5df546",
+        "45fc27e7e003e83478718ac561f43c8f13d970fe2f6cec140fc82ba7d67cd476",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "4d70cb3a24da75fcb6f81e2bf8685253a198d4a20cf170c9a2c7a363ad5fef9b";
+    "6303fed29c57d93b675f35eae4da055eda1bd65cfeacc9865281316db3256256";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

@@ -363,3 +363,55 @@ fn a_stop_never_releases_a_loaded_knee_in_any_mode() {
         );
     }
 }
+
+/// The references stay continuous across a stop and the restart after it
+/// (docs/MODEL.md §9, "Transitions"): in every mode, no step of `thigh_ref`
+/// or `knee_ref` around the gait-state transitions is larger than the
+/// largest step either takes while walking (plus a tenth of a degree).
+#[test]
+#[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]
+fn the_references_stay_continuous_across_a_stop_and_a_start() {
+    for w in real_walks() {
+        let cal = calibrated(&w);
+        let sway = Sway::default();
+        let sc =
+            scenario::stop_and_go(&w.t_s, &w.thigh_deg, &w.knee_deg, 20.0, 6.0, &sway).unwrap();
+        for mode in SyncMode::ALL {
+            let mut cfg = cal.config();
+            cfg.sync.mode = mode;
+            let out = run(&cfg, &sc.t_s, &sc.thigh_deg, &sc.knee_deg);
+            let step = |k: usize, f: fn(&Output) -> f64| (f(&out[k]) - f(&out[k - 1])).abs();
+            let (mut walking, mut switching) = ([0.0f64; 2], [0.0f64; 2]);
+            let mut switches = 0;
+            for k in 1..out.len() {
+                let steps = [step(k, |o| o.thigh_ref_deg), step(k, |o| o.knee_ref_deg)];
+                let both_walking = out[k].gait_state == GaitState::Walking
+                    && out[k - 1].gait_state == GaitState::Walking;
+                let switch = out[k].gait_state != out[k - 1].gait_state;
+                switches += usize::from(switch);
+                for (i, s) in steps.into_iter().enumerate() {
+                    if both_walking && sc.t_s[k] > 15.0 {
+                        walking[i] = walking[i].max(s);
+                    }
+                    if switch {
+                        switching[i] = switching[i].max(s);
+                    }
+                }
+            }
+            let name = format!("{} / {}", w.name, mode.name());
+            assert!(switches >= 2, "{name}: {switches} transitions");
+            for (i, which) in ["thigh_ref", "knee_ref"].into_iter().enumerate() {
+                println!(
+                    "{name}: {which} largest step {:.3} deg at a transition, {:.3} walking",
+                    switching[i], walking[i]
+                );
+                assert!(
+                    switching[i] <= walking[i] + 0.1,
+                    "{name}: {which} jumps {:.2} deg at a transition (walking at most {:.2})",
+                    switching[i],
+                    walking[i]
+                );
+            }
+        }
+    }
+}

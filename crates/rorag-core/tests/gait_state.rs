@@ -261,7 +261,13 @@ fn a_stop_is_standing_within_one_stride_and_holds() {
                     assert!(o.damper_current_a >= c.damper.i_safe_a);
                     stand_knee.push(o.knee_ref_deg);
                     if knee_missing {
-                        assert_eq!(o.knee_ref_deg, c.gait.knee_offset_deg);
+                        // The standing knee, once the stop's blend has
+                        // decayed (a tenth of a stride's time constant).
+                        assert!(
+                            (o.knee_ref_deg - c.gait.knee_offset_deg).abs() < 0.05,
+                            "{mode:?} at {t:.3}: knee_ref {}",
+                            o.knee_ref_deg
+                        );
                         assert!(o.status.has(Status::KNEE_MISSING));
                     }
                 }

@@ -143,7 +143,7 @@ impl FaultGuard {
             state.conditioning.reset_filters();
             input.raw_thigh_deg
         };
-        state.references.last_knee_ref_deg = self.at_rest.knee_ref_deg;
+        state.references.restart(&self.at_rest);
         Guarded {
             thigh_ref_deg: self.at_rest.thigh_ref_deg,
             knee_ref_deg: self.at_rest.knee_ref_deg,

@@ -11,9 +11,15 @@
 //! knee is missing; both clamped into the calibrated ranges every reference
 //! keeps (`[-ht, At - ht]`, `knee_offset + [0, Ak4]`).
 //!
-//! The knee reference's rate is the backward difference of `knee_ref`, 0
-//! while standing and on the step of a gait-state transition (the
-//! reference jumps there; the knee does not).
+//! A gait-state transition (a start, a stop) switches both references to
+//! another source, which would make them jump (the CPG's thigh_ref against
+//! the wearer's held thigh: 14 deg in one sample at a real stop). They stay
+//! continuous instead: the difference at the switch is carried over and
+//! decays with a time constant of a tenth of the calibrated stride
+//! ([`blend_time_constant_s`]), gone to 1 % within half a stride.
+//!
+//! The knee reference's rate is the backward difference of `knee_ref`
+//! (0 while standing).
 
 use crate::amplitude::{KneePiece, knee_ref_deg, thigh_ref_centred_deg, thigh_ref_deg};
 use crate::frequency::SyncMode;
@@ -39,20 +45,49 @@ pub struct ReferenceGeneration {
     duty: f64,
     /// Knee reference while standing without a knee angle, degrees.
     standing_knee_deg: f64,
+    /// Time constant of the transition blend, s ([`blend_time_constant_s`]).
+    blend_s: f64,
 }
 
-/// The references stage's state: the last knee reference, for its rate.
+/// Time constant of the blend that keeps the references continuous across
+/// a gait-state transition (module docs), s: a tenth of the calibrated
+/// stride, the `damper_law::still_hold_s` scale. Short against a stride (a
+/// start's first swing is not smeared), long against a sample (no jump at
+/// any rate the core accepts).
+pub fn blend_time_constant_s(cycle_time_s: f64) -> f64 {
+    0.1 * cycle_time_s
+}
+
+/// The references stage's state: the last references (the knee's for its
+/// rate) and what is left of a transition's blend (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReferenceState {
     pub(crate) last_knee_ref_deg: f64,
+    last_thigh_ref_deg: f64,
+    thigh_blend_deg: f64,
+    knee_blend_deg: f64,
 }
 
 impl ReferenceState {
-    /// The state after an output whose knee reference was `knee_ref_deg`.
+    /// The state after an output whose knee reference was `knee_ref_deg`
+    /// (and no thigh reference yet: the first transition blends the knee
+    /// only).
     pub fn new(knee_ref_deg: f64) -> Self {
         Self {
             last_knee_ref_deg: knee_ref_deg,
+            last_thigh_ref_deg: f64::NAN,
+            thigh_blend_deg: 0.0,
+            knee_blend_deg: 0.0,
         }
+    }
+
+    /// Restarts from `refs` with no blend (an internal fault's restart of
+    /// the model: the references of the CPG at rest, a deliberate jump).
+    pub(crate) fn restart(&mut self, refs: &References) {
+        *self = Self {
+            last_thigh_ref_deg: refs.thigh_ref_deg,
+            ..Self::new(refs.knee_ref_deg)
+        };
     }
 }
 
@@ -88,6 +123,7 @@ impl ReferenceGeneration {
             table: TemplateTable::new(&cfg.knee),
             duty: 0.0,
             standing_knee_deg: 0.0,
+            blend_s: 0.0,
         };
         stage.configure(cfg);
         stage
@@ -105,6 +141,7 @@ impl ReferenceGeneration {
             self.table.rebuild(&cfg.knee);
         }
         self.duty = g.stance_time_s / g.cycle_time_s;
+        self.blend_s = blend_time_constant_s(g.cycle_time_s);
         self.standing_knee_deg = cfg
             .gait_state
             .standing_knee_deg
@@ -115,7 +152,8 @@ impl ReferenceGeneration {
     #[inline]
     pub fn step(&self, state: &mut ReferenceState, input: ReferencesInput<'_>) -> References {
         let (c, w, sync) = (input.conditioned, input.wearer, input.sync);
-        let refs = if w.gait_state == GaitState::Standing {
+        let standing = w.gait_state == GaitState::Standing;
+        let raw = if standing {
             self.standing(c)
         } else {
             let th1 = sync.cpg.th1();
@@ -124,22 +162,49 @@ impl ReferenceGeneration {
             } else {
                 thigh_ref_deg(&self.gait, th1)
             };
-            let knee_ref_deg = self.knee_ref_deg(&sync.cpg, sync.oscillator_phase_rad);
-            // A transition makes the reference jump; the knee did not: no
-            // rate from the jump.
-            let knee_ref_rate_deg_per_s = if c.dt_s > 0.0 && w.transition == Transition::None {
-                (knee_ref_deg - state.last_knee_ref_deg) / c.dt_s
-            } else {
-                0.0
-            };
             References {
                 thigh_ref_deg,
-                knee_ref_deg,
-                knee_ref_rate_deg_per_s,
+                knee_ref_deg: self.knee_ref_deg(&sync.cpg, sync.oscillator_phase_rad),
+                knee_ref_rate_deg_per_s: 0.0,
             }
         };
-        state.last_knee_ref_deg = refs.knee_ref_deg;
-        refs
+        if matches!(w.transition, Transition::Start | Transition::Stop) {
+            // The source switches (the CPG restarted at the wearer's phase,
+            // or the held wearer): carry the difference over (module docs).
+            state.thigh_blend_deg = finite_or_zero(state.last_thigh_ref_deg - raw.thigh_ref_deg);
+            state.knee_blend_deg = finite_or_zero(state.last_knee_ref_deg - raw.knee_ref_deg);
+        } else if (state.thigh_blend_deg != 0.0 || state.knee_blend_deg != 0.0) && c.dt_s > 0.0 {
+            let decay = libm::exp(-c.dt_s / self.blend_s);
+            state.thigh_blend_deg = negligible_to_zero(state.thigh_blend_deg * decay);
+            state.knee_blend_deg = negligible_to_zero(state.knee_blend_deg * decay);
+        }
+        // The blend never takes a reference out of the calibrated range
+        // (docs/MODEL.md §3) unless its source is already there.
+        let g = &self.gait;
+        let thigh_ref_deg = within_or_at(
+            raw.thigh_ref_deg + state.thigh_blend_deg,
+            raw.thigh_ref_deg,
+            -g.thigh_offset_deg,
+            g.thigh_amplitude_deg - g.thigh_offset_deg,
+        );
+        let knee_ref_deg = within_or_at(
+            raw.knee_ref_deg + state.knee_blend_deg,
+            raw.knee_ref_deg,
+            g.knee_offset_deg,
+            g.knee_offset_deg + g.knee_swing_extension(),
+        );
+        let knee_ref_rate_deg_per_s = if !standing && c.dt_s > 0.0 {
+            (knee_ref_deg - state.last_knee_ref_deg) / c.dt_s
+        } else {
+            0.0
+        };
+        state.last_knee_ref_deg = knee_ref_deg;
+        state.last_thigh_ref_deg = thigh_ref_deg;
+        References {
+            thigh_ref_deg,
+            knee_ref_deg,
+            knee_ref_rate_deg_per_s,
+        }
     }
 
     /// The held references of a standing wearer (module docs).
@@ -191,6 +256,30 @@ impl ReferenceGeneration {
             knee_ref_rate_deg_per_s: 0.0,
         }
     }
+}
+
+/// `x` clamped into `[lo, hi]` widened to include `source` (a reference's
+/// own value, which the blend does not judge).
+fn within_or_at(x: f64, source: f64, lo: f64, hi: f64) -> f64 {
+    let (lo, hi) = (lo.min(source), hi.max(source));
+    if x < lo {
+        lo
+    } else if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
+/// `x`, or 0 when it is not finite (no previous reference yet).
+fn finite_or_zero(x: f64) -> f64 {
+    if x.is_finite() { x } else { 0.0 }
+}
+
+/// `x`, or 0 once it is below a micro-degree: a blend that has decayed
+/// stops costing an `exp` per step.
+fn negligible_to_zero(x: f64) -> f64 {
+    if libm::fabs(x) < 1.0e-6 { 0.0 } else { x }
 }
 
 /// Whether two knee settings are the same to the bit (a table built from
