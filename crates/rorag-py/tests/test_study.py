@@ -142,3 +142,14 @@ def test_a_study_closes_the_loop_with_plant(walk_paths: List[Path], configs: Dic
     assert row["closed_loop_strides"] > 10
     with pytest.raises(ValueError, match="plant"):
         rorag.study([path], {name: cfg}, modes=["phase-lock"], progress=False, plant="moon")
+
+
+def test_modes_as_one_name_or_with_underscores(walk_paths: List[Path], configs: Dict[str, rorag.Config]) -> None:
+    path = walk_paths[0]
+    name, cfg = next(iter(configs.items()))
+    one = rorag.study([path], {name: cfg}, modes="paper", progress=False)
+    assert list(one["mode"]) == ["paper"]
+    alias = rorag.study([path], {name: cfg}, modes=["previous_cycle"], progress=False)
+    assert list(alias["mode"]) == ["previous-cycle"]
+    with pytest.raises(ValueError, match="unknown mode 'p'"):
+        rorag.study([path], {name: cfg}, modes=["p"], progress=False)

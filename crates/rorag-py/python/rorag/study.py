@@ -224,6 +224,22 @@ def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: 
     }
 
 
+def _mode_list(modes: Union[None, str, Iterable[str]]) -> List[str]:
+    """The modes of a study, by their canonical names: all four for None, one
+    for a single name, else each of a list; names as :class:`rorag.Generator`
+    takes them (``previous_cycle`` for ``previous-cycle``)."""
+    if modes is None:
+        return list(MODE_NAMES)
+    names = [modes] if isinstance(modes, str) else list(modes)
+    out = []
+    for m in names:
+        canonical = str(m).replace("_", "-")
+        if canonical not in _rorag.MODES:
+            raise ValueError(f"unknown mode {m!r}; valid modes: {', '.join(_rorag.MODES)}")
+        out.append(canonical)
+    return out
+
+
 def _progress(total: int, enabled: bool) -> Any:
     if not enabled:
         return None
@@ -237,7 +253,7 @@ def _progress(total: int, enabled: bool) -> Any:
 def study(
     walks: Union[WalkSpec, Sequence[WalkSpec], Mapping[str, WalkSpec]],
     configs: Union[ConfigSpec, Sequence[ConfigSpec], Mapping[str, ConfigSpec]],
-    modes: Optional[Iterable[Mode]] = None,
+    modes: Union[None, Mode, str, Iterable[Union[Mode, str]]] = None,
     *,
     client: Any = None,
     progress: bool = True,
@@ -259,8 +275,10 @@ def study(
     come from ``<stem>_events.csv`` next to it (for the gait-phase metric);
     a DataFrame is named by ``df.attrs["name"]`` and may carry
     ``attrs["heel_strikes_s"]``. ``configs``: :class:`rorag.Config`\\ s or
-    TOML paths (or ``{name: config}``). ``modes``: mode names, default all
-    four (``phase-lock``, ``paper``, ``previous-cycle``, ``open-loop``).
+    TOML paths (or ``{name: config}``). ``modes``: one mode name or a list,
+    default all four (``phase-lock``, ``paper``, ``previous-cycle``,
+    ``open-loop``; ``previous_cycle`` and the like as :class:`rorag.Generator`
+    takes them).
 
     Columns: ``walk``, ``config``, ``mode``, the gait parameters of the
     config (:data:`PARAMETER_COLUMNS`), then every MODEL.md §8 metric
@@ -285,10 +303,7 @@ def study(
     are summed up in one :class:`rorag.LockWarning`.
     """
     pd = import_pandas()
-    mode_list: List[str] = list(modes) if modes is not None else list(MODE_NAMES)
-    for m in mode_list:
-        if m not in _rorag.MODES:
-            raise ValueError(f"unknown mode {m!r}; valid modes: {', '.join(_rorag.MODES)}")
+    mode_list = _mode_list(modes)
     if not mode_list:
         raise ValueError("study: no modes given")
     if on_invalid not in ("raise", "flag"):
