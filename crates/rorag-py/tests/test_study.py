@@ -31,7 +31,8 @@ def test_tidy_table_of_every_run(threaded: "pd.DataFrame", walk_paths: List[Path
                                  configs: Dict[str, rorag.Config]) -> None:
     n = len(walk_paths) * len(configs) * len(rorag.MODES)
     assert len(threaded) == n
-    assert list(threaded.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS]
+    assert list(threaded.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS, "error"]
+    assert threaded["error"].isna().all() and all(e is None for e in threaded["error"])
     assert set(threaded["mode"]) == set(rorag.MODES) == {"phase-lock", "paper", "previous-cycle", "open-loop"}
     assert set(threaded["walk"]) == {p.stem for p in walk_paths}
     assert set(threaded["config"]) == set(configs)
@@ -131,7 +132,7 @@ def test_a_study_closes_the_loop_with_plant(walk_paths: List[Path], configs: Dic
     name, cfg = next(iter(configs.items()))
     table = rorag.study([path], {name: cfg}, modes=["phase-lock"], progress=False, plant="walk")
     assert list(table.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS,
-                                   *CLOSED_LOOP_COLUMNS]
+                                   *CLOSED_LOOP_COLUMNS, "error"]
     row = table.iloc[0]
     # The same figures as rorag.simulate on the walk with its own events.
     events = rorag.read_events(path.with_name(path.stem + "_events.csv"))
@@ -153,3 +154,21 @@ def test_modes_as_one_name_or_with_underscores(walk_paths: List[Path], configs: 
     assert list(alias["mode"]) == ["previous-cycle"]
     with pytest.raises(ValueError, match="unknown mode 'p'"):
         rorag.study([path], {name: cfg}, modes=["p"], progress=False)
+
+
+def test_one_bad_walk_fails_its_rows_alone(walks: Dict[str, Dict[str, np.ndarray]],
+                                          configs: Dict[str, rorag.Config]) -> None:
+    names = list(walks)[:2]
+    good = {k: v[:6000] if getattr(v, "shape", None) else v for k, v in walks[names[0]].items()}
+    bad = {k: np.array(v[:6000], copy=True) for k, v in walks[names[1]].items() if getattr(v, "shape", None)}
+    bad["thigh_deg"][500] = np.nan
+    name, cfg = next(iter(configs.items()))
+    table = rorag.study({"good": good, "bad": bad}, {name: cfg}, modes=["phase-lock"], progress=False)
+    assert table.columns[-1] == "error"
+    by = table.set_index("walk")
+    assert by.loc["good", "error"] is None and math.isfinite(by.loc["good", "cycle_rmse_s"])
+    assert "InputError" in by.loc["bad", "error"] and "thigh[500]" in by.loc["bad", "error"]
+    assert math.isnan(by.loc["bad", "cycle_rmse_s"])
+    with pytest.raises(rorag.InputError, match="walk 'bad', config"):
+        rorag.study({"good": good, "bad": bad}, {name: cfg}, modes=["phase-lock"], progress=False,
+                    errors="raise")

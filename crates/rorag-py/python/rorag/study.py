@@ -173,8 +173,18 @@ def _nan_if_none(x: Optional[float]) -> float:
 
 
 def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: Mapping[str, Any]) -> Dict[str, Any]:
-    """One run of a study: the metric columns (:data:`METRIC_COLUMNS`).
-    Module-level and pure, so Dask can ship it to a worker."""
+    """One run of a study: the metric columns (:data:`METRIC_COLUMNS`), or,
+    with ``options["errors"] == "row"``, ``{"error": "Type: message"}`` when
+    the run fails. Module-level and pure, so Dask can ship it to a worker."""
+    if options.get("errors") != "row":
+        return _run_one(walk, config, mode, options)
+    try:
+        return _run_one(walk, config, mode, options)
+    except Exception as e:  # a row's failure is that row's: reported, not raised
+        return {"error": f"{type(e).__name__}: {e}"}
+
+
+def _run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: Mapping[str, Any]) -> Dict[str, Any]:
     from . import Generator
     from .metrics import evaluate
 
@@ -224,6 +234,22 @@ def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: 
     }
 
 
+def _named_result(result: Any, job: Tuple[int, int, int], walks: Sequence[Tuple[str, Any]],
+                  configs: Sequence[Tuple[str, Any]], modes: Sequence[str]) -> Dict[str, Any]:
+    """A finished run's columns; a failure raised (``errors="raise"``) is
+    raised again naming the run."""
+    wi, ci, mi = job
+    try:
+        out: Dict[str, Any] = result()
+        return out
+    except _rorag.InputError as e:
+        raise input_error(f"walk {walks[wi][0]!r}, config {configs[ci][0]!r}, mode {modes[mi]!r}: {e}") from e
+    except Exception as e:
+        if hasattr(e, "add_note"):  # Python 3.11+: the run named under the traceback
+            e.add_note(f"in the run of walk {walks[wi][0]!r}, config {configs[ci][0]!r}, mode {modes[mi]!r}")
+        raise
+
+
 def _mode_list(modes: Union[None, str, Iterable[str]]) -> List[str]:
     """The modes of a study, by their canonical names: all four for None, one
     for a single name, else each of a list; names as :class:`rorag.Generator`
@@ -265,6 +291,7 @@ def study(
     max_workers: Optional[int] = None,
     plant: Optional[str] = None,
     load_cell: bool = True,
+    errors: str = "row",
 ) -> Any:
     """Runs every walk x config x mode and returns a tidy ``pandas.DataFrame``,
     one row per run.
@@ -289,7 +316,12 @@ def study(
     or ``"walk"``) every run is also closed on the simulated knee
     (:func:`rorag.simulate`, ``load_cell`` as there, contact from the walk's
     heel strikes and toe-offs when it has both) and its figures follow, as
-    :data:`CLOSED_LOOP_COLUMNS`. A metric that scored
+    :data:`CLOSED_LOOP_COLUMNS`. ``errors``: ``"row"`` (the default) makes a
+    run that fails (a NaN in a walk with ``on_invalid="raise"``, a config the
+    generator refuses) that row's ``error`` (``"Type: message"``, the walk
+    and config in the row), its metrics NaN, and the other rows computed;
+    ``"raise"`` raises the first failure, naming its walk, config and mode.
+    ``error`` is None on a row that ran. A metric that scored
     nothing is NaN, its ``*_reason`` column says why. Metrics score
     ``t >= from_s`` after ``warmup`` cycles; the knee lag is searched within
     ``+-max_lag_s``. Rows are sorted by walk, config and mode order.
@@ -306,6 +338,8 @@ def study(
     mode_list = _mode_list(modes)
     if not mode_list:
         raise ValueError("study: no modes given")
+    if errors not in ("row", "raise"):
+        raise ValueError(f"errors must be 'row' or 'raise', got {errors!r}")
     if on_invalid not in ("raise", "flag"):
         raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
     walk_items = [(name, _load_walk(w)) for name, w in _named(walks, "walk", _walk_name)]
@@ -318,7 +352,7 @@ def study(
     if plant is not None and plant not in ("bench", "walk"):
         raise ValueError(f"unknown plant {plant!r}; valid plants: bench, walk")
     options = {"from_s": float(from_s), "warmup": int(warmup), "max_lag_s": float(max_lag_s),
-               "on_invalid": on_invalid, "plant": plant, "load_cell": bool(load_cell)}
+               "on_invalid": on_invalid, "plant": plant, "load_cell": bool(load_cell), "errors": errors}
     jobs = [(wi, ci, mi) for wi in range(len(walk_items)) for ci in range(len(config_items))
             for mi in range(len(mode_list))]
     bar = _progress(len(jobs), progress)
@@ -329,7 +363,7 @@ def study(
                 futures = {pool.submit(run_one, walk_items[wi][1], config_items[ci][1], mode_list[mi], options):
                            (wi, ci, mi) for wi, ci, mi in jobs}
                 for f in as_completed(futures):
-                    results[futures[f]] = f.result()
+                    results[futures[f]] = _named_result(f.result, futures[f], walk_items, config_items, mode_list)
                     if bar is not None:
                         bar.update(1)
         else:
@@ -347,7 +381,8 @@ def study(
                 submitted.append(fut)
                 job_of[fut.key] = (wi, ci, mi)
             for fut in distributed.as_completed(submitted):
-                results[job_of[fut.key]] = fut.result()
+                results[job_of[fut.key]] = _named_result(fut.result, job_of[fut.key], walk_items,
+                                                         config_items, mode_list)
                 if bar is not None:
                     bar.update(1)
     finally:
@@ -358,11 +393,15 @@ def study(
         params = config_items[ci][1].gait_params()
         row: Dict[str, Any] = {"walk": walk_items[wi][0], "config": config_items[ci][0], "mode": mode_list[mi]}
         row.update({p: float(params[p]) for p in PARAMETER_COLUMNS})
-        row.update(results[(wi, ci, mi)])
+        result = results[(wi, ci, mi)]
+        row.update(result)
+        row.setdefault("error", None)
         rows.append(row)
     closed_columns = CLOSED_LOOP_COLUMNS if plant is not None else ()
     table = pd.DataFrame(rows, columns=["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS,
-                                        *closed_columns])
+                                        *closed_columns, "error"])
+    # None (not NaN) where a run had no error: pandas turns a missing key into NaN.
+    table["error"] = pd.Series([row["error"] for row in rows], index=table.index, dtype=object)
     never = table[table["time_to_lock_s"].isna()]
     if len(never):
         shown = ", ".join(f"{r.walk}/{r.config}/{r.mode}" for r in never.head(5).itertuples())
