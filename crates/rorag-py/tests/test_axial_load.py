@@ -123,3 +123,12 @@ def test_process_with_a_load_column_is_bit_identical_to_cli_replay(
     cli = cli_replay(rorag_bin, cfg_path, path, tmp_path / "out.csv", None)
     py = rorag.Generator(walk_config).process(rorag.read_walk(path))
     assert_bit_identical(py, cli, "with a load column")
+
+
+def test_a_knee_column_by_another_name_warns(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    n = 2000
+    table = {"t_s": walk["t_s"][:n], "thigh_deg": walk["thigh_deg"][:n], "knee": walk["knee_deg"][:n]}
+    with pytest.warns(rorag.ColumnWarning, match="'knee'"):
+        out = rorag.Generator(walk_config).process(table)
+    # Thigh only, as warned: every row flags the missing knee.
+    assert np.all(out["status"] & rorag.STATUS_BITS["KNEE_MISSING"])

@@ -29,7 +29,8 @@ Errors (all ``ValueError`` subclasses unless noted):
 * ``TypeError`` -- an array of a non-numeric dtype (str, object, complex, bool).
 
 Warnings (:class:`RoragWarning` subclasses): :class:`UnitWarning` (time in
-ms? angles in radians?), :class:`PrecisionWarning` (float32 input),
+ms? angles in radians?), :class:`ColumnWarning` (a ``knee`` column where
+``knee_deg`` is read), :class:`PrecisionWarning` (float32 input),
 :class:`LockWarning` (a run never locked), :class:`MetricWarning` (a metric
 scored nothing, or the knee lag hit its search limit).
 """
@@ -67,6 +68,7 @@ from ._rorag import (
 from ._types import MODE_NAMES as _MODE_NAMES
 from ._types import (
     CalibrationInfo,
+    ColumnWarning,
     Counters,
     Evaluation,
     LockWarning,
@@ -102,6 +104,7 @@ __all__ = [
     "Recording",
     "RoragWarning",
     "UnitWarning",
+    "ColumnWarning",
     "__version__",
     "as_column",
     "calibrate",

@@ -3,12 +3,14 @@ imported only when a DataFrame is asked for or given."""
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, Mapping, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
 
 from ._checks import input_error
+from ._types import ColumnWarning
 
 __all__ = ["WALK_COLUMNS", "import_pandas", "is_table", "split_walk", "to_frame"]
 
@@ -46,6 +48,15 @@ def split_walk(
     if missing:
         raise input_error(f"the table has no column {', '.join(map(repr, missing))} "
                           f"(expected t_s, thigh_deg[, knee_deg]; it has {columns})")
+    if "knee_deg" not in columns:
+        lookalike = [c for c in columns if isinstance(c, str) and "knee" in c.lower()]
+        if lookalike:
+            warnings.warn(
+                f"the table has no knee_deg column but {', '.join(map(repr, lookalike))}: "
+                "running thigh only (rename the column to knee_deg to use it)",
+                ColumnWarning,
+                stacklevel=3,
+            )
     return table["t_s"], table["thigh_deg"], table["knee_deg"] if "knee_deg" in columns else None
 
 

@@ -21,6 +21,7 @@ __all__ = [
     "MetricWarning",
     "Mode",
     "MODE_NAMES",
+    "ColumnWarning",
     "PrecisionWarning",
     "RoragWarning",
     "UnitWarning",
@@ -49,6 +50,12 @@ class UnitWarning(RoragWarning):
     """The input looks like it is in the wrong unit: time steps that look
     like milliseconds, angles that look like radians (``strict=True`` raises
     :class:`rorag.InputError` instead)."""
+
+
+class ColumnWarning(RoragWarning):
+    """A table has a column that looks like a walk column under another name
+    (``knee`` or ``knee_angle`` where ``knee_deg`` is read): the run goes on
+    without it (thigh only, for the knee), which is rarely what was meant."""
 
 
 class PrecisionWarning(RoragWarning):
