@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pickle
 from pathlib import Path
-from typing import Dict
+from typing import Dict, List
 
 import numpy as np
 import pytest
@@ -132,3 +132,11 @@ def test_a_knee_column_by_another_name_warns(walk: Dict[str, np.ndarray], walk_c
         out = rorag.Generator(walk_config).process(table)
     # Thigh only, as warned: every row flags the missing knee.
     assert np.all(out["status"] & rorag.STATUS_BITS["KNEE_MISSING"])
+
+
+def test_calibrate_and_process_take_a_walk_path(walk_paths: List[Path]) -> None:
+    path = walk_paths[0]
+    table = rorag.read_walk(path)
+    assert rorag.calibrate(path).to_dict() == rorag.calibrate(table).to_dict()
+    cfg = rorag.calibrate(table)
+    same_bits(rorag.Generator(cfg).process(path), rorag.Generator(cfg).process(table))

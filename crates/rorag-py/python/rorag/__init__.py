@@ -141,10 +141,20 @@ def _on_invalid(on_invalid: str) -> bool:
     return on_invalid == "raise"
 
 
+def _as_walk(t: _Any) -> _Any:
+    """A walk CSV's table (:func:`read_walk`) for a path; anything else as
+    given."""
+    if isinstance(t, (str, _os.PathLike)):
+        return read_walk(t)
+    return t
+
+
 def _walk_arrays(
     t: WalkLike, thigh: _Optional[ArrayLike], knee: _Optional[ArrayLike]
 ) -> _Tuple[ArrayLike, ArrayLike, _Optional[ArrayLike]]:
-    """The three columns of a table, or the arrays as given."""
+    """The three columns of a table (or of a walk CSV's, for a path), or the
+    arrays as given."""
+    t = _as_walk(t)
     if _is_table(t):
         return _split_walk(t, thigh, knee)
     if thigh is None:
@@ -241,8 +251,9 @@ def calibrate(
     """Calibrates gait parameters on a recorded walk (MODEL.md §1) and
     returns the complete :class:`Config` that ``rorag calibrate`` writes.
 
-    The walk is ``t, thigh[, knee]`` arrays or one table (DataFrame or dict)
-    with columns ``t_s``, ``thigh_deg`` and optionally ``knee_deg``.
+    The walk is ``t, thigh[, knee]`` arrays, one table (DataFrame or dict)
+    with columns ``t_s``, ``thigh_deg`` and optionally ``knee_deg``, or a walk
+    CSV's path.
     Without a knee the knee shape comes from ``knee_from`` (a ``(t, thigh,
     knee)`` tuple or a table of the sound leg or another person) or else
     from the population defaults. Rows with NaN are dropped by the core;
@@ -436,6 +447,7 @@ class Generator:
         for both instead.
         """
         raise_invalid = _on_invalid(on_invalid)
+        t = _as_walk(t)
         source = _walk_arrays(t, thigh, knee)
         if axial_load is None and _is_table(t):
             axial_load = _table_load(t)
