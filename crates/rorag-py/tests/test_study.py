@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import rorag
-from rorag.study import METRIC_COLUMNS, PARAMETER_COLUMNS
+METRIC_COLUMNS = rorag.study.METRIC_COLUMNS  # type: ignore[attr-defined]
+PARAMETER_COLUMNS = rorag.study.PARAMETER_COLUMNS  # type: ignore[attr-defined]
 
 pd = pytest.importorskip("pandas")
 
@@ -126,7 +127,7 @@ def test_configs_and_generator_state_pickle(walk: Dict[str, np.ndarray], walk_co
 
 
 def test_a_study_closes_the_loop_with_plant(walk_paths: List[Path], configs: Dict[str, rorag.Config]) -> None:
-    from rorag.study import CLOSED_LOOP_COLUMNS
+    CLOSED_LOOP_COLUMNS = rorag.study.CLOSED_LOOP_COLUMNS  # type: ignore[attr-defined]
 
     path = walk_paths[0]
     name, cfg = next(iter(configs.items()))
@@ -172,3 +173,12 @@ def test_one_bad_walk_fails_its_rows_alone(walks: Dict[str, Dict[str, np.ndarray
     with pytest.raises(rorag.InputError, match="walk 'bad', config"):
         rorag.study({"good": good, "bad": bad}, {name: cfg}, modes=["phase-lock"], progress=False,
                     errors="raise")
+
+
+def test_rorag_study_is_only_the_function() -> None:
+    import importlib
+    import sys
+
+    assert callable(rorag.study) and "rorag.study" not in sys.modules
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module("rorag.study")

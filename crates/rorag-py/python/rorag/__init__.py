@@ -82,7 +82,7 @@ from ._types import (
 from . import metrics
 from .plotting import plot_walk
 from .recording import Recording, read_mcap
-from .study import study
+from ._study import study
 
 __all__ = [
     "COLUMNS",

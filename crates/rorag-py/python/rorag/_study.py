@@ -409,3 +409,9 @@ def study(
                       f"{' ...' if len(never) > 5 else ''}", LockWarning, stacklevel=2)
     return table
 
+
+# The column lists travel with the function (``rorag.study.METRIC_COLUMNS``):
+# ``rorag.study`` is only the function, no submodule of the same name.
+study.PARAMETER_COLUMNS = PARAMETER_COLUMNS  # type: ignore[attr-defined]
+study.METRIC_COLUMNS = METRIC_COLUMNS  # type: ignore[attr-defined]
+study.CLOSED_LOOP_COLUMNS = CLOSED_LOOP_COLUMNS  # type: ignore[attr-defined]
