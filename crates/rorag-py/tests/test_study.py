@@ -182,3 +182,19 @@ def test_rorag_study_is_only_the_function() -> None:
     assert callable(rorag.study) and "rorag.study" not in sys.modules
     with pytest.raises(ModuleNotFoundError):
         importlib.import_module("rorag.study")
+
+
+def test_each_walk_with_its_own_calibration(walk_paths: List[Path]) -> None:
+    table = rorag.study(walk_paths[:2], "calibrate", modes="phase-lock", progress=False)
+    assert len(table) == 2 and (table["walk"] == table["config"]).all()
+    # The same as calibrating on the first 15 s by hand and scoring the rest.
+    path = walk_paths[0]
+    w = rorag.read_walk(path)
+    n = int(np.searchsorted(w["t_s"], w["t_s"][0] + 15.0))
+    heel = rorag.read_events(path.with_name(path.stem + "_events.csv"))["heel_strike"]
+    cfg = rorag.calibrate(w["t_s"][:n], w["thigh_deg"][:n], w["knee_deg"][:n],
+                          heel_strikes_s=heel[heel < w["t_s"][0] + 15.0])
+    by_hand = rorag.study([path], {path.stem: cfg}, modes="phase-lock", progress=False, from_s=15.0)
+    row, hand = table.iloc[0], by_hand.iloc[0]
+    for col in ("cycle_rmse_s", "knee_rmse_deg", "cycle_count"):
+        assert row[col] == hand[col], col

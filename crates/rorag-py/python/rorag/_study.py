@@ -250,6 +250,24 @@ def _named_result(result: Any, job: Tuple[int, int, int], walks: Sequence[Tuple[
         raise
 
 
+def _calibrate_start(name: str, walk: Mapping[str, Any], calibrate_s: float) -> _rorag.Config:
+    """The config of ``walk`` calibrated on its first ``calibrate_s`` seconds
+    (its heel strikes there, when it has them); the error names the walk."""
+    from . import calibrate
+
+    t = walk["t_s"]
+    n = int(np.searchsorted(t, t[0] + calibrate_s)) if len(t) else 0
+    knee = walk["knee_deg"]
+    heel = walk["heel_strikes_s"]
+    try:
+        return calibrate(t[:n], walk["thigh_deg"][:n], None if knee is None else knee[:n],
+                         heel_strikes_s=None if heel is None else heel[heel < t[0] + calibrate_s])
+    except Exception as e:
+        if hasattr(e, "add_note"):
+            e.add_note(f"calibrating walk {name!r} on its first {calibrate_s} s")
+        raise
+
+
 def _mode_list(modes: Union[None, str, Iterable[str]]) -> List[str]:
     """The modes of a study, by their canonical names: all four for None, one
     for a single name, else each of a list; names as :class:`rorag.Generator`
@@ -278,12 +296,13 @@ def _progress(total: int, enabled: bool) -> Any:
 
 def study(
     walks: Union[WalkSpec, Sequence[WalkSpec], Mapping[str, WalkSpec]],
-    configs: Union[ConfigSpec, Sequence[ConfigSpec], Mapping[str, ConfigSpec]],
+    configs: Union[str, ConfigSpec, Sequence[ConfigSpec], Mapping[str, ConfigSpec]],
     modes: Union[None, Mode, str, Iterable[Union[Mode, str]]] = None,
     *,
     client: Any = None,
     progress: bool = True,
-    from_s: float = 0.0,
+    from_s: Optional[float] = None,
+    calibrate_s: float = 15.0,
     warmup: int = 3,
     max_lag_s: float = 0.3,
     on_invalid: str = "raise",
@@ -302,7 +321,12 @@ def study(
     come from ``<stem>_events.csv`` next to it (for the gait-phase metric);
     a DataFrame is named by ``df.attrs["name"]`` and may carry
     ``attrs["heel_strikes_s"]``. ``configs``: :class:`rorag.Config`\\ s or
-    TOML paths (or ``{name: config}``). ``modes``: one mode name or a list,
+    TOML paths (or ``{name: config}``), every walk run with every config; or
+    ``"calibrate"``: each walk calibrated on its own first ``calibrate_s``
+    seconds (with its heel strikes when it has them) and run with that
+    config only (named as the walk), scored from ``calibrate_s`` on unless
+    ``from_s`` says otherwise -- what a study of a controller on unseen
+    strides means. ``modes``: one mode name or a list,
     default all four (``phase-lock``, ``paper``, ``previous-cycle``,
     ``open-loop``; ``previous_cycle`` and the like as :class:`rorag.Generator`
     takes them).
@@ -343,7 +367,15 @@ def study(
     if on_invalid not in ("raise", "flag"):
         raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
     walk_items = [(name, _load_walk(w)) for name, w in _named(walks, "walk", _walk_name)]
-    config_items = [(name, _load_config(c)) for name, c in _named(configs, "config", _config_name)]
+    own = isinstance(configs, str) and configs == "calibrate"
+    if own:
+        config_items = [(name, _calibrate_start(name, w, float(calibrate_s))) for name, w in walk_items]
+        if from_s is None:
+            from_s = float(calibrate_s)
+    else:
+        config_items = [(name, _load_config(c)) for name, c in _named(configs, "config", _config_name)]
+    if from_s is None:
+        from_s = 0.0
     for name, w in walk_items:
         try:
             check_units(w["t_s"], w["thigh_deg"], w["knee_deg"], strict=strict)
@@ -354,7 +386,7 @@ def study(
     options = {"from_s": float(from_s), "warmup": int(warmup), "max_lag_s": float(max_lag_s),
                "on_invalid": on_invalid, "plant": plant, "load_cell": bool(load_cell), "errors": errors}
     jobs = [(wi, ci, mi) for wi in range(len(walk_items)) for ci in range(len(config_items))
-            for mi in range(len(mode_list))]
+            for mi in range(len(mode_list)) if not own or ci == wi]
     bar = _progress(len(jobs), progress)
     results: Dict[Tuple[int, int, int], Dict[str, Any]] = {}
     try:
