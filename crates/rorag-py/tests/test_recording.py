@@ -51,6 +51,11 @@ def test_read_mcap_channels(tmp_path: Path) -> None:
     assert c["knee_ref_deg"][9] == 0.1
     only = rorag.read_mcap(p, topics=["rorag/command"])
     assert set(only) == {"rorag/command"}
+    # What a partial read cannot do, it says (not a KeyError).
+    with pytest.raises(rorag.InputError, match="topics="):
+        only.verify()
+    with pytest.raises(rorag.InputError, match="no `config` metadata"):
+        _ = only.config
     info = rorag.recording.read_mcap_info(p)
     assert info["metadata"]["rorag"]["version"] == "0.1.0"
     assert info["message_counts"] == {"rorag/sensor": 500, "rorag/command": 500}

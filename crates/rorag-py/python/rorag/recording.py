@@ -173,10 +173,12 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
     def config(self) -> _rorag.Config:
         """The configuration the daemon ran with, as a :class:`rorag.Config`
         (its whole file when recorded, else the core tables). Raises
-        ``KeyError`` for a file without the ``config`` metadata."""
+        :class:`rorag.InputError` for a file without the ``config`` metadata
+        (not written by ``rorag run``, or cut short before its metadata)."""
         meta = self.metadata.get("config")
         if not meta or not (meta.get("file_toml") or meta.get("core_toml")):
-            raise KeyError(f"{self.path}: no `config` metadata (not written by rorag run?)")
+            raise input_error(f"{self.path}: no `config` metadata (not written by `rorag run`, or cut short "
+                              "before its metadata was written: `rorag recover` completes a cut file)")
         text = meta.get("file_toml") or meta["core_toml"]
         try:
             return _rorag.Config.from_toml(text)
@@ -206,7 +208,8 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         s = self.get(SENSOR)
         c = self.get(COMMAND, {})
         if s is None or "step" not in s:
-            raise KeyError(f"{self.path}: no {SENSOR} messages to replay")
+            raise input_error(f"{self.path}: no {SENSOR} messages to replay (read with topics= that leave it out? "
+                              f"read_mcap(path) reads every topic; replay needs {SENSOR} and {COMMAND})")
         answered = ~s["dropped"].astype(bool) if "dropped" in s else np.ones(len(s["step"]), dtype=bool)
         timeouts = c["timeout"].astype(bool) if "timeout" in c else np.zeros(0, dtype=bool)
         steps = np.concatenate([s["step"][answered], c["step"][timeouts] if timeouts.size else np.zeros(0, np.uint64)])
@@ -244,6 +247,9 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         core's bits, ``rorag.CORE_STATUS_MASK``): ``{"steps", "compared",
         "mismatches", "missing", "first_mismatch_step",
         "differing_columns"}``. A faithful recording gives 0 mismatches."""
+        if COMMAND not in self or "step" not in self[COMMAND]:
+            raise input_error(f"{self.path}: no {COMMAND} messages to compare with (read with topics= that leave "
+                              f"it out? read_mcap(path) reads every topic; verify needs {SENSOR} and {COMMAND})")
         out = self.replay()
         c = self[COMMAND]
         index = {int(step): i for i, step in enumerate(c["step"])}
