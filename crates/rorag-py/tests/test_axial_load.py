@@ -140,3 +140,23 @@ def test_calibrate_and_process_take_a_walk_path(walk_paths: List[Path]) -> None:
     assert rorag.calibrate(path).to_dict() == rorag.calibrate(table).to_dict()
     cfg = rorag.calibrate(table)
     same_bits(rorag.Generator(cfg).process(path), rorag.Generator(cfg).process(table))
+
+
+def test_a_flipped_thigh_warns(walks: Dict[str, Dict[str, np.ndarray]], walk_config: rorag.Config) -> None:
+    import warnings as w
+
+    for name, walk in walks.items():
+        t, th, kn = walk["t_s"], walk["thigh_deg"], walk["knee_deg"]
+        with w.catch_warnings():
+            w.simplefilter("error", rorag.UnitWarning)
+            rorag.Generator(walk_config).process(t, th, kn)  # the right sign: silent
+            rorag.Generator(walk_config).process(t, th)
+        with pytest.warns(rorag.UnitWarning, match="sign flipped"):
+            rorag.Generator(walk_config).process(t, -th, kn)
+        if "middle" not in name:
+            # Thigh only the test is looser: this walk's flipped thigh rises
+            # 53 % of the time, below the 55 % no right-signed walk reaches.
+            with pytest.warns(rorag.UnitWarning, match="sign flipped"):
+                rorag.Generator(walk_config).process(t, -th)
+        with pytest.raises(rorag.InputError, match="sign flipped"):
+            rorag.calibrate(t, -th, kn, strict=True)

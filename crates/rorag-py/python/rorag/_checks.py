@@ -95,6 +95,48 @@ def check_units(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *,
         if float(np.max(np.abs(v))) <= np.pi and 0.0 < hi - lo < RAD_SUSPECT_SPAN:
             _warn_or_raise(f"{name} spans only {hi - lo:.3g} (1st-99th percentile) and stays within +-pi: "
                            f"is it in radians? angles must be in degrees", strict)
+    check_sign(t, thigh, knee, strict=strict)
+
+
+#: Shortest walk the sign check judges, s: a few strides.
+SIGN_CHECK_MIN_S = 5.0
+
+
+def check_sign(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *, strict: bool) -> None:
+    """Warns (:class:`UnitWarning`) or, with ``strict``, raises
+    :class:`InputError` for a thigh whose sign looks flipped (flexion must be
+    positive, docs/MODEL.md §1). With a knee: the knee's swing flexion (its
+    top tenth) comes while the thigh swings forward, so the thigh rises
+    there (on the bundled walks at every such sample; flipped, at none):
+    flagged when it rises at fewer than a quarter of them. Thigh only: the
+    thigh falls through stance, about 60 % of a stride, and rises through
+    swing (it rises 35-47 % of the moving time on the bundled walks, 53-65 %
+    flipped): flagged above 55 %, where no walk with the right sign goes."""
+    n = len(t)
+    if n < RAD_CHECK_MIN_SAMPLES or not (t[-1] - t[0] >= SIGN_CHECK_MIN_S):
+        return
+    dt = float(np.median(np.diff(t)))
+    if not (1e-5 <= dt <= 0.1):
+        return  # no walk's sampling (the unit check speaks for milliseconds)
+    k = max(1, min(n // 4, int(round(0.05 / dt))))  # 50 ms of smoothing against sensor noise
+    with np.errstate(all="ignore"):  # repeated stamps, NaN: judged on what is finite
+        smooth = np.convolve(thigh, np.ones(k) / k, mode="same")
+        rate = np.gradient(smooth, t)
+        moving = np.abs(rate) > 5.0
+        if knee is not None and np.isfinite(knee).sum() > RAD_CHECK_MIN_SAMPLES:
+            top = knee > np.nanpercentile(knee, 90.0)
+            sel = top & moving
+            if sel.sum() >= 20:
+                rising = float(np.mean(rate[sel] > 0.0))
+                if rising < 0.25:
+                    _warn_or_raise(f"the thigh falls during the knee's swing flexion ({rising:.0%} rising): "
+                                   "is the thigh's sign flipped? thigh flexion must be positive", strict)
+                return
+        if moving.sum() >= 100:
+            rising = float(np.mean(rate[moving] > 0.0))
+            if rising > 0.55:
+                _warn_or_raise(f"the thigh rises {rising:.0%} of its moving time (swing is about 40 % of a "
+                               "stride): is its sign flipped? thigh flexion must be positive", strict)
 
 
 def scalar(name: str, value: Any) -> float:
