@@ -52,6 +52,7 @@ fn write_recording(dir: &Path, name: &str, n: u64, skip: std::ops::Range<u64>) -
     let cfg = Config::default();
     let path = dir.join(name);
     let options = WriterOptions {
+        naming: rorag_record::Naming::Exact,
         path: path.clone(),
         chunk_size_bytes: 4096,
         rotate_size_bytes: 0,

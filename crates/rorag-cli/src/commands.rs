@@ -70,7 +70,9 @@ pub struct RunArgs {
     /// Config TOML (core tables plus optional [ipc] [loop] [recorder] [realtime]).
     #[arg(long)]
     pub config: PathBuf,
-    /// Record to this MCAP file (overrides [recorder]).
+    /// Record, with this path (switches [recorder] on and overrides its
+    /// path): the directory and stem of the run's new files, or with
+    /// `naming = "exact"` the file itself (refused if it exists).
     #[arg(long)]
     pub record: Option<PathBuf>,
     /// Service-name prefix (overrides ipc.instance).

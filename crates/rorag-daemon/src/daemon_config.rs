@@ -10,7 +10,7 @@ use std::path::Path;
 use rorag_formats::config_file::{ConfigFile, ConfigFileError};
 pub use rorag_formats::daemon::{
     DAEMON_TABLES, DaemonConfigError, IpcConfig, LoopConfig, RealtimeConfig, RecorderConfig,
-    WaitMode,
+    RecorderNaming, WaitMode,
 };
 
 /// The daemon tables as `rorag run` takes them

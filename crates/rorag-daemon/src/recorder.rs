@@ -11,6 +11,15 @@
 //! has passed; a crash loses at most the open chunk plus what is still in
 //! the queue. SIGTERM drains the queue and finishes the file (summary and
 //! index), so a clean stop loses nothing.
+//!
+//! The knee before the log: the recording is opened by the recorder thread,
+//! not at start-up, and a file that cannot be created or written (full or
+//! failing disk, a directory without write permission) only stops the
+//! recording: logged once, `recorder_state` failed in `P/status` and on
+//! the STATUS= line, the loop goes on. On start the thread also completes
+//! what a crash left unfinished ([`recover_unfinished`]), off the loop and
+//! after its own first file exists, so neither READY nor the first command
+//! waits for it.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -19,23 +28,12 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use rorag_protocol::{ACK_APPLIED, RECORDER_FAILED, RECORDER_OFF, RECORDER_RECORDING};
+use rorag_record::{Naming, SegmentWriter, WriteError, WriterOptions};
 pub use rorag_record::{Record, RecordingInfo};
-use rorag_record::{SegmentWriter, WriteError, WriterOptions};
 
 use crate::control::RecorderReport;
-use crate::daemon_config::RecorderConfig;
+use crate::daemon_config::{RecorderConfig, RecorderNaming};
 use crate::notify::Notifier;
-
-/// Why the recorder could not start.
-#[derive(Debug, thiserror::Error)]
-pub enum RecorderError {
-    /// The first file could not be created.
-    #[error(transparent)]
-    Open(#[from] WriteError),
-    /// The thread could not be started.
-    #[error("cannot start recorder thread: {0}")]
-    Thread(std::io::Error),
-}
 
 /// The recorder's health, shared with the control loop (atomics only: the
 /// loop reads them into `P/status` without a lock).
@@ -61,6 +59,10 @@ impl Health {
 pub fn writer_options(config: &RecorderConfig) -> WriterOptions {
     WriterOptions {
         path: PathBuf::from(&config.path),
+        naming: match config.naming {
+            RecorderNaming::Run => Naming::Run,
+            RecorderNaming::Exact => Naming::Exact,
+        },
         chunk_size_bytes: config.chunk_size_bytes,
         rotate_size_bytes: config.rotate_size_bytes,
         rotate_duration_s: config.rotate_duration_s,
@@ -112,20 +114,27 @@ pub struct RecorderSummary {
     pub error: Option<String>,
 }
 
-/// The auxiliary thread.
+/// The auxiliary thread (`None`: it could not be started, and the daemon
+/// runs without it).
 pub struct RecorderThread {
     stop: Arc<AtomicBool>,
-    join: JoinHandle<RecorderSummary>,
+    join: Option<JoinHandle<RecorderSummary>>,
 }
 
 impl RecorderThread {
     /// Asks the thread to drain the queue, finish the file and stop; waits.
     pub fn finish(self) -> RecorderSummary {
         self.stop.store(true, Ordering::Release);
-        self.join.join().unwrap_or_else(|_| RecorderSummary {
-            error: Some("recorder thread panicked".into()),
-            ..Default::default()
-        })
+        match self.join {
+            Some(join) => join.join().unwrap_or_else(|_| RecorderSummary {
+                error: Some("recorder thread panicked".into()),
+                ..Default::default()
+            }),
+            None => RecorderSummary {
+                error: Some("the recorder thread could not be started".into()),
+                ..Default::default()
+            },
+        }
     }
 }
 
@@ -138,24 +147,14 @@ pub struct RecorderSetup {
     pub info: RecordingInfo,
 }
 
-/// Opens the first file (so a bad path fails at start-up) and starts the
-/// thread. Returns the loop's handle and the thread.
-pub fn spawn(
-    setup: RecorderSetup,
-    notifier: Notifier,
-) -> Result<(RecorderHandle, RecorderThread), RecorderError> {
+/// Starts the recorder thread, which opens the recording itself: nothing
+/// here can fail the daemon. Returns the loop's handle and the thread (a
+/// thread the system refuses is logged, and the daemon runs unrecorded).
+pub fn spawn(setup: RecorderSetup, notifier: Notifier) -> (RecorderHandle, RecorderThread) {
     let (producer, consumer) = rtrb::RingBuffer::new(setup.config.queue_capacity_records);
-    let writer = if setup.config.enabled {
-        Some(SegmentWriter::open(
-            &writer_options(&setup.config),
-            &setup.info,
-        )?)
-    } else {
-        None
-    };
     let health = Arc::new(Health::default());
     health.state.store(
-        if writer.is_some() {
+        if setup.config.enabled {
             RECORDER_RECORDING
         } else {
             RECORDER_OFF
@@ -167,43 +166,69 @@ pub fn spawn(
     let stop2 = stop.clone();
     let join = std::thread::Builder::new()
         .name("rorag-recorder".into())
-        .spawn(move || {
-            recorder_main(
-                consumer,
-                writer,
-                notifier,
-                stop2,
-                setup.config.flush_interval_ms,
-                &health2,
-            )
-        })
-        .map_err(RecorderError::Thread)?;
-    Ok((
+        .spawn(move || recorder_main(consumer, setup, notifier, stop2, &health2));
+    let join = match join {
+        Ok(j) => Some(j),
+        Err(e) => {
+            tracing::error!(
+                event = "recorder_failed",
+                error = %e,
+                "cannot start the recorder thread; the control loop continues unrecorded"
+            );
+            health.state.store(RECORDER_FAILED, Ordering::Relaxed);
+            None
+        }
+    };
+    (
         RecorderHandle {
             producer,
             drops: 0,
             health,
         },
         RecorderThread { stop, join },
-    ))
+    )
 }
 
-/// The recorder thread: drains the queue into the file, flushes it on
+/// The recorder thread: opens the recording, completes a crash's unfinished
+/// files in a helper thread, drains the queue into the file, flushes it on
 /// time, and on the stop request drains what is left and finishes the file.
 fn recorder_main(
     mut consumer: rtrb::Consumer<Record>,
-    writer: Option<SegmentWriter>,
+    setup: RecorderSetup,
     notifier: Notifier,
     stop: Arc<AtomicBool>,
-    flush_interval_ms: u64,
     health: &Health,
 ) -> RecorderSummary {
+    let mut summary = RecorderSummary::default();
+    let writer = if setup.config.enabled {
+        let options = writer_options(&setup.config);
+        match SegmentWriter::open(&options, &setup.info) {
+            Ok(w) => {
+                if options.naming == Naming::Run {
+                    spawn_recovery(&options, w.run_id());
+                }
+                Some(w)
+            }
+            Err(e) => {
+                tracing::error!(
+                    event = "recorder_failed",
+                    error = %e,
+                    "cannot start the recording; the control loop continues unrecorded"
+                );
+                health.state.store(RECORDER_FAILED, Ordering::Relaxed);
+                summary.error = Some(e.to_string());
+                None
+            }
+        }
+    } else {
+        None
+    };
     let mut writing = Writing {
         writer,
-        summary: RecorderSummary::default(),
+        summary,
         health,
         notifier,
-        flush_interval_ms,
+        flush_interval_ms: setup.config.flush_interval_ms,
         last_flush: Instant::now(),
         stale: true,
         seen_sample: false,
@@ -220,6 +245,81 @@ fn recorder_main(
         }
     }
     writing.finish()
+}
+
+/// Starts [`recover_unfinished`] in a thread of its own, so that the queue
+/// keeps draining while a large file is copied (a detached thread: a stop
+/// does not wait for it; an interrupted recovery leaves only its `.part`
+/// file, which the next start replaces).
+fn spawn_recovery(options: &WriterOptions, own_run: &str) {
+    let dir = rorag_record::naming::dir_of(&options.path);
+    let stem = rorag_record::naming::stem_of(&options.path);
+    let own = own_run.to_string();
+    let spawned = std::thread::Builder::new()
+        .name("rorag-recover".into())
+        .spawn(move || recover_unfinished(&dir, &stem, &own));
+    if let Err(e) = spawned {
+        tracing::warn!(error = %e, "cannot start the recovery of unfinished recordings");
+    }
+}
+
+/// Completes every segment of an earlier run of `stem` in `dir` that has no
+/// summary (a crash, `kill -9`) into `<segment>.recovered.mcap` next to it,
+/// the original left as it was. Skips `own_run`, files another process
+/// holds locked (a daemon still writing them) and segments already
+/// recovered. Returns the files written.
+pub fn recover_unfinished(dir: &std::path::Path, stem: &str, own_run: &str) -> Vec<PathBuf> {
+    let mut written = Vec::new();
+    for run in rorag_record::naming::runs_in(dir, stem) {
+        if run.id == own_run {
+            continue;
+        }
+        for file in &run.unfinished {
+            let in_use = std::fs::File::open(file)
+                .map(|f| f.try_lock_shared().is_err())
+                .unwrap_or(true);
+            if in_use {
+                continue;
+            }
+            let out = rorag_record::naming::recovered_path(file);
+            let mut part = out.clone().into_os_string();
+            part.push(".part");
+            let part = PathBuf::from(part);
+            // Our own leftover of an interrupted recovery, never a recording.
+            let _ = std::fs::remove_file(&part);
+            let done = rorag_record::recover(file, &part).and_then(|r| {
+                // Linked, not renamed: a file that appeared meanwhile is
+                // not replaced.
+                std::fs::hard_link(&part, &out)
+                    .map(|()| r)
+                    .map_err(|source| rorag_record::RecoverError::Io {
+                        path: out.clone(),
+                        source,
+                    })
+            });
+            let _ = std::fs::remove_file(&part);
+            match done {
+                Ok(r) => {
+                    tracing::info!(
+                        event = "recording_recovered",
+                        file = %file.display(),
+                        recovered = %out.display(),
+                        messages = r.messages,
+                        lost = r.damage.as_deref().unwrap_or("nothing"),
+                        "completed a recording a crash left unfinished"
+                    );
+                    written.push(out);
+                }
+                Err(e) => tracing::warn!(
+                    event = "recovery_failed",
+                    file = %file.display(),
+                    error = %e,
+                    "cannot complete an unfinished recording; left as it is"
+                ),
+            }
+        }
+    }
+    written
 }
 
 /// What the recorder thread holds between two passes over the queue.

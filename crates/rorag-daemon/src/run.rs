@@ -40,8 +40,7 @@ use crate::control::ControlLoop;
 use crate::daemon_config::{RunConfig, RunTables};
 use crate::notify::Notifier;
 use crate::recorder::{
-    self, Record, RecorderError, RecorderHandle, RecorderSetup, RecorderSummary, RecorderThread,
-    RecordingInfo,
+    self, Record, RecorderHandle, RecorderSetup, RecorderSummary, RecorderThread, RecordingInfo,
 };
 
 mod serve;
@@ -69,9 +68,6 @@ pub enum RunError {
     /// SIGTERM/SIGINT handlers could not be installed (exit code 1).
     #[error("cannot install signal handler: {0}")]
     Signals(std::io::Error),
-    /// The recorder could not start (exit code 1).
-    #[error("recorder: {0}")]
-    Recorder(#[from] RecorderError),
 }
 
 /// Everything `rorag run` needs.
@@ -140,7 +136,7 @@ pub fn run_daemon(options: RunOptions) -> Result<RunSummary, RunError> {
     }
     let d = &config.daemon;
     let claim = claim_instance(d)?;
-    let mut reporting = start_recorder(&config, file_text)?;
+    let mut reporting = start_recorder(&config, file_text);
     let applied = go_realtime(d);
     announce(
         &config,
@@ -252,8 +248,9 @@ struct Reporting {
 
 /// Starts the recorder / status thread. It is started before the real-time
 /// set-up ([`go_realtime`]) so that it inherits neither the FIFO priority
-/// nor the pinning.
-fn start_recorder(config: &RunConfig, file_text: String) -> Result<Reporting, RunError> {
+/// nor the pinning. It cannot fail the start: a recording that cannot be
+/// written is the recorder's failed state, not the daemon's.
+fn start_recorder(config: &RunConfig, file_text: String) -> Reporting {
     let notifier = Notifier::from_env();
     let core_toml = toml::to_string(&config.core).unwrap_or_default();
     let setup = RecorderSetup {
@@ -264,12 +261,12 @@ fn start_recorder(config: &RunConfig, file_text: String) -> Result<Reporting, Ru
             instance: config.daemon.ipc.instance.clone(),
         },
     };
-    let (recorder, recorder_thread) = recorder::spawn(setup, notifier.try_clone())?;
-    Ok(Reporting {
+    let (recorder, recorder_thread) = recorder::spawn(setup, notifier.try_clone());
+    Reporting {
         notifier,
         recorder,
         recorder_thread,
-    })
+    }
 }
 
 /// Applies `[realtime]` to the calling (control) thread and tightens its

@@ -277,7 +277,11 @@ pub const DAEMON_TABLES: &[TableDoc] = &[
             ),
             key(
                 "path",
-                "output file; rotated files get .1, .2, ... before .mcap",
+                "directory and stem: each run writes <stem>-<UTC start>-<boot>-<NNN>-<SSSS>.mcap",
+            ),
+            key(
+                "naming",
+                "run (new files per run, never overwritten) | exact (path is the file; refused if it exists)",
             ),
             key(
                 "queue_capacity_records",
@@ -285,7 +289,7 @@ pub const DAEMON_TABLES: &[TableDoc] = &[
             ),
             key(
                 "chunk_size_bytes",
-                "zstd chunk (uncompressed); a crash loses at most the open chunk",
+                "zstd chunk (uncompressed, 1024..8388608); a crash loses at most the open chunk",
             ),
             key(
                 "flush_interval_ms",

@@ -111,14 +111,37 @@ impl Default for LoopConfig {
     }
 }
 
+/// How `[recorder] path` names the files of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RecorderNaming {
+    /// `path` gives the directory and the stem; every run writes new files
+    /// `<stem>-<UTC start>-<boot id>-<run counter>-<segment>.mcap`, so a
+    /// restart never meets the files of an earlier run (default).
+    #[default]
+    Run,
+    /// `path` is the first segment's file itself (tools and one-shot runs:
+    /// `rorag demo --output`); later segments are `<stem>.1.mcap` ...
+    /// Refused, never overwritten, when a file is already there.
+    Exact,
+}
+
+/// The largest `recorder.chunk_size_bytes`: a chunk is read back whole, and
+/// the readers accept at most twice this (`rorag_record::reader`), which
+/// keeps a reader of any file within a few tens of MB.
+pub const MAX_CHUNK_SIZE_BYTES: u64 = 8 << 20;
+
 /// `[recorder]`: MCAP recording off the real-time thread.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RecorderConfig {
     /// Record at all. `rorag run --record FILE` switches it on too.
     pub enabled: bool,
-    /// Output file; rotated files get `.1`, `.2` ... before `.mcap`.
+    /// Directory and stem of the run's files ([`RecorderNaming::Run`]), or
+    /// the file itself ([`RecorderNaming::Exact`]).
     pub path: String,
+    /// How `path` names the files.
+    pub naming: RecorderNaming,
     /// Capacity of the lock-free queue between loop and recorder, records
     /// (one record per step). A full queue drops the record (counted).
     pub queue_capacity_records: usize,
@@ -139,6 +162,7 @@ impl Default for RecorderConfig {
         Self {
             enabled: false,
             path: "rorag.mcap".to_string(),
+            naming: RecorderNaming::Run,
             queue_capacity_records: 16384,
             chunk_size_bytes: 256 * 1024,
             flush_interval_ms: 1000,
@@ -224,10 +248,13 @@ impl DaemonTables {
                 format!("{} must be within [16, 16777216]", r.queue_capacity_records),
             );
         }
-        if !(1024..=1 << 30).contains(&r.chunk_size_bytes) {
+        if !(1024..=MAX_CHUNK_SIZE_BYTES).contains(&r.chunk_size_bytes) {
             return refuse(
                 "recorder.chunk_size_bytes",
-                format!("{} must be within [1024, 1073741824]", r.chunk_size_bytes),
+                format!(
+                    "{} must be within [1024, {MAX_CHUNK_SIZE_BYTES}]",
+                    r.chunk_size_bytes
+                ),
             );
         }
         if r.rotate_size_bytes != 0 && r.rotate_size_bytes < 64 * 1024 {

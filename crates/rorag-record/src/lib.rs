@@ -1,14 +1,16 @@
 //! RORAG recordings (MCAP): the message types of every channel with their
 //! derived JSON Schemas ([`messages`]), the control loop's [`Record`], the
-//! segment writer ([`writer`]), reading back ([`reader`]), recovering
-//! unfinished files ([`recover`]), the step-by-step inputs a verifier
-//! replays ([`steps`]) and the simulated knee's own file ([`plant`]).
+//! segment writer ([`writer`]) and the names of its files ([`naming`]),
+//! reading back ([`reader`]), recovering unfinished files ([`recover`]),
+//! the step-by-step inputs a verifier replays ([`steps`]) and the simulated
+//! knee's own file ([`plant`]).
 //!
 //! Depends on the protocol (the payloads it records) and on mcap; not on the
 //! daemon: the daemon's recorder thread feeds [`writer::SegmentWriter`], and
 //! its `verify-recording` drives its control loop over [`steps::inputs`].
 
 pub mod messages;
+pub mod naming;
 pub mod plant;
 pub mod reader;
 pub mod record;
@@ -20,4 +22,4 @@ pub use messages::topic;
 pub use reader::{Recording, RecordingError, read};
 pub use record::Record;
 pub use recover::{RecoverError, Recovered, recover};
-pub use writer::{RecordingInfo, SegmentWriter, WriteError, WriterOptions, segment_path};
+pub use writer::{Naming, RecordingInfo, SegmentWriter, WriteError, WriterOptions, segment_path};

@@ -2,6 +2,7 @@
 //! rows ([`Recording`]), tolerating a file whose end was never written
 //! (crash, `kill -9`): what could be read is kept and the damage reported.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use crate::messages::{CommandMsg, ParamsMsg, SensorMsg, StatusMsg, TimingMsg, topic};
@@ -48,8 +49,56 @@ pub enum RecordingError {
         detail: String,
     },
     /// No `config` metadata: not written by `rorag run`.
-    #[error("the recording has no `config` metadata (not written by rorag run?)")]
-    NoConfig,
+    #[error("{}: no `config` metadata (not written by rorag run?){}", path.display(), damage.as_ref().map(|d| format!("; reading stopped: {d}")).unwrap_or_default())]
+    NoConfig {
+        /// The first file.
+        path: PathBuf,
+        /// Why reading stopped early, if it did.
+        damage: Option<String>,
+    },
+    /// The files given are segments of different runs.
+    #[error(
+        "{}: segment of run `{other_run}`, but {} is of run `{first_run}`: give the segments of one run",
+        other.display(),
+        first.display()
+    )]
+    MixedRuns {
+        /// The first file.
+        first: PathBuf,
+        /// Its run id (`none`: a file without one).
+        first_run: String,
+        /// The file of another run.
+        other: PathBuf,
+        /// Its run id.
+        other_run: String,
+    },
+    /// The segments of one run are not consecutive in the order given.
+    #[error(
+        "{}: segment {segment} follows segment {previous_segment} ({}): give every segment of the run, in order",
+        path.display(),
+        previous.display()
+    )]
+    SegmentOrder {
+        /// The file out of place.
+        path: PathBuf,
+        /// Its segment number.
+        segment: u64,
+        /// The file before it.
+        previous: PathBuf,
+        /// That file's segment number.
+        previous_segment: u64,
+    },
+}
+
+/// What a file of a [`Recording`] said about itself (its `rorag` metadata).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct FileInfo {
+    /// The file.
+    pub path: PathBuf,
+    /// The run it belongs to (`None`: written before runs had ids).
+    pub run_id: Option<String>,
+    /// Its segment number in the run.
+    pub segment: Option<u64>,
 }
 
 /// A recording read back (all segments concatenated).
@@ -73,22 +122,27 @@ pub struct Recording {
     pub plant: Vec<PlantMsg>,
     /// Why reading stopped early (an unfinished file), if it did.
     pub damage: Option<String>,
+    /// The files read, in order.
+    pub files: Vec<FileInfo>,
 }
 
 /// The 8 bytes every MCAP file starts with.
 pub const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// Opcode of an MCAP Chunk record.
-const OP_CHUNK: u8 = 0x06;
+const OP_CHUNK: u8 = op::CHUNK;
 /// Opcode of an MCAP Attachment record.
-const OP_ATTACHMENT: u8 = 0x09;
+const OP_ATTACHMENT: u8 = op::ATTACHMENT;
 /// Opcode of an MCAP Footer record (the last record, before the end magic).
-const OP_FOOTER: u8 = 0x02;
+const OP_FOOTER: u8 = op::FOOTER;
 /// Opcode byte and `u64` length that start every MCAP record.
 const RECORD_HEADER: usize = 9;
-/// The largest chunk (uncompressed) accepted: above the writer's largest
-/// `recorder.chunk_size_bytes` (1 GiB) plus the record that filled it.
-pub const MAX_CHUNK_BYTES: u64 = 2 << 30;
+/// The largest chunk (uncompressed) accepted, bytes: twice the writer's
+/// largest `recorder.chunk_size_bytes` (8 MiB; a chunk closes once it
+/// reaches it, so it exceeds it by at most the message that filled it).
+/// What bounds a reader's memory on any input: one chunk decompressed plus
+/// one record read.
+pub const MAX_CHUNK_BYTES: u64 = 16 << 20;
 
 /// How much of an MCAP file is structurally sound, checked before the bytes
 /// reach the `mcap` crate: its 0.26 linear reader trusts the lengths in the
@@ -152,6 +206,16 @@ fn u64_at(b: &[u8], at: usize) -> Option<u64> {
 /// uncompressed_size u64, uncompressed_crc u32, compression (u32 length +
 /// text), records_length u64, records`.
 fn check_chunk(body: &[u8]) -> Result<(), String> {
+    chunk_records(body, &mut Vec::new(), &mut None)
+}
+
+/// [`check_chunk`], leaving the chunk's records (decompressed) in `out`
+/// (reused: at most [`MAX_CHUNK_BYTES`]); `decompressor` is made once.
+fn chunk_records(
+    body: &[u8],
+    out: &mut Vec<u8>,
+    decompressor: &mut Option<zstd::bulk::Decompressor<'static>>,
+) -> Result<(), String> {
     let short = || format!("{} bytes, too short for its fields", body.len());
     let uncompressed_size = u64_at(body, 16).ok_or_else(short)?;
     let name_len = body
@@ -169,18 +233,29 @@ fn check_chunk(body: &[u8]) -> Result<(), String> {
         ));
     }
     let records = &body[records_at..records_at + records_len as usize];
+    out.clear();
     match compression {
-        b"" => tile(records),
+        b"" => {
+            tile(records)?;
+            out.extend_from_slice(records);
+            Ok(())
+        }
         b"zstd" => {
             if uncompressed_size > MAX_CHUNK_BYTES {
                 return Err(format!(
                     "uncompressed size {uncompressed_size} exceeds {MAX_CHUNK_BYTES}"
                 ));
             }
-            use std::io::Read;
-            let mut out = Vec::new();
-            zstd::stream::read::Decoder::with_buffer(records)
-                .and_then(|d| d.take(uncompressed_size + 1).read_to_end(&mut out))
+            let d = match decompressor {
+                Some(d) => d,
+                None => decompressor
+                    .insert(zstd::bulk::Decompressor::new().map_err(|e| format!("zstd: {e}"))?),
+            };
+            // Room for one byte more than the header says, so that a frame
+            // that decompresses to more is caught by the size check, not
+            // taken for a full buffer.
+            out.reserve_exact(uncompressed_size as usize + 1);
+            d.decompress_to_buffer(records, out)
                 .map_err(|e| format!("zstd: {e}"))?;
             if out.len() as u64 != uncompressed_size {
                 return Err(format!(
@@ -188,7 +263,7 @@ fn check_chunk(body: &[u8]) -> Result<(), String> {
                     out.len()
                 ));
             }
-            tile(&out)
+            tile(out)
         }
         other => Err(format!(
             "compression `{}` (only zstd or none)",
@@ -283,13 +358,27 @@ fn parse<T: serde::de::DeserializeOwned>(
     })
 }
 
-/// Reads one file into `rec`, tolerating a missing end (crash).
+/// Opens `path` for a streaming read: the buffered file and its length
+/// when it is a regular file (a device or a pipe has none: then only the
+/// record-size limits bound what is read).
+pub(crate) fn open_stream(
+    path: &Path,
+) -> std::io::Result<(std::io::BufReader<std::fs::File>, Option<u64>)> {
+    let file = std::fs::File::open(path)?;
+    let meta = file.metadata()?;
+    let len = meta.is_file().then_some(meta.len());
+    Ok((std::io::BufReader::with_capacity(64 * 1024, file), len))
+}
+
+/// Reads one file into `rec`, tolerating a missing end (crash). Streams the
+/// file, one record at a time: memory stays within [`MAX_RECORD_BYTES`] plus
+/// [`MAX_CHUNK_BYTES`] (and the rows read) whatever the file holds.
 pub fn read_into(path: &Path, rec: &mut Recording, first: bool) -> Result<(), RecordingError> {
-    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
+    let (src, len) = open_stream(path).map_err(|source| RecordingError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    read_bytes(path, &bytes, rec, first)
+    read_from(path, src, len, rec, first)
 }
 
 /// [`read_into`] on the contents of a file already in memory (`path` names
@@ -300,19 +389,38 @@ pub fn read_bytes(
     rec: &mut Recording,
     first: bool,
 ) -> Result<(), RecordingError> {
-    let mut scratch = rec.clone();
+    read_from(path, bytes, Some(bytes.len() as u64), rec, first)
+}
+
+/// [`read_into`] from any byte source of length `len` (if known), with a
+/// panic of the `mcap` crate caught: a bad file is an error, never a crash.
+fn read_from<R: std::io::Read>(
+    path: &Path,
+    src: R,
+    len: Option<u64>,
+    rec: &mut Recording,
+    first: bool,
+) -> Result<(), RecordingError> {
+    let mut scratch = std::mem::take(rec);
+    let kept = scratch.clone_light();
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        read_bytes_unguarded(path, bytes, &mut scratch, first)
+        read_unguarded(path, src, len, &mut scratch, first)
     })) {
-        Ok(result) => {
-            result?;
+        Ok(Ok(())) => {
             *rec = scratch;
             Ok(())
         }
-        Err(panic) => Err(RecordingError::Corrupt {
-            path: path.to_path_buf(),
-            detail: panic_text(&panic),
-        }),
+        Ok(Err(e)) => {
+            *rec = kept.restore(scratch);
+            Err(e)
+        }
+        Err(panic) => {
+            *rec = kept.restore(scratch);
+            Err(RecordingError::Corrupt {
+                path: path.to_path_buf(),
+                detail: panic_text(&panic),
+            })
+        }
     }
 }
 
@@ -325,83 +433,563 @@ pub(crate) fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "panic".into())
 }
 
+/// How many rows of each channel a [`Recording`] held, to put it back as it
+/// was when a file fails half-way (without copying every row).
+struct Lengths {
+    core_toml: String,
+    file_toml: String,
+    rows: [usize; 6],
+    files: usize,
+    damage: Option<String>,
+}
+
+impl Recording {
+    fn clone_light(&self) -> Lengths {
+        Lengths {
+            core_toml: self.core_toml.clone(),
+            file_toml: self.file_toml.clone(),
+            rows: [
+                self.sensor.len(),
+                self.command.len(),
+                self.timing.len(),
+                self.status.len(),
+                self.params.len(),
+                self.plant.len(),
+            ],
+            files: self.files.len(),
+            damage: self.damage.clone(),
+        }
+    }
+}
+
+impl Lengths {
+    fn restore(self, mut rec: Recording) -> Recording {
+        let [a, b, c, d, e, f] = self.rows;
+        rec.sensor.truncate(a);
+        rec.command.truncate(b);
+        rec.timing.truncate(c);
+        rec.status.truncate(d);
+        rec.params.truncate(e);
+        rec.plant.truncate(f);
+        rec.files.truncate(self.files);
+        rec.core_toml = self.core_toml;
+        rec.file_toml = self.file_toml;
+        rec.damage = self.damage;
+        rec
+    }
+}
+
+fn read_unguarded<R: std::io::Read>(
+    path: &Path,
+    src: R,
+    len: Option<u64>,
+    rec: &mut Recording,
+    first: bool,
+) -> Result<(), RecordingError> {
+    let mut walker = Walker::start(path, src, len).map_err(|e| e.into_recording_error(path))?;
+    let mut info = FileInfo {
+        path: path.to_path_buf(),
+        run_id: None,
+        segment: None,
+    };
+    let mut config_seen = !first;
+    loop {
+        let event = match walker.next_event() {
+            Ok(Some(e)) => e,
+            Ok(None) => break,
+            Err(e) => return Err(e.into_recording_error(path)),
+        };
+        match event {
+            Event::Metadata(m) if m.name == "config" && !config_seen => {
+                config_seen = true;
+                rec.core_toml = m.metadata.get("core_toml").cloned().unwrap_or_default();
+                rec.file_toml = m.metadata.get("file_toml").cloned().unwrap_or_default();
+            }
+            Event::Metadata(m) if m.name == "rorag" => {
+                info.run_id = m.metadata.get("run_id").cloned();
+                info.segment = m.metadata.get("segment").and_then(|s| s.parse().ok());
+            }
+            Event::Metadata(_) => {}
+            Event::Message { channel, data, .. } => match channel.topic.as_str() {
+                topic::SENSOR => rec.sensor.push(parse(path, topic::SENSOR, data)?),
+                topic::COMMAND => rec.command.push(parse(path, topic::COMMAND, data)?),
+                topic::TIMING => rec.timing.push(parse(path, topic::TIMING, data)?),
+                topic::STATUS => rec.status.push(parse(path, topic::STATUS, data)?),
+                topic::PARAMS => rec.params.push(parse(path, topic::PARAMS, data)?),
+                topic::PLANT => rec.plant.push(parse(path, topic::PLANT, data)?),
+                _ => {}
+            },
+        }
+    }
+    if rec.damage.is_none() {
+        rec.damage = walker
+            .damage
+            .take()
+            .map(|d| format!("{}: {d}", path.display()));
+    }
+    rec.files.push(info);
+    Ok(())
+}
+
+/// Reads the segments of one recording, in order. Refuses a set whose
+/// files come from different runs (their `run_id` metadata differ), or
+/// whose segments are not consecutive in the order given: concatenated,
+/// their steps would read as one run with records dropped.
+pub fn read(paths: &[PathBuf]) -> Result<Recording, RecordingError> {
+    let mut rec = Recording::default();
+    for (i, p) in paths.iter().enumerate() {
+        read_into(p, &mut rec, i == 0)?;
+    }
+    check_one_run(&rec.files)?;
+    if rec.core_toml.is_empty() {
+        let path = paths.first().cloned().unwrap_or_default();
+        return Err(RecordingError::NoConfig {
+            path,
+            damage: rec.damage.clone(),
+        });
+    }
+    Ok(rec)
+}
+
+/// [`read_bytes`] without the panic guard (the tests see a panic).
+#[cfg(test)]
 fn read_bytes_unguarded(
     path: &Path,
     bytes: &[u8],
     rec: &mut Recording,
     first: bool,
 ) -> Result<(), RecordingError> {
-    check_magic(path, bytes).map_err(|detail| RecordingError::NotMcap {
-        path: path.to_path_buf(),
-        detail,
-    })?;
-    let sound = sound_prefix(bytes).map_err(|detail| RecordingError::Corrupt {
-        path: path.to_path_buf(),
-        detail,
-    })?;
-    let cut = (sound < bytes.len()).then(|| {
-        format!(
-            "{}: the record at byte {sound} runs past the end of the file ({} bytes): cut short",
-            path.display(),
-            bytes.len()
-        )
-    });
-    let bytes = &bytes[..sound];
-    let opts = mcap::read::Options::IgnoreEndMagic.into();
-    // Metadata records sit outside chunks: a linear scan finds them.
-    if first && let Ok(reader) = mcap::read::LinearReader::new_with_options(bytes, opts) {
-        for record in reader {
-            match record {
-                Ok(mcap::records::Record::Metadata(m)) if m.name == "config" => {
-                    rec.core_toml = m.metadata.get("core_toml").cloned().unwrap_or_default();
-                    rec.file_toml = m.metadata.get("file_toml").cloned().unwrap_or_default();
-                    break;
-                }
-                Ok(_) => {}
-                Err(_) => break,
-            }
+    read_unguarded(path, bytes, Some(bytes.len() as u64), rec, first)
+}
+
+/// The files of one run, segments consecutive in the order given.
+fn check_one_run(files: &[FileInfo]) -> Result<(), RecordingError> {
+    let Some(first) = files.first() else {
+        return Ok(());
+    };
+    for (prev, f) in files.iter().zip(files.iter().skip(1)) {
+        if f.run_id != first.run_id {
+            let name = |r: &Option<String>| r.clone().unwrap_or_else(|| "none".into());
+            return Err(RecordingError::MixedRuns {
+                first: first.path.clone(),
+                first_run: name(&first.run_id),
+                other: f.path.clone(),
+                other_run: name(&f.run_id),
+            });
         }
-    }
-    let stream = mcap::MessageStream::new_with_options(bytes, opts).map_err(|e| {
-        RecordingError::NotMcap {
-            path: path.to_path_buf(),
-            detail: e.to_string(),
+        if let (Some(a), Some(b)) = (prev.segment, f.segment)
+            && b != a + 1
+        {
+            return Err(RecordingError::SegmentOrder {
+                path: f.path.clone(),
+                segment: b,
+                previous: prev.path.clone(),
+                previous_segment: a,
+            });
         }
-    })?;
-    for message in stream {
-        let m = match message {
-            Ok(m) => m,
-            Err(e) => {
-                rec.damage = Some(format!("{}: {e}", path.display()));
-                break;
-            }
-        };
-        match m.channel.topic.as_str() {
-            topic::SENSOR => rec.sensor.push(parse(path, topic::SENSOR, &m.data)?),
-            topic::COMMAND => rec.command.push(parse(path, topic::COMMAND, &m.data)?),
-            topic::TIMING => rec.timing.push(parse(path, topic::TIMING, &m.data)?),
-            topic::STATUS => rec.status.push(parse(path, topic::STATUS, &m.data)?),
-            topic::PARAMS => rec.params.push(parse(path, topic::PARAMS, &m.data)?),
-            topic::PLANT => rec.plant.push(parse(path, topic::PLANT, &m.data)?),
-            _ => {}
-        }
-    }
-    if rec.damage.is_none() {
-        rec.damage = cut;
     }
     Ok(())
 }
 
-/// Reads the segments of one recording, in order.
-pub fn read(paths: &[PathBuf]) -> Result<Recording, RecordingError> {
-    let mut rec = Recording::default();
-    for (i, p) in paths.iter().enumerate() {
-        read_into(p, &mut rec, i == 0)?;
+/// The largest record accepted outside a chunk, bytes (a chunk record holds
+/// at most [`MAX_CHUNK_BYTES`] compressed, plus its fields): a length above
+/// it in a file that is long enough to hold it is corrupt, not data.
+pub const MAX_RECORD_BYTES: u64 = MAX_CHUNK_BYTES + 4096;
+
+/// The most bytes of schemas and channels one file may declare: RORAG's six
+/// channels take a few kB; garbage that declares more is refused.
+const MAX_CHANNEL_BYTES: usize = 4 << 20;
+
+/// Opcodes of the MCAP records the walker reads.
+mod op {
+    pub const HEADER: u8 = 0x01;
+    pub const FOOTER: u8 = 0x02;
+    pub const SCHEMA: u8 = 0x03;
+    pub const CHANNEL: u8 = 0x04;
+    pub const MESSAGE: u8 = 0x05;
+    pub const CHUNK: u8 = 0x06;
+    pub const ATTACHMENT: u8 = 0x09;
+    pub const METADATA: u8 = 0x0C;
+    pub const DATA_END: u8 = 0x0F;
+}
+
+/// One thing the [`Walker`] found.
+pub(crate) enum Event<'a> {
+    /// A Metadata record.
+    Metadata(mcap::records::Metadata),
+    /// A message, its channel known.
+    Message {
+        /// Its channel (with its schema).
+        channel: std::sync::Arc<mcap::Channel<'static>>,
+        /// Sequence, log and publish times.
+        header: mcap::records::MessageHeader,
+        /// The payload.
+        data: &'a [u8],
+    },
+}
+
+/// Why the [`Walker`] cannot go on.
+pub(crate) enum WalkError {
+    /// Reading the source failed.
+    Io(std::io::Error),
+    /// Not MCAP at all (no magic, no Header record first).
+    NotMcap(String),
+    /// Malformed, with its byte offset.
+    Corrupt(String),
+}
+
+impl WalkError {
+    fn into_recording_error(self, path: &Path) -> RecordingError {
+        let path = path.to_path_buf();
+        match self {
+            WalkError::Io(source) => RecordingError::Io { path, source },
+            WalkError::NotMcap(detail) => RecordingError::NotMcap { path, detail },
+            WalkError::Corrupt(detail) => RecordingError::Corrupt { path, detail },
+        }
     }
-    if rec.core_toml.is_empty() {
-        return Err(RecordingError::NoConfig);
+}
+
+/// A streaming walk over the records of an MCAP file: one top-level record
+/// in memory at a time (at most [`MAX_RECORD_BYTES`]) and one decompressed
+/// chunk (at most [`MAX_CHUNK_BYTES`]), both buffers reused; every length is
+/// checked before it is trusted, and every record body is checked to hold
+/// its fields before the `mcap` crate parses it (its parsers trust the
+/// lengths inside: [`sound_prefix`]). Stops at the Data End or Footer
+/// record; a file that ends before one is unfinished and says so in
+/// `damage`, and so is one whose rest is not MCAP (a cut record, zeros).
+pub(crate) struct Walker<R> {
+    src: R,
+    /// File length, when known.
+    len: Option<u64>,
+    /// Byte offset of the next top-level record.
+    pos: u64,
+    body: Vec<u8>,
+    chunk: Vec<u8>,
+    /// Offset of the next record in `chunk`, and the chunk's own offset.
+    chunk_pos: usize,
+    chunk_at: u64,
+    decompressor: Option<zstd::bulk::Decompressor<'static>>,
+    schemas: std::collections::BTreeMap<u16, std::sync::Arc<mcap::Schema<'static>>>,
+    channels: std::collections::BTreeMap<u16, std::sync::Arc<mcap::Channel<'static>>>,
+    channel_bytes: usize,
+    done: bool,
+    /// Why the walk stopped before the end of the data, if it did.
+    pub(crate) damage: Option<String>,
+}
+
+/// The fields of a record body, as far as their lengths go.
+#[derive(Clone, Copy)]
+enum Field {
+    U16,
+    U32,
+    U64,
+    /// `u32` length, then that many bytes (a string, a schema's data).
+    Bytes,
+    /// `u32` byte length, then string pairs filling exactly that many.
+    Map,
+}
+
+/// Whether `body` holds `fields` (each length within what is left).
+fn holds(body: &[u8], fields: &[Field]) -> Result<(), String> {
+    let mut at = 0usize;
+    let short = |at: usize| format!("{} bytes, too short for its fields (at {at})", body.len());
+    let len32 = |at: usize| -> Option<usize> {
+        let b = body.get(at..at.checked_add(4)?)?;
+        usize::try_from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])).ok()
+    };
+    for f in fields {
+        at = match f {
+            Field::U16 => at + 2,
+            Field::U32 => at + 4,
+            Field::U64 => at + 8,
+            Field::Bytes => {
+                let n = len32(at).ok_or_else(|| short(at))?;
+                (at + 4).checked_add(n).ok_or_else(|| short(at))?
+            }
+            Field::Map => {
+                let n = len32(at).ok_or_else(|| short(at))?;
+                let end = (at + 4).checked_add(n).ok_or_else(|| short(at))?;
+                if end > body.len() {
+                    return Err(short(at));
+                }
+                let mut p = at + 4;
+                while p < end {
+                    for _ in 0..2 {
+                        let k = len32(p).ok_or_else(|| short(p))?;
+                        p = (p + 4).checked_add(k).ok_or_else(|| short(p))?;
+                    }
+                }
+                if p != end {
+                    return Err(format!("a map at {at} does not fill its {n} bytes"));
+                }
+                end
+            }
+        };
+        if at > body.len() {
+            return Err(short(at));
+        }
     }
-    Ok(rec)
+    Ok(())
+}
+
+const SCHEMA_FIELDS: &[Field] = &[Field::U16, Field::Bytes, Field::Bytes, Field::Bytes];
+const CHANNEL_FIELDS: &[Field] = &[
+    Field::U16,
+    Field::U16,
+    Field::Bytes,
+    Field::Bytes,
+    Field::Map,
+];
+const METADATA_FIELDS: &[Field] = &[Field::Bytes, Field::Map];
+const MESSAGE_FIELDS: &[Field] = &[Field::U16, Field::U32, Field::U64, Field::U64];
+
+impl<R: std::io::Read> Walker<R> {
+    /// Checks the magic and the Header record that must follow it.
+    pub(crate) fn start(path: &Path, mut src: R, len: Option<u64>) -> Result<Self, WalkError> {
+        let mut magic = Vec::with_capacity(8);
+        (&mut src)
+            .take(8)
+            .read_to_end(&mut magic)
+            .map_err(WalkError::Io)?;
+        check_magic(path, &magic).map_err(WalkError::NotMcap)?;
+        let mut w = Self {
+            src,
+            len,
+            pos: 8,
+            body: Vec::new(),
+            chunk: Vec::new(),
+            chunk_pos: 0,
+            chunk_at: 0,
+            decompressor: None,
+            schemas: Default::default(),
+            channels: Default::default(),
+            channel_bytes: 0,
+            done: false,
+            damage: None,
+        };
+        match w.read_record()? {
+            Some(op::HEADER) => Ok(w),
+            Some(other) => Err(WalkError::NotMcap(format!(
+                "byte 8: opcode 0x{other:02x}, not the MCAP Header record every file starts with"
+            ))),
+            None => Err(WalkError::NotMcap(format!(
+                "byte 8: no MCAP Header record ({})",
+                w.damage.take().unwrap_or_else(|| "the file ends".into())
+            ))),
+        }
+    }
+
+    /// Reads the next top-level record into `body`; its opcode, or `None`
+    /// at the end of what can be read (`damage` says why when early).
+    fn read_record(&mut self) -> Result<Option<u8>, WalkError> {
+        let at = self.pos;
+        let mut header = [0u8; RECORD_HEADER];
+        let mut got = 0;
+        while got < RECORD_HEADER {
+            match self.src.read(&mut header[got..]) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(WalkError::Io(e)),
+            }
+        }
+        if got < RECORD_HEADER {
+            self.damage = Some(if got == 0 {
+                format!("the file ends at byte {at} without its summary (unfinished)")
+            } else {
+                format!("the record header at byte {at} is cut short ({got} of 9 bytes)")
+            });
+            return Ok(None);
+        }
+        let opcode = header[0];
+        let len = u64::from_le_bytes(header[1..].try_into().unwrap_or_default());
+        if opcode == 0 {
+            self.damage = Some(format!(
+                "byte {at}: opcode 0x00 is no MCAP record: the rest of the file is unreadable"
+            ));
+            return Ok(None);
+        }
+        let left = self
+            .len
+            .map(|l| l.saturating_sub(at + RECORD_HEADER as u64));
+        if left.is_some_and(|left| len > left) {
+            self.damage = Some(format!(
+                "the record at byte {at} runs past the end of the file ({} bytes)",
+                self.len.unwrap_or(0)
+            ));
+            return Ok(None);
+        }
+        if len > MAX_RECORD_BYTES {
+            return Err(WalkError::Corrupt(format!(
+                "record at byte {at}: length {len} exceeds the limit of {MAX_RECORD_BYTES} bytes"
+            )));
+        }
+        self.body.clear();
+        let n = (&mut self.src)
+            .take(len)
+            .read_to_end(&mut self.body)
+            .map_err(WalkError::Io)?;
+        if (n as u64) < len {
+            self.damage = Some(format!(
+                "the record at byte {at} runs past the end of the file ({} bytes)",
+                at + RECORD_HEADER as u64 + n as u64
+            ));
+            return Ok(None);
+        }
+        self.pos = at + RECORD_HEADER as u64 + len;
+        Ok(Some(opcode))
+    }
+
+    /// Adds a Schema or Channel record (`body` of `opcode`).
+    fn declare(&mut self, opcode: u8, body_of: BodyOf, at: String) -> Result<(), WalkError> {
+        let body = match body_of {
+            BodyOf::Top => &self.body[..],
+            BodyOf::Chunk(a, b) => &self.chunk[a..b],
+        };
+        let fields = if opcode == op::SCHEMA {
+            SCHEMA_FIELDS
+        } else {
+            CHANNEL_FIELDS
+        };
+        holds(body, fields).map_err(|why| WalkError::Corrupt(format!("{at}: {why}")))?;
+        self.channel_bytes += body.len();
+        if self.channel_bytes > MAX_CHANNEL_BYTES {
+            return Err(WalkError::Corrupt(format!(
+                "{at}: schemas and channels exceed {MAX_CHANNEL_BYTES} bytes"
+            )));
+        }
+        let bad = |e: mcap::McapError| WalkError::Corrupt(format!("{at}: {e}"));
+        match mcap::parse_record(opcode, body).map_err(bad)? {
+            mcap::records::Record::Schema { header, data } => {
+                let schema = mcap::Schema {
+                    id: header.id,
+                    name: header.name,
+                    encoding: header.encoding,
+                    data: std::borrow::Cow::Owned(data.into_owned()),
+                };
+                self.schemas.insert(schema.id, std::sync::Arc::new(schema));
+            }
+            mcap::records::Record::Channel(c) => {
+                let schema = match c.schema_id {
+                    0 => None,
+                    id => Some(self.schemas.get(&id).cloned().ok_or_else(|| {
+                        WalkError::Corrupt(format!(
+                            "{at}: channel {} names unknown schema {id}",
+                            c.id
+                        ))
+                    })?),
+                };
+                let channel = mcap::Channel {
+                    id: c.id,
+                    topic: c.topic,
+                    schema,
+                    message_encoding: c.message_encoding,
+                    metadata: c.metadata,
+                };
+                self.channels
+                    .insert(channel.id, std::sync::Arc::new(channel));
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// The next metadata record or message; `None` at the end.
+    pub(crate) fn next_event(&mut self) -> Result<Option<Event<'_>>, WalkError> {
+        loop {
+            // The records of the open chunk first.
+            if self.chunk_pos < self.chunk.len() {
+                let p = self.chunk_pos;
+                let opcode = self.chunk[p];
+                // `tile` checked that every record fits.
+                let len = u64_at(&self.chunk, p + 1).unwrap_or(0) as usize;
+                let (a, b) = (p + RECORD_HEADER, p + RECORD_HEADER + len);
+                self.chunk_pos = b;
+                let at = format!("chunk at byte {}, record at offset {p}", self.chunk_at);
+                match opcode {
+                    op::SCHEMA | op::CHANNEL => self.declare(opcode, BodyOf::Chunk(a, b), at)?,
+                    op::MESSAGE => return self.message(BodyOf::Chunk(a, b), at).map(Some),
+                    _ => {}
+                }
+                continue;
+            }
+            if self.done {
+                return Ok(None);
+            }
+            let at = self.pos;
+            let Some(opcode) = self.read_record()? else {
+                self.done = true;
+                return Ok(None);
+            };
+            let here = format!("record at byte {at}");
+            match opcode {
+                op::FOOTER | op::DATA_END => {
+                    self.done = true;
+                    return Ok(None);
+                }
+                op::SCHEMA | op::CHANNEL => self.declare(opcode, BodyOf::Top, here)?,
+                op::MESSAGE => return self.message(BodyOf::Top, here).map(Some),
+                op::CHUNK => {
+                    let Self {
+                        body,
+                        chunk,
+                        decompressor,
+                        ..
+                    } = self;
+                    chunk_records(body, chunk, decompressor)
+                        .map_err(|why| WalkError::Corrupt(format!("chunk at byte {at}: {why}")))?;
+                    self.chunk_pos = 0;
+                    self.chunk_at = at;
+                }
+                op::ATTACHMENT => check_attachment(&self.body)
+                    .map_err(|why| WalkError::Corrupt(format!("attachment at byte {at}: {why}")))?,
+                op::METADATA => {
+                    holds(&self.body, METADATA_FIELDS)
+                        .map_err(|why| WalkError::Corrupt(format!("{here}: {why}")))?;
+                    match mcap::parse_record(opcode, &self.body)
+                        .map_err(|e| WalkError::Corrupt(format!("{here}: {e}")))?
+                    {
+                        mcap::records::Record::Metadata(m) => {
+                            return Ok(Some(Event::Metadata(m)));
+                        }
+                        _ => continue,
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// A Message record in `body_of`.
+    fn message(&self, body_of: BodyOf, at: String) -> Result<Event<'_>, WalkError> {
+        let body = match body_of {
+            BodyOf::Top => &self.body[..],
+            BodyOf::Chunk(a, b) => &self.chunk[a..b],
+        };
+        holds(body, MESSAGE_FIELDS).map_err(|why| WalkError::Corrupt(format!("{at}: {why}")))?;
+        let channel_id = u16::from_le_bytes([body[0], body[1]]);
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: u32::from_le_bytes([body[2], body[3], body[4], body[5]]),
+            log_time: u64_at(body, 6).unwrap_or(0),
+            publish_time: u64_at(body, 14).unwrap_or(0),
+        };
+        let channel = self.channels.get(&channel_id).cloned().ok_or_else(|| {
+            WalkError::Corrupt(format!("{at}: a message on unknown channel {channel_id}"))
+        })?;
+        Ok(Event::Message {
+            channel,
+            header,
+            data: &body[22..],
+        })
+    }
+}
+
+/// Where a record body lies: the top-level buffer, or a range of the chunk.
+#[derive(Clone, Copy)]
+enum BodyOf {
+    Top,
+    Chunk(usize, usize),
 }
 
 #[cfg(test)]

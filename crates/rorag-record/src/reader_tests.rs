@@ -16,6 +16,7 @@ fn rotation_by_duration_starts_a_segment_per_period() {
     let dir = temp_dir("rotate-unit");
     let path = dir.join("dur.mcap");
     let options = WriterOptions {
+        naming: crate::writer::Naming::Exact,
         path: path.clone(),
         chunk_size_bytes: 64 * 1024,
         rotate_size_bytes: 0,
@@ -74,6 +75,16 @@ fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
     r.extend_from_slice(&(body.len() as u64).to_le_bytes());
     r.extend_from_slice(body);
     r
+}
+
+/// `bytes` (magic first) with an empty Header record after the magic, as
+/// every MCAP file has, unless it starts with one: what reaches the
+/// structure checks of the record walk (a file without it is not MCAP).
+fn with_header(bytes: &[u8]) -> Vec<u8> {
+    if bytes.get(8) == Some(&0x01) || bytes.len() < 8 {
+        return bytes.to_vec();
+    }
+    [&bytes[..8], &record(0x01, &[0u8; 8]), &bytes[8..]].concat()
 }
 
 /// A Chunk body with `compression` and `records`.
@@ -149,6 +160,7 @@ fn crafted_lengths_are_errors_before_the_mcap_crate_sees_them() {
         let path = dir.join(format!("crafted-{i}.mcap"));
         // Unguarded: a panic here fails the test.
         let mut rec = Recording::default();
+        let bytes = &with_header(bytes);
         match read_bytes_unguarded(&path, bytes, &mut rec, true) {
             Err(RecordingError::Corrupt { detail, .. }) => assert!(
                 detail.starts_with("chunk at byte") || detail.starts_with("attachment at byte"),
@@ -211,6 +223,7 @@ fn an_attachment_without_room_for_its_crc_is_an_error_before_the_mcap_crate_sees
     for (i, bytes) in inputs.iter().enumerate() {
         // Unguarded: a panic here fails the test.
         let mut rec = Recording::default();
+        let bytes = &with_header(bytes);
         let err = read_bytes_unguarded(Path::new("a.mcap"), bytes, &mut rec, true);
         assert!(
             matches!(&err, Err(RecordingError::Corrupt { detail, .. })
@@ -225,6 +238,7 @@ fn a_finished_recording_is_sound_to_its_last_byte() {
     let dir = temp_dir("sound-unit");
     let path = dir.join("ok.mcap");
     let options = WriterOptions {
+        naming: crate::writer::Naming::Exact,
         path: path.clone(),
         chunk_size_bytes: 4 * 1024,
         rotate_size_bytes: 0,
@@ -281,6 +295,7 @@ fn the_axial_load_round_trips_through_a_file_and_none_reads_as_nan() {
     let dir = temp_dir("load-round-trip");
     let path = dir.join("load.mcap");
     let options = WriterOptions {
+        naming: crate::writer::Naming::Exact,
         path: path.clone(),
         chunk_size_bytes: 64 * 1024,
         rotate_size_bytes: 0,

@@ -23,8 +23,8 @@ pub enum RecoverError {
         /// The MCAP reader's error.
         detail: String,
     },
-    /// Malformed MCAP data (see [`crate::RecordingError::Corrupt`]); no
-    /// output is left behind.
+    /// Malformed MCAP data (see [`crate::RecordingError::Corrupt`]) where
+    /// nothing could be saved; no output is left behind.
     #[error("{path}: malformed MCAP data (the reader gave up: {detail})")]
     Corrupt {
         /// The input file.
@@ -55,7 +55,10 @@ pub struct Recovered {
 /// file into a new, finished one (summary, indexes), so that every MCAP
 /// reader opens it.
 /// Refuses input that is not MCAP (random bytes, an empty file) before
-/// writing anything.
+/// writing anything, and an `output` that exists (a recording is never
+/// overwritten). Streams the input ([`crate::reader`]'s record walk): memory
+/// stays bounded whatever the input holds; malformed data found after the
+/// output was created removes it again.
 pub fn recover(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         recover_unguarded(input, output)
@@ -81,8 +84,8 @@ pub fn recover_bytes<W: std::io::Write + std::io::Seek>(
     sink: W,
 ) -> Result<(Recovered, W), RecoverError> {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let (sound, cut) = sound_part(input, bytes)?;
-        copy(input, sound, cut, output, sink)
+        let walker = start(input, bytes, Some(bytes.len() as u64))?;
+        copy(input, walker, output, sink)
     })) {
         Ok(result) => result,
         Err(panic) => Err(RecoverError::Corrupt {
@@ -92,47 +95,57 @@ pub fn recover_bytes<W: std::io::Write + std::io::Seek>(
     }
 }
 
+fn walk_error(input: &Path, e: crate::reader::WalkError) -> RecoverError {
+    use crate::reader::WalkError;
+    let path = input.to_path_buf();
+    match e {
+        WalkError::Io(source) => RecoverError::Io { path, source },
+        WalkError::NotMcap(detail) => RecoverError::NotMcap { path, detail },
+        WalkError::Corrupt(detail) => RecoverError::Corrupt { path, detail },
+    }
+}
+
+/// The magic and the Header record, checked before anything is written.
+fn start<R: std::io::Read>(
+    input: &Path,
+    src: R,
+    len: Option<u64>,
+) -> Result<crate::reader::Walker<R>, RecoverError> {
+    crate::reader::Walker::start(input, src, len).map_err(|e| walk_error(input, e))
+}
+
 fn recover_unguarded(input: &Path, output: &Path) -> Result<Recovered, RecoverError> {
-    let bytes = std::fs::read(input).map_err(|source| RecoverError::Io {
+    let (src, len) = crate::reader::open_stream(input).map_err(|source| RecoverError::Io {
         path: input.to_path_buf(),
         source,
     })?;
     // Checked before the output exists: nothing is written for bad input.
-    let (sound, cut) = sound_part(input, &bytes)?;
-    let file = std::fs::File::create(output).map_err(|source| RecoverError::Io {
-        path: output.to_path_buf(),
-        source,
-    })?;
-    let (r, sink) = copy(input, sound, cut, output, std::io::BufWriter::new(file))?;
-    sink.into_inner().map_err(|e| RecoverError::Io {
-        path: output.to_path_buf(),
-        source: e.into_error(),
-    })?;
-    Ok(r)
-}
-
-/// The MCAP magic, then the structure ([`crate::reader::sound_prefix`]):
-/// the sound bytes, and why the rest was cut off, if it was (a record
-/// running past the end: where recovery stops).
-fn sound_part<'a>(
-    input: &Path,
-    bytes: &'a [u8],
-) -> Result<(&'a [u8], Option<String>), RecoverError> {
-    crate::reader::check_magic(input, bytes).map_err(|detail| RecoverError::NotMcap {
-        path: input.to_path_buf(),
-        detail,
-    })?;
-    let sound = crate::reader::sound_prefix(bytes).map_err(|detail| RecoverError::Corrupt {
-        path: input.to_path_buf(),
-        detail,
-    })?;
-    let cut = (sound < bytes.len()).then(|| {
-        format!(
-            "the record at byte {sound} runs past the end of the file ({} bytes)",
-            bytes.len()
-        )
-    });
-    Ok((&bytes[..sound], cut))
+    let walker = start(input, src, len)?;
+    let file = std::fs::File::options()
+        .write(true)
+        .create_new(true)
+        .open(output)
+        .map_err(|source| RecoverError::Io {
+            path: output.to_path_buf(),
+            source,
+        })?;
+    let result =
+        copy(input, walker, output, std::io::BufWriter::new(file)).and_then(|(r, sink)| {
+            let file = sink.into_inner().map_err(|e| RecoverError::Io {
+                path: output.to_path_buf(),
+                source: e.into_error(),
+            })?;
+            file.sync_all().map_err(|source| RecoverError::Io {
+                path: output.to_path_buf(),
+                source,
+            })?;
+            Ok(r)
+        });
+    if result.is_err() {
+        // Ours, just created: no half-written file is left for a recording.
+        let _ = std::fs::remove_file(output);
+    }
+    result
 }
 
 /// The writer's options, made once: `mcap::WriteOptions::new` reads
@@ -150,52 +163,52 @@ fn write_options() -> mcap::WriteOptions {
         .clone()
 }
 
-/// Copies the metadata and every readable message of `bytes` into a
+/// Copies the metadata and every readable message the walk finds into a
 /// finished MCAP file written to `sink`.
-fn copy<W: std::io::Write + std::io::Seek>(
+fn copy<R: std::io::Read, W: std::io::Write + std::io::Seek>(
     input: &Path,
-    bytes: &[u8],
-    cut: Option<String>,
+    mut walker: crate::reader::Walker<R>,
     output: &Path,
     sink: W,
 ) -> Result<(Recovered, W), RecoverError> {
-    let opts = mcap::read::Options::IgnoreEndMagic.into();
     let werr = |source: mcap::McapError| RecoverError::Write {
         path: output.to_path_buf(),
         source,
     };
     let mut writer = write_options().create(sink).map_err(werr)?;
-    if let Ok(reader) = mcap::read::LinearReader::new_with_options(bytes, opts) {
-        for record in reader {
-            match record {
-                Ok(mcap::records::Record::Metadata(m)) => {
-                    writer.write_metadata(&m).map_err(werr)?
-                }
-                Ok(_) => {}
-                Err(_) => break,
-            }
-        }
-    }
     let mut r = Recovered::default();
-    let stream =
-        mcap::MessageStream::new_with_options(bytes, opts).map_err(|e| RecoverError::NotMcap {
-            path: input.to_path_buf(),
-            detail: e.to_string(),
-        })?;
-    for message in stream {
-        match message {
-            Ok(m) => {
+    loop {
+        match walker.next_event() {
+            Ok(Some(crate::reader::Event::Metadata(m))) => {
+                writer.write_metadata(&m).map_err(werr)?
+            }
+            Ok(Some(crate::reader::Event::Message {
+                channel,
+                header,
+                data,
+            })) => {
+                let m = mcap::Message {
+                    channel,
+                    sequence: header.sequence,
+                    log_time: header.log_time,
+                    publish_time: header.publish_time,
+                    data: std::borrow::Cow::Borrowed(data),
+                };
                 writer.write(&m).map_err(werr)?;
                 r.messages += 1;
             }
-            Err(e) => {
-                r.damage = Some(e.to_string());
+            Ok(None) => break,
+            // A corrupt record ends what can be saved; an unreadable input
+            // is an error.
+            Err(crate::reader::WalkError::Corrupt(detail)) => {
+                r.damage = Some(detail);
                 break;
             }
+            Err(e) => return Err(walk_error(input, e)),
         }
     }
     if r.damage.is_none() {
-        r.damage = cut;
+        r.damage = walker.damage.take();
     }
     writer.finish().map_err(werr)?;
     Ok((r, writer.into_inner()))
@@ -244,6 +257,7 @@ mod crafted_tests {
             if let Err(e) = recover(&input, &output) {
                 assert!(!output.exists(), "{e}");
             }
+            let _ = std::fs::remove_file(&output);
             // Reading either fails with a message or reads what it can.
             let _ = crate::read(std::slice::from_ref(&input));
         }

@@ -1,6 +1,12 @@
 //! Writing recordings: MCAP files (JSON messages, one derived JSON Schema
 //! per channel, zstd chunks), rotated by size or duration into segments
-//! `run.mcap`, `run.1.mcap`, ...
+//! named per run ([`crate::naming`]: `<run id>-0000.mcap`, `-0001` ...) or,
+//! [`Naming::Exact`], `run.mcap`, `run.1.mcap`, ...
+//!
+//! No file is ever opened for writing that existed before: every segment is
+//! created with `create_new` (a taken run name moves on to the next run
+//! counter), and holds an exclusive `flock` while it is written, so that a
+//! daemon starting next to it does not take it for a crash's leftover.
 //!
 //! Crash bound: a zstd chunk is written when it reaches `chunk_size_bytes`
 //! (uncompressed); a crash loses at most the open chunk (the recorder thread
@@ -19,11 +25,25 @@ use rorag_protocol::LAYOUT_VERSION;
 use crate::messages::{CommandMsg, ParamsMsg, SensorMsg, StatusMsg, TimingMsg, schema_of, topic};
 use crate::record::Record;
 
+/// How [`WriterOptions::path`] names the files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Naming {
+    /// `path` gives the directory and the stem of new run files
+    /// ([`crate::naming`]).
+    #[default]
+    Run,
+    /// `path` is the first segment itself; later ones [`segment_path`].
+    Exact,
+}
+
 /// Where and how to write (the daemon's `[recorder]` table maps onto it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WriterOptions {
-    /// First segment's path.
+    /// The directory and stem of the run's files, or the first segment
+    /// ([`Naming`]).
     pub path: PathBuf,
+    /// How `path` names the files.
+    pub naming: Naming,
     /// Uncompressed bytes per zstd chunk.
     pub chunk_size_bytes: u64,
     /// Start a new segment past this file size, bytes (0: never).
@@ -54,6 +74,12 @@ pub enum WriteError {
     /// A message could not be serialised (cannot happen for these types).
     #[error("cannot serialise a message: {0}")]
     Json(#[from] serde_json::Error),
+    /// The file is already there: recordings are never overwritten.
+    #[error("{path}: already exists; a recording is never overwritten")]
+    Exists {
+        /// The file.
+        path: PathBuf,
+    },
 }
 
 /// What goes into every file's metadata.
@@ -113,13 +139,19 @@ struct Segment {
 pub struct SegmentWriter {
     config: WriterOptions,
     info: RecordingInfo,
+    /// This run's id (in every segment's metadata).
+    run_id: String,
     current: Option<Segment>,
     files: Vec<PathBuf>,
     buf: Vec<u8>,
     closed_bytes: u64,
 }
 
-/// Path of rotation segment `index` (0 = `base` itself, then
+/// How many runs may start in one second of one boot before the writer
+/// gives up on finding a free name (`NNN` of [`crate::naming`]).
+const MAX_RUN_COUNTER: u32 = 999;
+
+/// Path of rotation segment `index` in [`Naming::Exact`] (0 = `base` itself, then
 /// `stem.1.mcap`, `stem.2.mcap`, ...).
 pub fn segment_path(base: &Path, index: usize) -> PathBuf {
     if index == 0 {
@@ -137,35 +169,89 @@ pub fn segment_path(base: &Path, index: usize) -> PathBuf {
 }
 
 impl SegmentWriter {
-    /// Creates the first segment (so a bad path fails at start-up).
+    /// Creates the first segment of a new run: a run name not taken yet
+    /// ([`Naming::Run`]: the next run counter when one is), or exactly
+    /// `path` ([`Naming::Exact`]: [`WriteError::Exists`] when it is there).
     pub fn open(config: &WriterOptions, info: &RecordingInfo) -> Result<Self, WriteError> {
+        let now_s = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let boot = crate::naming::boot_id8();
+        let stem = crate::naming::stem_of(&config.path);
         let mut s = Self {
             config: config.clone(),
             info: info.clone(),
+            run_id: String::new(),
             current: None,
             files: Vec::new(),
             closed_bytes: 0,
             buf: Vec::with_capacity(1024),
         };
-        s.start_segment()?;
+        let dir = crate::naming::dir_of(&config.path);
+        std::fs::create_dir_all(&dir).map_err(|source| WriteError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        match config.naming {
+            Naming::Exact => {
+                s.run_id = format!(
+                    "{stem}-{}-{boot}-p{}",
+                    crate::naming::utc_stamp(now_s),
+                    std::process::id()
+                );
+                s.start_segment()?;
+            }
+            Naming::Run => {
+                // A name is taken only by a file of a run that started in
+                // the same second of the same boot: the next counter.
+                for counter in 1..=MAX_RUN_COUNTER {
+                    s.run_id = crate::naming::run_id(&stem, now_s, &boot, counter);
+                    match s.start_segment() {
+                        Err(WriteError::Exists { .. }) if counter < MAX_RUN_COUNTER => continue,
+                        other => return other.map(|()| s),
+                    }
+                }
+            }
+        }
         Ok(s)
+    }
+
+    /// This run's id (`run_id` in the `rorag` metadata of every segment).
+    pub fn run_id(&self) -> &str {
+        &self.run_id
+    }
+
+    /// The file of segment `index` of this run.
+    fn segment_file(&self, index: usize) -> PathBuf {
+        match self.config.naming {
+            Naming::Exact => segment_path(&self.config.path, index),
+            Naming::Run => crate::naming::segment_file(
+                &crate::naming::dir_of(&self.config.path),
+                &self.run_id,
+                index,
+            ),
+        }
     }
 
     fn start_segment(&mut self) -> Result<(), WriteError> {
         let index = self.files.len();
-        let path = segment_path(&self.config.path, index);
-        if let Some(dir) = path.parent()
-            && !dir.as_os_str().is_empty()
-        {
-            std::fs::create_dir_all(dir).map_err(|source| WriteError::Io {
-                path: dir.to_path_buf(),
-                source,
+        let path = self.segment_file(index);
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .map_err(|source| match source.kind() {
+                std::io::ErrorKind::AlreadyExists => WriteError::Exists { path: path.clone() },
+                _ => WriteError::Io {
+                    path: path.clone(),
+                    source,
+                },
             })?;
+        // Held while the file is written (released when it is closed): a
+        // daemon starting meanwhile leaves a locked file alone.
+        if let Err(e) = file.try_lock() {
+            tracing::warn!(file = %path.display(), error = %e, "cannot lock the new segment");
         }
-        let file = File::create(&path).map_err(|source| WriteError::Io {
-            path: path.clone(),
-            source,
-        })?;
         let size = Arc::new(AtomicU64::new(0));
         let counting = Counting {
             inner: BufWriter::with_capacity(256 * 1024, file),
@@ -187,6 +273,7 @@ impl SegmentWriter {
         meta.insert("layout_version".to_string(), LAYOUT_VERSION.to_string());
         meta.insert("instance".to_string(), self.info.instance.clone());
         meta.insert("segment".to_string(), index.to_string());
+        meta.insert("run_id".to_string(), self.run_id.clone());
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: "rorag".into(),

@@ -226,6 +226,20 @@ fn check_options(options: &DemoOptions) -> Result<SpeedProfile, CliError> {
             "demo rate must be within [10, 10000] Hz".into(),
         ));
     }
+    // The daemon never overwrites a recording (it would run unrecorded):
+    // say so before anything starts.
+    let sim = options
+        .plant
+        .variant()
+        .map(|_| sim_recording_path(&options.output));
+    for file in std::iter::once(options.output.clone()).chain(sim) {
+        if file.exists() {
+            return Err(CliError::Usage(format!(
+                "{} exists: a recording is never overwritten (remove it or choose another --output)",
+                file.display()
+            )));
+        }
+    }
     Ok(profile)
 }
 
@@ -288,6 +302,8 @@ fn run_config(
     daemon.ipc.instance = instance.to_string();
     daemon.recorder.enabled = true;
     daemon.recorder.path = options.output.to_string_lossy().into_owned();
+    // A one-shot run: `--output` is the file itself, not a run's stem.
+    daemon.recorder.naming = rorag_daemon::daemon_config::RecorderNaming::Exact;
     if fifo {
         daemon.realtime.fifo_priority = DEMO_LOOP_PRIORITY;
     }
