@@ -19,7 +19,11 @@ fn the_daemon_closes_the_loop_on_a_simulated_knee_over_iceoryx2() {
     let dir = temp_dir("daemon-closed-loop");
     let inst = instance("closed");
     let file = dir.join("run.mcap");
-    let cfg = write_config(&dir, &inst, "[loop]\ndeadline_ms = 40.0\n");
+    let cfg = write_config(
+        &dir,
+        &inst,
+        "[loop]\ndeadline_ms = 40.0\n[recorder]\nnaming = \"exact\"\n",
+    );
     let mut daemon = start_daemon(
         &cfg,
         &["--record", file.to_str().unwrap()],
@@ -138,7 +142,11 @@ fn the_simulated_knee_publishes_its_load_and_the_recording_replays() {
     let inst = instance("closed-load");
     let file = dir.join("run.mcap");
     let sim_file = dir.join("run.sim.mcap");
-    let cfg = write_config(&dir, &inst, "[loop]\ndeadline_ms = 40.0\n");
+    let cfg = write_config(
+        &dir,
+        &inst,
+        "[loop]\ndeadline_ms = 40.0\n[recorder]\nnaming = \"exact\"\n",
+    );
     let mut daemon = start_daemon(
         &cfg,
         &["--record", file.to_str().unwrap()],

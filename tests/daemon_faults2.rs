@@ -338,6 +338,7 @@ fn python_reads_a_kill_9_recording_as_protocol_md_advises() {
     // Killed with a chunk open (flushed by size only).
     daemon.signal(libc::SIGKILL);
     let _ = daemon.wait(std::time::Duration::from_secs(5));
+    let file = rorag_suite::daemon::the_run(&dir, "crash").remove(0);
     let rec = rorag_record::read(std::slice::from_ref(&file)).expect("an unfinished file reads");
     assert!(!rec.sensor.is_empty(), "some chunks were written");
 

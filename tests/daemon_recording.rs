@@ -74,7 +74,7 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
     let cfg = write_config(
         &dir,
         &inst,
-        "[loop]\ndeadline_ms = 40.0\nstatus_interval_ms = 50.0\n",
+        "[loop]\ndeadline_ms = 40.0\nstatus_interval_ms = 50.0\n[recorder]\nnaming = \"exact\"\n",
     );
     let mut daemon = start_daemon(
         &cfg,
@@ -217,6 +217,9 @@ fn kill_9_while_recording_loses_at_most_the_open_chunk_and_recovers() {
     daemon.signal(libc::SIGKILL);
     let _ = daemon.wait(Duration::from_secs(5));
 
+    let run = rorag_suite::daemon::the_run(&dir, "crash");
+    assert_eq!(run.len(), 1, "{run:?}");
+    let file = run[0].clone();
     let rec = recording::read(std::slice::from_ref(&file)).expect("an unfinished file still reads");
     let seqs: Vec<u64> = rec.sensor.iter().map(|s| s.sequence).collect();
     assert_eq!(
@@ -281,10 +284,7 @@ fn rotation_by_size_splits_the_recording_into_segments_that_replay_together() {
     });
     std::thread::sleep(Duration::from_millis(100));
     daemon.terminate();
-    let segments: Vec<_> = (0..100)
-        .map(|i| rorag_record::segment_path(&file, i))
-        .take_while(|p| p.exists())
-        .collect();
+    let segments = rorag_suite::daemon::the_run(&dir, "rot");
     assert!(segments.len() >= 2, "rotated: {segments:?}");
     for s in &segments {
         assert!(

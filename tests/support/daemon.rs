@@ -393,3 +393,17 @@ pub fn python_mcap() -> bool {
         .status()
         .is_ok_and(|s| s.success())
 }
+
+/// The segment files of the one run of `stem` that `dir` holds (the
+/// daemon's run naming, `rorag_record::naming`); panics, listing the
+/// directory, when there is not exactly one run.
+pub fn the_run(dir: &Path, stem: &str) -> Vec<PathBuf> {
+    let runs = rorag_record::naming::runs_in(dir, stem);
+    assert_eq!(
+        runs.len(),
+        1,
+        "one run of `{stem}` in {}: {runs:?}",
+        dir.display()
+    );
+    runs[0].segments.clone()
+}

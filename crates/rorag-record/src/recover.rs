@@ -177,9 +177,11 @@ fn copy<R: std::io::Read, W: std::io::Write + std::io::Seek>(
     };
     let mut writer = write_options().create(sink).map_err(werr)?;
     let mut r = Recovered::default();
+    let mut metadata = 0u64;
     loop {
         match walker.next_event() {
             Ok(Some(crate::reader::Event::Metadata(m))) => {
+                metadata += 1;
                 writer.write_metadata(&m).map_err(werr)?
             }
             Ok(Some(crate::reader::Event::Message {
@@ -209,6 +211,18 @@ fn copy<R: std::io::Read, W: std::io::Write + std::io::Seek>(
     }
     if r.damage.is_none() {
         r.damage = walker.damage.take();
+    }
+    if r.messages == 0 && metadata == 0 {
+        // A file that starts as MCAP and holds nothing after it (garbage
+        // behind a header, a crash before the first flush): no recording
+        // to save, and no empty file that would pass for one.
+        return Err(RecoverError::Corrupt {
+            path: input.to_path_buf(),
+            detail: format!(
+                "nothing to recover: {}",
+                r.damage.as_deref().unwrap_or("no metadata and no messages")
+            ),
+        });
     }
     writer.finish().map_err(werr)?;
     Ok((r, writer.into_inner()))
