@@ -17,6 +17,7 @@ fn record(dir: &std::path::Path, drop_step: Option<u64>) -> Vec<PathBuf> {
         config: RecorderConfig {
             enabled: true,
             path: path.to_string_lossy().into_owned(),
+            naming: rorag_daemon::daemon_config::RecorderNaming::Exact,
             ..Default::default()
         },
         info: RecordingInfo {
@@ -25,7 +26,7 @@ fn record(dir: &std::path::Path, drop_step: Option<u64>) -> Vec<PathBuf> {
             instance: "unit".into(),
         },
     };
-    let (mut handle, thread) = spawn(setup, rorag_daemon::notify::Notifier::default()).unwrap();
+    let (mut handle, thread) = spawn(setup, rorag_daemon::notify::Notifier::default());
     let mut lp = ControlLoop::new(Generator::new(&core()).unwrap(), u64::MAX, 0);
     for k in 0..3000u64 {
         let t_ns = 1_000_000_000 + k * 1_000_000;

@@ -96,9 +96,7 @@ pub fn parse_segment(name: &str, stem: &str) -> Option<(String, usize, bool)> {
     };
     let rest = base.strip_prefix(stem)?.strip_prefix('-')?;
     // <stamp 16>-<boot 8>-<NNN>-<SSSS>
-    let mut parts = rest.rsplitn(2, '-');
-    let seg = parts.next()?;
-    let run_rest = parts.next()?;
+    let (run_rest, seg) = rest.rsplit_once('-')?;
     let fields: Vec<&str> = run_rest.split('-').collect();
     let [stamp, boot, counter] = fields.as_slice() else {
         return None;
