@@ -63,9 +63,11 @@ pub const DEMO_STOP_FRACTION: f64 = 0.6;
 /// its help, the defaults its defaults).
 #[derive(Debug, Clone, clap::Args)]
 pub struct DemoOptions {
-    /// Recording to write.
-    #[arg(long, default_value = "demo.mcap")]
-    pub output: PathBuf,
+    /// Recording to write (refused if it exists). Default: `demo.mcap`, or
+    /// the first of `demo-2.mcap`, `demo-3.mcap`, ... whose files are free
+    /// (a recording is never overwritten).
+    #[arg(long)]
+    pub output: Option<PathBuf>,
     /// Replay this real walk (CSV) instead of the synthetic walker.
     #[arg(long)]
     pub input: Option<PathBuf>,
@@ -114,6 +116,28 @@ impl DemoPlant {
     }
 }
 
+/// The first default recording name (`demo.mcap`, `demo-2.mcap`, ...)
+/// whose file and simulated knee's file are both free; `--output` as
+/// given.
+fn output_path(options: &DemoOptions) -> PathBuf {
+    if let Some(p) = &options.output {
+        return p.clone();
+    }
+    let free = |p: &PathBuf| !p.exists() && !sim_recording_path(p).exists();
+    std::iter::once(PathBuf::from("demo.mcap"))
+        .chain((2..10_000).map(|k| PathBuf::from(format!("demo-{k}.mcap"))))
+        .find(free)
+        .unwrap_or_else(|| PathBuf::from("demo.mcap"))
+}
+
+impl DemoOptions {
+    /// The recording this run writes (resolved by [`demo`]: `output` is set
+    /// there).
+    fn recording(&self) -> &std::path::Path {
+        self.output.as_deref().unwrap_or(std::path::Path::new("demo.mcap"))
+    }
+}
+
 /// Where the simulator records the simulated knee: `<output stem>.sim.mcap`
 /// beside the daemon's recording.
 pub fn sim_recording_path(output: &std::path::Path) -> PathBuf {
@@ -139,6 +163,11 @@ fn failed(e: impl std::fmt::Display) -> CliError {
 /// walk), the daemon and the simulator as real processes watched until the
 /// walk is played, then the report on the recording they made.
 pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
+    let resolved = DemoOptions {
+        output: Some(output_path(options)),
+        ..options.clone()
+    };
+    let options = &resolved;
     let profile = check_options(options)?;
     let source = load_walk(options, &profile)?;
     let core = calibrate_start(&source.walk)?;
@@ -170,7 +199,7 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
     let sim_plant = options.plant.variant().map(|variant| SimPlant {
         variant,
         load_cell: !options.no_load_cell,
-        record: sim_recording_path(&options.output),
+        record: sim_recording_path(options.recording()),
     });
     let mut daemon = Daemon::start(&launch, &work.config)?;
     let mut sim = start_sim(
@@ -231,8 +260,8 @@ fn check_options(options: &DemoOptions) -> Result<SpeedProfile, CliError> {
     let sim = options
         .plant
         .variant()
-        .map(|_| sim_recording_path(&options.output));
-    for file in std::iter::once(options.output.clone()).chain(sim) {
+        .map(|_| sim_recording_path(options.recording()));
+    for file in std::iter::once(options.recording().to_path_buf()).chain(sim) {
         if file.exists() {
             return Err(CliError::Usage(format!(
                 "{} exists: a recording is never overwritten (remove it or choose another --output)",
@@ -301,7 +330,7 @@ fn run_config(
     let mut daemon = RunTables::default();
     daemon.ipc.instance = instance.to_string();
     daemon.recorder.enabled = true;
-    daemon.recorder.path = options.output.to_string_lossy().into_owned();
+    daemon.recorder.path = options.recording().to_string_lossy().into_owned();
     // A one-shot run: `--output` is the file itself, not a run's stem.
     daemon.recorder.naming = rorag_daemon::daemon_config::RecorderNaming::Exact;
     if fifo {
@@ -482,7 +511,7 @@ fn read_back(
     sim_text: &str,
     sim_plant: Option<&SimPlant>,
 ) -> Result<DemoReport, CliError> {
-    let files = vec![options.output.clone()];
+    let files = vec![options.recording().to_path_buf()];
     let mut rec = rorag_record::read(&files).map_err(failed)?;
     if let Some(p) = sim_plant {
         // The simulated knee's own file: its rows join the recording's.
@@ -496,7 +525,7 @@ fn read_back(
         standing,
         options.rate_hz,
     )?;
-    let bytes = std::fs::metadata(&options.output).map_or(0, |m| m.len());
+    let bytes = std::fs::metadata(options.recording()).map_or(0, |m| m.len());
     let messages = rec.sensor.len()
         + rec.command.len()
         + rec.timing.len()
@@ -513,7 +542,7 @@ fn read_back(
     }
     println!(
         "recording: {} ({} messages, {:.1} MB); simulator: {}",
-        options.output.display(),
+        options.recording().display(),
         messages,
         bytes as f64 / 1e6,
         sim_text
