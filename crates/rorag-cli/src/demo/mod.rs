@@ -134,7 +134,9 @@ impl DemoOptions {
     /// The recording this run writes (resolved by [`demo`]: `output` is set
     /// there).
     fn recording(&self) -> &std::path::Path {
-        self.output.as_deref().unwrap_or(std::path::Path::new("demo.mcap"))
+        self.output
+            .as_deref()
+            .unwrap_or(std::path::Path::new("demo.mcap"))
     }
 }
 
