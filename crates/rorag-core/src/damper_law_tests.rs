@@ -492,3 +492,6 @@ fn a_loaded_knee_that_extends_is_not_held() {
         "held once it stops extending"
     );
 }
+
+#[path = "damper_law_cue_tests.rs"]
+mod cues;
