@@ -414,4 +414,85 @@ mod tests {
         let tau = flat.resistance_nm(1.5, 2.0);
         assert!((flat.current_for_resistance_a(tau, 2.0) - 1.5).abs() < 1e-9);
     }
+
+    /// The exact ends for dampers unlike the default: a flat one (no
+    /// yield span) and strongly saturating ones without viscous growth,
+    /// where four Newton steps from the yield-curve start do not reach
+    /// `i_max` by themselves.
+    #[test]
+    fn the_inverse_meets_its_ends_exactly_for_other_dampers() {
+        let d = BinghamModel::default();
+        let models = [
+            BinghamModel {
+                yield_torque_max_nm: d.yield_torque_off_nm,
+                ..d
+            },
+            BinghamModel {
+                saturation_current_a: 0.5,
+                viscous_per_amp_nm_s_per_rad_a: 0.0,
+                ..d
+            },
+            BinghamModel {
+                yield_torque_off_nm: 2.0,
+                yield_torque_max_nm: 200.0,
+                saturation_current_a: 0.2,
+                ..d
+            },
+        ];
+        for m in models {
+            for k in 0..=100 {
+                let s = f64::from(k) * 0.1;
+                let (off, full) = (m.resistance_nm(0.0, s), m.resistance_nm(m.max_current_a, s));
+                if !(off < full) {
+                    continue;
+                }
+                assert_eq!(m.current_for_resistance_a(off, s), 0.0, "{m:?} {s}");
+                assert_eq!(
+                    m.current_for_resistance_a(full, s),
+                    m.max_current_a,
+                    "{m:?} {s}"
+                );
+            }
+        }
+    }
+
+    /// A damper with a stiff off state (10 N m of seal friction): the
+    /// yield-curve start still puts four Newton steps within 1e-9 A.
+    #[test]
+    fn the_inverse_is_exact_for_a_stiff_off_state() {
+        let m = BinghamModel {
+            yield_torque_off_nm: 10.0,
+            ..BinghamModel::default()
+        };
+        for ks in 0..=100 {
+            let s = f64::from(ks) * 0.1;
+            for k in 1..200 {
+                let i = m.max_current_a * f64::from(k) / 200.0;
+                let back = m.current_for_resistance_a(m.resistance_nm(i, s), s);
+                assert!((back - i).abs() < 1e-9, "{s} rad/s: {i} A -> {back} A");
+            }
+        }
+    }
+
+    /// A flat damper asked for a hair more than its off-state resistance
+    /// (where the torque less the off-state parts rounds to 0) still gets
+    /// a current within `[0, i_max]`, never a NaN.
+    #[test]
+    fn a_flat_damper_just_above_its_off_state_gets_a_current_in_range() {
+        let m = BinghamModel {
+            yield_torque_off_nm: 1.1,
+            yield_torque_max_nm: 1.1,
+            viscous_off_nm_s_per_rad: 0.5,
+            ..BinghamModel::default()
+        };
+        for k in 1..=2000 {
+            let s = f64::from(k) * 0.01;
+            let mut tau = m.resistance_nm(0.0, s);
+            for _ in 0..3 {
+                tau = tau.next_up();
+                let i = m.current_for_resistance_a(tau, s);
+                assert!((0.0..=m.max_current_a).contains(&i), "{s}: {tau} -> {i}");
+            }
+        }
+    }
 }
