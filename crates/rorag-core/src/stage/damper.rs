@@ -153,3 +153,84 @@ impl DamperControl {
         DamperCommand { current_a }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One walking step with the knee at rest at 5 deg (no tracking or
+    /// stop current: only the support decides), flag `A` in stance (only
+    /// the pre-swing cue releases), no load cell.
+    fn walking(p: f64, thigh_deg: f64, thigh_rate: f64, last_command_a: f64) -> DamperInput {
+        DamperInput {
+            knee_ref_deg: 5.0,
+            knee_ref_rate_deg_per_s: 0.0,
+            knee: Some(FilteredKnee {
+                angle_deg: 5.0,
+                rate_deg_per_s: 0.0,
+                settled: true,
+            }),
+            thigh_deg,
+            thigh_rate_deg_per_s: thigh_rate,
+            gait_state: GaitState::Walking,
+            gait_phase: p,
+            phase_a: true,
+            phase_b: true,
+            axial_load_n: None,
+            dt_s: 0.001,
+            last_command_a,
+        }
+    }
+
+    /// Held at 50 %, released by a thigh swinging forward at 60 deg/s,
+    /// then the thigh at `thigh_deg` slowed to 40 deg/s (by far more than
+    /// half the release rate, 11.4 deg/s with the default gait): the
+    /// current commanded on that last step.
+    fn after_slowing_at(thigh_deg: f64) -> f64 {
+        let cfg = Config::default();
+        let c = DamperControl::new(&cfg);
+        let mut s = DamperState::default();
+        let held = c.step(&mut s, &walking(0.5, -10.0, 0.0, 0.0)).current_a;
+        assert_eq!(held, cfg.damper.i_max_a);
+        let released = c.step(&mut s, &walking(0.51, -10.0, 60.0, held)).current_a;
+        assert!(released < held, "released: {released}");
+        c.step(&mut s, &walking(0.52, thigh_deg, 40.0, released))
+            .current_a
+    }
+
+    /// The stopping cue reads the calibrated swing's centre, `At / 2 - ht`
+    /// (5 deg with the default 40 deg swing and 15 deg offset): a thigh
+    /// slowing behind it holds the knee again, one ahead of it walks on.
+    #[test]
+    fn a_thigh_slowing_behind_the_calibrated_centre_holds_the_knee_again() {
+        let cfg = Config::default();
+        assert_eq!(thigh_centre_deg(&cfg.gait), 5.0);
+        assert_eq!(after_slowing_at(3.0), cfg.damper.i_max_a, "behind: a stop");
+        let ahead = after_slowing_at(15.0);
+        assert!(ahead < cfg.damper.i_max_a, "ahead: walking on ({ahead})");
+    }
+
+    /// Taking a configuration in place gives the stage built for it, and
+    /// its currents.
+    #[test]
+    fn configure_takes_every_setting_of_the_new_configuration() {
+        let mut cfg = Config::default();
+        cfg.gait.knee_offset_deg = 5.0;
+        cfg.gait.thigh_amplitude_deg = 30.0;
+        cfg.gait.cycle_time_s = 1.3;
+        cfg.filter.knee_cutoff_hz = 8.0;
+        cfg.damper.coil_time_constant_s = 0.02;
+        cfg.damper.i_stand_a = Some(1.5);
+        let mut c = DamperControl::new(&Config::default());
+        c.configure(&cfg);
+        assert_eq!(c, DamperControl::new(&cfg));
+        let standing = DamperInput {
+            gait_state: GaitState::Standing,
+            ..walking(0.5, 0.0, 0.0, 0.0)
+        };
+        assert_eq!(
+            c.step(&mut DamperState::default(), &standing).current_a,
+            1.5
+        );
+    }
+}
