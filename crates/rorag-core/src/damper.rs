@@ -311,3 +311,80 @@ impl DamperConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Config files and the command line name the laws; a name selects its
+    /// law and nothing else.
+    #[test]
+    fn every_law_is_found_by_its_own_name_only() {
+        let names = ["rorag", "passive", "fsm"];
+        for (law, name) in DamperLaw::ALL.into_iter().zip(names) {
+            assert_eq!(law.name(), name);
+            assert_eq!(DamperLaw::from_name(name), Some(law));
+        }
+        assert_eq!(DamperLaw::from_name("xyzzy"), None);
+        assert_eq!(DamperLaw::from_name(""), None);
+        assert_eq!(DamperLaw::from_name("Passive"), None);
+    }
+
+    /// A loaded leg gets `i_max` unless `stance_current_a` says otherwise.
+    #[test]
+    fn a_loaded_knee_at_rest_gets_i_max_or_the_stance_current() {
+        use crate::damper_law::{LawInput, LawState, law_current_a, tracking_gains};
+        let held = |cfg: &DamperConfig| {
+            let (m, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
+            let x = LawInput {
+                knee_ref_deg: 0.0,
+                knee_ref_rate_deg_s: 0.0,
+                knee_deg: 0.0,
+                knee_rate_deg_s: 0.0,
+                knee_peak_deg: 65.0,
+                thigh_deg: 0.0,
+                thigh_centre_deg: 10.0,
+                thigh_rate_deg_s: 0.0,
+                gait_phase: 0.1,
+                axial_load_n: 700.0,
+                release_thigh_rate_deg_s: 4.0,
+                still_hold_s: 0.11,
+                dt_s: 0.001,
+                wearer_in_stance: true,
+            };
+            law_current_a(cfg, &m, &g, &mut LawState::default(), &x)
+        };
+        let cfg = DamperConfig::default();
+        assert_eq!(held(&cfg), 2.0);
+        let low = DamperConfig {
+            stance_current_a: Some(1.5),
+            ..cfg
+        };
+        assert_eq!(held(&low), 1.5);
+    }
+
+    /// The slew crosses the whole range `[i_min, i_max]` in one time
+    /// constant, whatever `i_min`.
+    #[test]
+    fn the_slew_spans_the_range_from_i_min() {
+        let cfg = DamperConfig {
+            i_min_a: 0.5,
+            ..DamperConfig::default()
+        };
+        assert_eq!(cfg.slew_a_per_s(), 1.5 / 0.015);
+        let fell = cfg.slew_limited(2.0, 0.5, 0.003);
+        assert!((fell - (2.0 - 0.3)).abs() < 1e-12, "{fell}");
+    }
+
+    /// The first sample (no interval) and a previous command that is not
+    /// finite pass the wanted current through: nothing to limit from.
+    #[test]
+    fn without_an_interval_or_a_finite_previous_command_the_wanted_current_passes() {
+        let cfg = DamperConfig::default();
+        assert_eq!(cfg.slew_limited(1.0, 0.0, 0.0), 0.0, "no interval");
+        assert_eq!(cfg.slew_limited(1.0, 0.0, -1e-3), 0.0, "a negative one");
+        for previous in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            assert_eq!(cfg.slew_limited(previous, 1.0, 1e-3), 1.0, "{previous}");
+        }
+    }
+}
