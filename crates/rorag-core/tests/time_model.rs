@@ -221,3 +221,22 @@ fn clock_restart_samples_is_validated_by_name() {
     cfg.filter.clock_restart_samples = 2;
     assert!(Generator::new(&cfg).is_ok());
 }
+
+#[test]
+fn a_refusal_says_why() {
+    use rorag_core::Rejection;
+    assert_eq!(
+        Rejection::ThighNotFinite.to_string(),
+        "thigh angle is not finite"
+    );
+    let late = Rejection::TimeNotIncreasing {
+        last_accepted_ns: 5,
+    };
+    assert!(
+        late.to_string().starts_with("time not increasing"),
+        "{late}"
+    );
+    assert!(late.to_string().contains("(5 ns)"), "{late}");
+    let far = Rejection::ThighOutOfRange { limit_deg: 180.0 };
+    assert!(far.to_string().contains("+-180 deg"), "{far}");
+}
