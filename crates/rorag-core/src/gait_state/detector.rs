@@ -301,4 +301,49 @@ mod tests {
         assert_eq!(GaitThresholds::new(&small).excursion_deg, 8.0);
         assert!(th.max_step_ns > 0);
     }
+
+    /// The wearer's stride is the interval between the last two stance
+    /// onsets, when it lies in the stride band; the stillness that means
+    /// standing near a turning point is half of it.
+    #[test]
+    fn the_wearers_stride_sets_the_stillness_near_a_turning_point() {
+        let th = GaitThresholds::new(&GaitParams::default());
+        let mut d = GaitStateDetector::new();
+        assert_eq!(d.stride_s(), None);
+        d.update(&th, 0, 0.0, None);
+        d.update(&th, 1_000_000, 0.0, Some(0));
+        assert_eq!(d.stride_s(), None, "one onset: no stride yet");
+        d.update(&th, 2_000_000, 0.0, Some(1_200_000_000));
+        let stride = d.stride_s().unwrap();
+        assert!((stride - 1.2).abs() < 1e-12, "{stride}");
+        // 0.1 s is outside the band: not a stride, the last one stays.
+        d.update(&th, 3_000_000, 0.0, Some(1_300_000_000));
+        assert_eq!(d.stride_s(), Some(stride));
+        assert_eq!(d.still_time_s(&th, 20.0), 0.5 * stride);
+    }
+
+    /// Before any reversal the calibrated range `[-ht, At - ht]` (-15 to
+    /// 25 deg by default) decides: in its middle half (-5 to 15 deg, ends
+    /// included) a stop is told in `mid_still_s`, outside it in half the
+    /// calibrated stride.
+    #[test]
+    fn the_stillness_that_means_standing_depends_on_where_the_thigh_is() {
+        let th = GaitThresholds::new(&GaitParams::default());
+        let d = GaitStateDetector::new();
+        let near_turn = 0.5 * th.cycle_time_s;
+        assert!(th.mid_still_s < near_turn);
+        for at in [5.0, -5.0, 15.0] {
+            assert_eq!(d.still_time_s(&th, at), th.mid_still_s, "{at} deg");
+        }
+        for at in [-10.0, 20.0, 15.5, -5.5] {
+            assert_eq!(d.still_time_s(&th, at), near_turn, "{at} deg");
+        }
+        // Reversal extremes that span nothing have no middle half.
+        let flat = GaitStateDetector {
+            last_min_deg: Some(5.0),
+            last_max_deg: Some(5.0),
+            ..GaitStateDetector::new()
+        };
+        assert_eq!(flat.still_time_s(&th, 5.0), near_turn);
+    }
 }
