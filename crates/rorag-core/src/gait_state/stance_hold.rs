@@ -115,4 +115,38 @@ mod tests {
         assert!(!hold(-0.6, true, true, slow, f64::NAN));
         assert!(!hold(f64::NAN, true, true, slow, 40.0));
     }
+
+    /// The lead is measured against the wearer's normalised thigh
+    /// `(thigh - c) / h`, and both limits are strict: a lead of exactly a
+    /// quarter swing, or a thigh at exactly `v_mid`, is not held. A zero
+    /// swing is no portrait, wherever the thigh is.
+    #[test]
+    fn the_stance_hold_reads_the_normalised_thigh_with_strict_limits() {
+        let th = GaitThresholds::new(&GaitParams::default());
+        let slow = 0.5 * th.mid_rate_deg_per_s;
+        let held = |th1: f64, thigh_deg: f64, rate: f64, swing: f64| {
+            let wearer = WearerThigh {
+                in_stance: true,
+                thigh_deg,
+                rate_deg_per_s: rate,
+                centre_deg: 5.0,
+                swing_deg: swing,
+            };
+            holds_stance(th1, true, &wearer, &th)
+        };
+        // 15 deg, centre 5, half swing 20: x_a = 0.5, held below th1 = 0.
+        assert!(held(-0.1, 15.0, slow, 40.0));
+        assert!(!held(0.1, 15.0, slow, 40.0));
+        assert!(
+            !held(-STANCE_LEAD_LIMIT, 5.0, slow, 40.0),
+            "exactly the lead"
+        );
+        let v_mid = th.mid_rate_deg_per_s;
+        assert!(!held(-0.6, 5.0, v_mid, 40.0), "exactly v_mid");
+        assert!(!held(-0.6, 5.0, -v_mid, 40.0), "exactly -v_mid");
+        assert!(
+            !held(-0.6, 15.0, slow, 0.0),
+            "no swing, the thigh off centre"
+        );
+    }
 }
