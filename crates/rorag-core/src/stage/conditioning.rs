@@ -161,3 +161,65 @@ impl Default for ConditioningState {
         Self::new()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    fn sample(t_ns: u64, thigh_deg: f64, knee_deg: f64) -> Sample {
+        Sample {
+            t_ns,
+            thigh_deg,
+            knee_deg,
+            axial_load_n: f64::NAN,
+        }
+    }
+
+    /// The knee's rate is believed three time constants of its filter
+    /// after the filter (re)starts: 47.7 ms at 10 Hz, from the 48th sample
+    /// at 1 kHz; a missing knee restarts the wait.
+    #[test]
+    fn the_knee_is_settled_three_time_constants_after_its_filter_starts() {
+        let filter = FilterConfig::default();
+        assert_eq!(filter.knee_cutoff_hz, 10.0);
+        let c = Conditioning::new(&filter);
+        let mut s = ConditioningState::new();
+        let mut settled = |k: u64, knee: f64| {
+            c.step(&mut s, &sample(k * MS, 0.0, knee))
+                .unwrap()
+                .knee
+                .map(|k| k.settled)
+        };
+        for k in 0..48 {
+            assert_eq!(settled(k, 10.0), Some(false), "{k} ms");
+        }
+        assert_eq!(settled(48, 10.0), Some(true));
+        assert_eq!(settled(49, f64::NAN), None, "missing");
+        for k in 50..98 {
+            assert_eq!(settled(k, 10.0), Some(false), "{k} ms");
+        }
+        assert_eq!(settled(98, 10.0), Some(true));
+    }
+
+    /// A gap restarts both filters: the first sample after it is taken as
+    /// it is (no blend with the samples before the gap), with no rate, and
+    /// the knee waits to settle again.
+    #[test]
+    fn a_gap_restarts_both_filters() {
+        let filter = FilterConfig::default();
+        let c = Conditioning::new(&filter);
+        let mut s = ConditioningState::new();
+        for k in 0..100 {
+            c.step(&mut s, &sample(k * MS, 0.0, 10.0)).unwrap();
+        }
+        let after = c.step(&mut s, &sample(300 * MS, 20.0, 30.0)).unwrap();
+        assert_ne!(after.status & Status::GAP, 0);
+        assert_eq!(after.thigh_deg, 20.0);
+        assert_eq!(after.thigh_rate_deg_per_s, 0.0);
+        let knee = after.knee.unwrap();
+        assert_eq!((knee.angle_deg, knee.rate_deg_per_s), (30.0, 0.0));
+        assert!(!knee.settled);
+    }
+}
