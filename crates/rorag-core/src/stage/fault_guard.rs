@@ -171,3 +171,52 @@ fn all_finite<const N: usize>(values: &[f64; N]) -> bool {
     }
     sum[0] + sum[1] == 0.0
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A frequency that is not positive, zero included, is a fault: the
+    /// safe current and the flags, whatever else is finite.
+    #[test]
+    fn a_zero_frequency_is_a_fault_with_the_safe_current() {
+        let nominal = HalfFrequencies::from_times(1.1, 0.66);
+        let at_rest = References {
+            thigh_ref_deg: 25.0,
+            knee_ref_deg: 2.0,
+            knee_ref_rate_deg_per_s: 0.0,
+        };
+        let guard = FaultGuard::new(1.0, &nominal, at_rest);
+        let mut conditioning = ConditioningState::new();
+        let mut sync = SyncState::new(&nominal);
+        let mut references = ReferenceState::new(10.0);
+        let mut targets = GuardTargets {
+            conditioning: &mut conditioning,
+            sync: &mut sync,
+            references: &mut references,
+        };
+        let input = |omega_rad_s: f64| GuardInput {
+            thigh_deg: 5.0,
+            raw_thigh_deg: 5.0,
+            references: References {
+                thigh_ref_deg: 10.0,
+                knee_ref_deg: 30.0,
+                knee_ref_rate_deg_per_s: 100.0,
+            },
+            current_a: 0.2,
+            omega_rad_s,
+            phase_b: false,
+            reported_fault: false,
+        };
+        let ok = guard.step(&mut targets, &input(nominal.stance_rad_s));
+        assert!(!ok.fault);
+        assert_eq!((ok.current_a, ok.status), (0.2, 0));
+        for omega in [0.0, -0.0, -1.0] {
+            let g = guard.step(&mut targets, &input(omega));
+            assert!(g.fault, "{omega}");
+            assert_eq!(g.current_a, 1.0, "{omega}");
+            assert_eq!(g.status, Status::SAFE_STATE | Status::INTERNAL_FAULT);
+            assert_eq!(g.knee_ref_deg, at_rest.knee_ref_deg);
+        }
+    }
+}
