@@ -286,19 +286,5 @@ impl GaitStateDetector {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn thresholds_follow_the_gait() {
-        let g = GaitParams::default();
-        let th = GaitThresholds::new(&g);
-        assert_eq!(th.excursion_deg, 10.0);
-        let small = GaitParams {
-            thigh_amplitude_deg: 20.0,
-            ..g
-        };
-        assert_eq!(GaitThresholds::new(&small).excursion_deg, 8.0);
-        assert!(th.max_step_ns > 0);
-    }
-}
+#[path = "detector_tests.rs"]
+mod tests;
