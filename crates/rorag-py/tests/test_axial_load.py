@@ -15,15 +15,7 @@ import pytest
 
 import rorag
 from test_cli_identity import assert_bit_identical, cli_replay
-
-
-def same_bits(a: Dict[str, np.ndarray], b: Dict[str, np.ndarray]) -> None:
-    for k in rorag.COLUMNS:
-        x, y = np.asarray(a[k]), np.asarray(b[k])
-        if x.dtype == np.float64:
-            assert np.array_equal(x.view(np.uint64), y.view(np.uint64)), k
-        else:
-            assert np.array_equal(x, y), k
+from test_generator import same_bits
 
 
 def stance_load(walk: Dict[str, np.ndarray]) -> np.ndarray:
