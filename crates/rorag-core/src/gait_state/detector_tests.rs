@@ -104,7 +104,8 @@ fn a_still_thigh_is_standing_after_the_stillness_of_where_it_stands() {
 
 /// A thigh that drifts down slowly (1 deg/s: no step) and then rises `E`
 /// fast (100 deg/s) from where it got to starts the walk: the rise is
-/// counted from the lowest point of the drift.
+/// counted from the lowest point of the drift, and its first `E` counts
+/// (the feed stops 0.5 deg past it).
 #[test]
 fn a_fast_rise_after_a_slow_drift_down_starts_the_walk() {
     let th = GaitThresholds::new(&GaitParams::default());
@@ -114,7 +115,7 @@ fn a_fast_rise_after_a_slow_drift_down_starts_the_walk() {
     let low = drift(14_999);
     let rise = |k: u64| low + (k as f64 - 14_999.0) * 0.1;
     let start =
-        (15_000..15_200).find(|&k| d.update(&th, k * MS, rise(k), None) == Transition::Start);
+        (15_000..15_105).find(|&k| d.update(&th, k * MS, rise(k), None) == Transition::Start);
     assert_eq!(d.state(), GaitState::Starting, "{start:?}");
 }
 
@@ -128,7 +129,7 @@ fn a_fast_fall_after_a_slow_drift_up_starts_the_walk() {
     let high = drift(14_999);
     let fall = |k: u64| high - (k as f64 - 14_999.0) * 0.1;
     let start =
-        (15_000..15_200).find(|&k| d.update(&th, k * MS, fall(k), None) == Transition::Start);
+        (15_000..15_105).find(|&k| d.update(&th, k * MS, fall(k), None) == Transition::Start);
     assert_eq!(d.state(), GaitState::Starting, "{start:?}");
 }
 
