@@ -327,3 +327,114 @@ fn a_stamp_that_went_backwards_is_not_backlog() {
     );
     assert!(lp.is_backlog(&s, s.t_ns + DEADLINE_NS + 1));
 }
+
+/// The step and revision counters as a replay reads them: every event takes
+/// the next step, a replay over records the recorder dropped skips theirs,
+/// and the revision counts applied requests only.
+#[test]
+fn steps_and_the_revision_follow_the_events_and_a_replay_skips_steps() {
+    let mut lp = control_loop();
+    let s = sample(0);
+    let c = lp.on_sample(&s, s.t_ns).unwrap();
+    assert_eq!((c.step, lp.step()), (1, 1));
+    lp.skip_steps(3);
+    assert_eq!(lp.step(), 4);
+    let s = sample(1);
+    assert_eq!(lp.on_sample(&s, s.t_ns).unwrap().step, 5);
+    assert_eq!(lp.params_revision(), 0);
+    let ack = lp.on_params(&ParamsRequest::new(1, Some(&gait()), None));
+    assert_eq!(ack.result, ACK_APPLIED);
+    assert_eq!((lp.params_revision(), lp.step()), (1, 6));
+    let mut bad = gait();
+    bad.stance_time_s = 5.0;
+    let ack = lp.on_params(&ParamsRequest::new(2, Some(&bad), None));
+    assert_eq!(ack.result, ACK_INVALID);
+    assert_eq!((lp.params_revision(), lp.step()), (1, 7));
+    let ack = lp.on_params(&ParamsRequest::new(3, Some(&gait()), None));
+    assert_eq!((lp.params_revision(), ack.params_revision), (2, 2));
+}
+
+#[test]
+fn a_dropped_sample_and_a_timeout_each_take_a_step_and_are_counted() {
+    let mut lp = control_loop();
+    let s = sample(0);
+    lp.on_sample(&s, s.t_ns).unwrap();
+    assert_eq!(lp.on_dropped(&sample(1)), 2);
+    assert_eq!(lp.step(), 2);
+    let c = lp.counters();
+    assert_eq!((c.samples, c.backlog_dropped), (2, 1));
+    let due = lp.next_deadline_ns();
+    assert_eq!(lp.on_deadline(due).step, 3);
+    assert_eq!(lp.step(), 3);
+}
+
+/// A request sets what it selects: a gait-only request leaves the mode
+/// (whatever its mode field holds), a mode-only one leaves the gait.
+#[test]
+fn a_request_sets_only_the_fields_it_selects() {
+    let mut lp = control_loop();
+    let mode = lp.generator().config().sync.mode;
+    let other = if mode == SyncMode::OpenLoop {
+        SyncMode::PhaseLock
+    } else {
+        SyncMode::OpenLoop
+    };
+    let mut g = gait();
+    g.stance_time_s = 0.6;
+    for (id, field) in [(1, 200), (2, other.code())] {
+        let mut req = ParamsRequest::new(id, Some(&g), None);
+        req.mode = field;
+        assert_eq!(lp.on_params(&req).result, ACK_APPLIED, "mode field {field}");
+        assert_eq!(lp.generator().config().gait.stance_time_s, 0.6);
+        assert_eq!(
+            lp.generator().config().sync.mode,
+            mode,
+            "mode field {field}"
+        );
+    }
+    let ack = lp.on_params(&ParamsRequest::new(3, None, Some(other)));
+    assert_eq!(ack.result, ACK_APPLIED);
+    assert_eq!(lp.generator().config().sync.mode, other);
+    assert_eq!(lp.generator().config().gait.stance_time_s, 0.6, "gait kept");
+}
+
+/// The end-to-end latency counts only commands sent after the sensor's
+/// stamp (a stamp at or after the send is another clock's); the status
+/// reports every latency, its time and the recorder's account.
+#[test]
+fn the_status_reports_the_latencies_the_time_and_the_recorder() {
+    let mut lp = control_loop();
+    lp.note_timing(1_000, 1_000, 1_000);
+    lp.note_timing(2_000, 2_500, 3_000);
+    lp.note_timing(10 * MS, 10 * MS + 40_000, 6 * MS);
+    let report = RecorderReport {
+        drops: 1,
+        state: 2,
+        bytes: 3,
+        lost: 4,
+    };
+    let st = lp.status(77, report);
+    assert_eq!(st.t_ns, 77);
+    assert_eq!(
+        (
+            st.recorder_drops,
+            st.recorder_state,
+            st.recorder_bytes,
+            st.recorder_lost
+        ),
+        (1, 2, 3, 4)
+    );
+    let e2e = 4 * MS + 40_000;
+    assert_eq!(
+        (st.e2e_p50_ns, st.e2e_p99_ns, st.e2e_max_ns),
+        (e2e, e2e, e2e),
+        "one end-to-end value"
+    );
+    // Loop times 0, 500 ns and 40 us.
+    assert_eq!((st.loop_p99_ns, st.loop_max_ns), (40_000, 40_000));
+    assert!(
+        st.loop_p50_ns >= 500 && st.loop_p50_ns < 40_000,
+        "{}",
+        st.loop_p50_ns
+    );
+}
