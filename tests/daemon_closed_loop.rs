@@ -119,7 +119,9 @@ fn a_load_published_over_iceoryx2_reaches_the_core_and_holds_the_knee() {
     let held = |c: &[f64]| c.iter().filter(|&&i| i >= i_safe_a).count() as f64 / c.len() as f64;
     let loaded = walking_currents("loaded", 800.0);
     assert!(loaded.len() > 1000, "{} walking commands", loaded.len());
-    // ... and reading nothing (the foot always in the air): it tracks.
+    // ... and reading nothing (the foot always in the air): it tracks, and
+    // holds only from terminal swing on (13 % of the stride, p >= 0.87) and
+    // where the tracking law brakes.
     let unloaded = walking_currents("unloaded", 0.0);
     assert!(unloaded.len() > 1000, "{} walking commands", unloaded.len());
     println!(
@@ -129,7 +131,7 @@ fn a_load_published_over_iceoryx2_reaches_the_core_and_holds_the_knee() {
     );
     // Were the load lost on the way, the two runs would be the same.
     assert!(
-        held(&loaded) > 0.4 && held(&loaded) > held(&unloaded) + 0.15,
+        held(&loaded) > 0.4 && held(&loaded) > held(&unloaded) + 0.1,
         "held {:.2} loaded vs {:.2} unloaded",
         held(&loaded),
         held(&unloaded)

@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "2b3f708cc54360d501b218899151ff20d482c5c46aca8d3cbc39de53e5ada171",
+        "8a1f9c0425032f27a1fe7cde2b9c87df9fd07a19c83bd88a2ba90b387b238f08",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "4760edd5a94680d517dce046b0b5b54696b58a3045e7881d941d5551dc0fe991",
+        "6765b9c92ea91a31098181e210d5b3d0a1cf42656224f7e55aa77f70361a8daa",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "183e11f770de5169d8e6d6e866808413bc15b8e904b7eadab5333458c4962348",
+        "6944f75216280031668b647f744b787dcc0deeca8d42b8bb1a0154baa321e385",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "42baea648a344e797ce89459335ae0e8172c024ae07c541233769007e97d89ac",
+        "dc2ff3fd877eea733b92b69933d8880b7631e45142fa2d570641144f635a54c7",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "9fa80ce153b0c431d1bd3f2db13a10e70015baf722c05e657cf5f7d2452bf9d8",
+        "d10bfa4d50fc7c4f848015b9171ce4436dbd0a79282f4f897c8aecce89245845",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "50a47fbf37cd2d9757c67ca6ab3976cbc8a0c3c6708ba00fcd2f016d5731fdd4",
+        "1477b9ab14f72916e2a08a13f36718d32809b3997c720dda15e53299baf8890c",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "69c396e46dbb25996f01c79f546ce4216a839c7dfdfb845f242f6c1c8ab54359",
+        "299e594ecc6d1eab451a272a87f5a81f5d99d0cd75c18a3549fde878c8bf8ded",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "7324cd132c1383e263d0c9761f19bb5eea48bb6fceaaea5be75c3142006dfa02",
+        "580cde4ef77e64468d07cfb165b54a2bf09a370416703bd0ce19aeca9d437644",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "bb18d0b1f7649951679c3d10212ce64143d76a5a25c0e3595fa398fe1cb62991",
+        "8bf43c635fcbf1af23966a2954058bb3d7c186536167947d3e234db36a409cac",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "e443474ec483b610f8c816fce870c7a41b55247ae5348e32e06dfa3a38217ca1",
+        "6a6211b1da9788d3083865316742b4a94e8a2e9776f8e0ba3767b41dc429ae9b",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "f898a975f2da314444a9e4a0977ab1ba0edcc2688ad55b8e809a2da7727d7cff",
+        "a38a58b354d9538b471e19c57341a24e5d4b4b81bb295e3c5ff13f70536a76f1",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "45fc27e7e003e83478718ac561f43c8f13d970fe2f6cec140fc82ba7d67cd476",
+        "8834cafb5e8f73e440baa6417f9dbc6fd8d8c6749bc528e5f461a5811ca5e36b",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "6303fed29c57d93b675f35eae4da055eda1bd65cfeacc9865281316db3256256";
+    "2a20e1f0865142aaf3e5d8e3060bdf0f047c425af91fb40d1796c1a4db28c5e2";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

@@ -70,7 +70,7 @@
 //! # The `rorag` law
 //!
 //! ```text
-//! loaded, the knee not extending:  i = max(i_track, i_stop, i_stance)
+//! loaded or p >= 0.87, the knee not extending:  i = max(i_track, i_stop, i_stance)
 //! otherwise:                       i = max(i_track, i_stop)
 //! e       = knee_ref - knee,  e' = knee_ref' - knee'            [rad, rad/s]
 //! tau_d   = I (K^2/4 (e + T e') + K e')                          I = shank inertia about the knee
@@ -108,11 +108,17 @@
 //!
 //! ## What the tracking loop does not brake
 //!
-//! - A knee the reference has already turned away from (the two rates of
-//!   opposite sign): it is about to reverse by itself. Braked, its measured
-//!   rate (a filter's lag behind) keeps the brake on as it stops, and the
-//!   yield torque then holds it where it stopped, at the top of the swing,
-//!   while the reference extends without it.
+//! - Near the top of the swing (the reference in the upper half of its
+//!   swing, above `knee_peak / 2`), a knee the reference has already turned
+//!   away from (the two rates of opposite sign): gravity is about to reverse
+//!   it. Braked, its measured rate (a filter's lag behind) keeps the brake
+//!   on as it stops, and the yield torque then holds it where it stopped,
+//!   at the top of the swing, while the reference extends without it.
+//!   Lower down the same signs mean the opposite: in terminal swing a knee
+//!   that flexes again while the reference extends is the shank swinging
+//!   back as the thigh decelerates, and nothing turns it before the heel
+//!   strikes; braked, it lands as straight as it was when it turned, where
+//!   body weight has the least lever on it.
 //! - A loaded knee that extends: extension is the safe direction, and a
 //!   knee held while it still extends at heel strike lands flexed, where
 //!   body weight has a lever on it.
@@ -126,6 +132,10 @@
 //! over the distance), `d` counted from where the knee will be once the
 //! lags `T` have passed. `i_stop` asks for that much; past the peak, all of
 //! it.
+//!
+//! From terminal swing on ([`TERMINAL_SWING_PHASE`], `p >= 0.87`) the knee
+//! is treated as loaded before the ground says so: it may extend, but any
+//! flexion meets `i_stance`.
 //!
 //! `i_stance` (default `i_max`) holds the loaded knee: at 2 A the default
 //! damper's yield torque (50 N m) holds a 75 kg wearer's weight on a knee
@@ -154,7 +164,9 @@ pub struct LawInput {
     pub knee_peak_deg: f64,
     /// Filtered thigh angle, deg (flexion positive).
     pub thigh_deg: f64,
-    /// Centre of the calibrated thigh swing, deg: `At / 2 - ht`.
+    /// Centre of the wearer's thigh swing, deg: the thigh portrait's, stride
+    /// by stride (the calibrated `At / 2 - ht` until its first turning
+    /// points).
     pub thigh_centre_deg: f64,
     /// Filtered thigh rate, deg/s (flexion positive).
     pub thigh_rate_deg_s: f64,
@@ -254,6 +266,16 @@ pub fn still_hold_s(cycle_time_s: f64) -> f64 {
 /// thigh that moves forward is terminal swing's last wobble before the heel
 /// strike, and a knee held there stays held into stance.
 pub const PRE_SWING_END_PHASE: f64 = 0.75;
+
+/// Gait phase from which the knee may extend but not flex: terminal swing,
+/// 87 % to 100 % of the cycle (Perry & Burnfield 2010), where the sound
+/// knee extends to meet the ground and the leg is about to bear weight. A
+/// knee that flexes there is the shank swinging back as the thigh
+/// decelerates, or the heel already on the ground before the sensors can
+/// tell (a thigh-only knee knows the heel strike only from the thigh's
+/// reversal, which can come late; the coil needs `tau_coil` to build the
+/// holding torque). Held from here, the knee lands as straight as it got.
+pub const TERMINAL_SWING_PHASE: f64 = 0.87;
 
 /// Below this knee speed the knee counts as at rest and the tracking law
 /// asks for no resistance, deg/s: a tenth of a degree per 100 ms, far below
@@ -430,7 +452,8 @@ pub fn tracking_current_a(
     // knee the reference already moves away from (module docs): braked, it
     // would be held where it stops.
     let leaving = input.knee_ref_rate_deg_s * input.knee_rate_deg_s < 0.0
-        && libm::fabs(input.knee_ref_rate_deg_s) >= REST_SPEED_DEG_S;
+        && libm::fabs(input.knee_ref_rate_deg_s) >= REST_SPEED_DEG_S
+        && input.knee_ref_deg > 0.5 * input.knee_peak_deg;
     if tau * w < 0.0 && libm::fabs(input.knee_rate_deg_s) >= REST_SPEED_DEG_S && !leaving {
         model.current_for_resistance_a(libm::fabs(tau), libm::fabs(w))
     } else {
@@ -458,8 +481,10 @@ pub fn law_current_a(
                 .max(stop_current_a(model, inertia, gains, input));
             // A loaded knee that extends is let extend: extension is the
             // safe direction, and holding a knee that is still extending at
-            // heel strike would land it flexed.
-            if loaded && input.knee_rate_deg_s >= -REST_SPEED_DEG_S {
+            // heel strike would land it flexed. So is one in terminal swing,
+            // which is about to be loaded.
+            let terminal_swing = input.gait_phase >= TERMINAL_SWING_PHASE;
+            if (loaded || terminal_swing) && input.knee_rate_deg_s >= -REST_SPEED_DEG_S {
                 track.max(cfg.loaded_current_a())
             } else {
                 track

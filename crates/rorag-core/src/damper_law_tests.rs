@@ -471,6 +471,28 @@ fn tracking_lets_a_knee_go_that_the_reference_has_turned_from() {
     // The reference already extends: let the knee turn by itself.
     x.knee_ref_rate_deg_s = -20.0;
     assert_eq!(tracking_current_a(&m, 0.236, &g, &x), 0.0);
+    // Just inside the upper half of the swing (knee_peak 65): still let go.
+    x.knee_ref_deg = 32.6;
+    x.knee_deg = 40.0;
+    assert_eq!(tracking_current_a(&m, 0.236, &g, &x), 0.0);
+}
+
+#[test]
+fn tracking_brakes_a_knee_swinging_back_into_flexion_in_terminal_swing() {
+    let m = crate::mr_damper::BinghamModel::default();
+    let g = tracking_gains(0.015, 10.0);
+    let mut x = input(0.95, 0.0, f64::NAN);
+    // The reference extends towards the heel strike (below half of the
+    // 65 deg peak) while the shank swings back into flexion.
+    x.knee_ref_deg = 32.4;
+    x.knee_ref_rate_deg_s = -60.0;
+    x.knee_deg = 40.0;
+    x.knee_rate_deg_s = 80.0;
+    let braking = tracking_current_a(&m, 0.236, &g, &x);
+    assert!(braking > 0.0, "{braking}");
+    x.knee_ref_deg = 0.0;
+    x.knee_deg = 14.0;
+    assert!(tracking_current_a(&m, 0.236, &g, &x) >= braking);
 }
 
 #[test]
@@ -491,6 +513,49 @@ fn a_loaded_knee_that_extends_is_not_held() {
         cfg.loaded_current_a(),
         "held once it stops extending"
     );
+}
+
+/// From terminal swing on, an unloaded knee may extend but not flex: a
+/// flexing one meets the stance current before the ground (or the thigh)
+/// says the leg is loaded; just before that phase, and for an extending
+/// knee, only the tracking law decides.
+#[test]
+fn from_terminal_swing_a_flexing_knee_meets_the_stance_current() {
+    let cfg = DamperConfig::default();
+    let (m, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
+    let released = LawState {
+        loaded: false,
+        last_phase: 0.86,
+        ..LawState::default()
+    };
+    // The thigh still swinging forward (neither still nor landing), the
+    // knee flexing slowly towards a reference above it: the tracking law
+    // asks for nothing.
+    let mut x = input(TERMINAL_SWING_PHASE, 20.0, f64::NAN);
+    x.knee_deg = 10.0;
+    x.knee_ref_deg = 12.0;
+    x.knee_rate_deg_s = 30.0;
+    x.knee_ref_rate_deg_s = 30.0;
+    let mut s = released;
+    assert_eq!(
+        law_current_a(&cfg, &m, &g, &mut s, &x),
+        cfg.loaded_current_a()
+    );
+    assert!(!s.loaded, "terminal swing is not support");
+    let before = LawInput {
+        gait_phase: TERMINAL_SWING_PHASE - 0.001,
+        ..x
+    };
+    let mut s = released;
+    assert_eq!(law_current_a(&cfg, &m, &g, &mut s, &before), cfg.i_min_a);
+    let extending = LawInput {
+        knee_rate_deg_s: -30.0,
+        knee_ref_rate_deg_s: -30.0,
+        knee_ref_deg: 8.0,
+        ..x
+    };
+    let mut s = released;
+    assert_eq!(law_current_a(&cfg, &m, &g, &mut s, &extending), cfg.i_min_a);
 }
 
 #[path = "damper_law_cue_tests.rs"]

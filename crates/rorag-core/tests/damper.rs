@@ -73,7 +73,11 @@ proptest! {
         let e = (r - k) * deg + g.lookahead_s * e_rate;
         let tau = i_k * (g.position_gain_per_s2 * e + g.velocity_gain_per_s * e_rate);
         let i = tracking_current_a(&cfg.model(), i_k, &g, &input(r, rr, k, kr));
-        let leaving = rr * kr < 0.0 && rr.abs() >= rorag_core::damper_law::REST_SPEED_DEG_S;
+        // Only near the top of the swing (the reference above half of the
+        // 65 deg peak) is a knee the reference turned from let go.
+        let leaving = rr * kr < 0.0
+            && rr.abs() >= rorag_core::damper_law::REST_SPEED_DEG_S
+            && r > 0.5 * 65.0;
         if tau * kr >= 0.0 || kr.abs() < rorag_core::damper_law::REST_SPEED_DEG_S || leaving {
             prop_assert_eq!(i, 0.0);
         } else {

@@ -29,14 +29,7 @@ pub struct DamperControl {
     gains: TrackingGains,
     release_thigh_rate_deg_s: f64,
     still_hold_s: f64,
-    thigh_centre_deg: f64,
     knee_peak_deg: f64,
-}
-
-/// Centre of the calibrated thigh swing, deg: the thigh reference's range
-/// is `[-ht, At - ht]` (MODEL.md §3), its middle `At / 2 - ht`.
-fn thigh_centre_deg(gait: &crate::GaitParams) -> f64 {
-    0.5 * gait.thigh_amplitude_deg - gait.thigh_offset_deg
 }
 
 /// The damper stage's state: the law's memory. The slew limit's memory is
@@ -62,6 +55,12 @@ pub struct DamperInput {
     pub thigh_deg: f64,
     /// The filtered thigh's rate, degrees per second (flexion positive).
     pub thigh_rate_deg_per_s: f64,
+    /// Centre of the wearer's thigh swing, degrees: the middle of its
+    /// extremes, stride by stride ([`crate::phase::ThighPortrait::centre_deg`];
+    /// the calibrated `At / 2 - ht` until the first turning points), so that
+    /// it follows a thigh whose offset drifts (a socket that rotates, a
+    /// sensor that slips).
+    pub thigh_centre_deg: f64,
     /// What the wearer is doing.
     pub gait_state: GaitState,
     /// Continuous gait phase of the wearer, `[0, 1)` per stride, 0 at the
@@ -98,7 +97,6 @@ impl DamperControl {
                 cfg.gait.cycle_time_s,
             ),
             still_hold_s: still_hold_s(cfg.gait.cycle_time_s),
-            thigh_centre_deg: thigh_centre_deg(&cfg.gait),
             knee_peak_deg: cfg.gait.knee_offset_deg + cfg.gait.knee_swing_extension(),
         }
     }
@@ -111,7 +109,6 @@ impl DamperControl {
         self.release_thigh_rate_deg_s =
             release_thigh_rate_deg_s(cfg.gait.thigh_amplitude_deg, cfg.gait.cycle_time_s);
         self.still_hold_s = still_hold_s(cfg.gait.cycle_time_s);
-        self.thigh_centre_deg = thigh_centre_deg(&cfg.gait);
         self.knee_peak_deg = cfg.gait.knee_offset_deg + cfg.gait.knee_swing_extension();
     }
 
@@ -130,7 +127,7 @@ impl DamperControl {
                 knee_deg: knee.angle_deg,
                 knee_rate_deg_s: knee.rate_deg_per_s,
                 thigh_deg: input.thigh_deg,
-                thigh_centre_deg: self.thigh_centre_deg,
+                thigh_centre_deg: input.thigh_centre_deg,
                 knee_peak_deg: self.knee_peak_deg,
                 thigh_rate_deg_s: input.thigh_rate_deg_per_s,
                 gait_phase: input.gait_phase,
@@ -172,6 +169,7 @@ mod tests {
             }),
             thigh_deg,
             thigh_rate_deg_per_s: thigh_rate,
+            thigh_centre_deg: 5.0,
             gait_state: GaitState::Walking,
             gait_phase: p,
             phase_a: true,
@@ -198,13 +196,12 @@ mod tests {
             .current_a
     }
 
-    /// The stopping cue reads the calibrated swing's centre, `At / 2 - ht`
-    /// (5 deg with the default 40 deg swing and 15 deg offset): a thigh
-    /// slowing behind it holds the knee again, one ahead of it walks on.
+    /// The stopping cue reads the swing's centre it is given (5 deg here):
+    /// a thigh slowing behind it holds the knee again, one ahead of it
+    /// walks on.
     #[test]
-    fn a_thigh_slowing_behind_the_calibrated_centre_holds_the_knee_again() {
+    fn a_thigh_slowing_behind_the_centre_holds_the_knee_again() {
         let cfg = Config::default();
-        assert_eq!(thigh_centre_deg(&cfg.gait), 5.0);
         assert_eq!(after_slowing_at(3.0), cfg.damper.i_max_a, "behind: a stop");
         let ahead = after_slowing_at(15.0);
         assert!(ahead < cfg.damper.i_max_a, "ahead: walking on ({ahead})");
