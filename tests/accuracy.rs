@@ -181,3 +181,41 @@ fn scenarios_keep_every_cycle_and_hold_the_knee_while_standing() {
         }
     }
 }
+
+/// The closed loop on every real walk, as `rorag evaluate --plant` runs it
+/// (BENCHMARKS.md "Closed loop"): the `rorag` law, with and without a load
+/// cell, never lets a loaded knee buckle (stance flexion beyond 25 deg, or a
+/// loaded knee still flexing 0.3 s after loading) on either plant, at any
+/// cadence or in any real-life scenario, and its stance flexion under load
+/// stays within the 25 deg a buckle starts at. The baselines are not held to
+/// this: `passive` and `fsm` collapse on the walking plant, which has no
+/// alignment stability (docs/PLANT.md, "What is not modelled").
+#[test]
+#[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]
+fn the_closed_loop_never_buckles_a_loaded_knee_on_any_real_walk() {
+    use rorag_cli::closed_loop::variant_name;
+    use rorag_core::DamperLaw;
+    let mut checked = 0;
+    for path in real_walks() {
+        let cases = rorag_cli::evaluate::closed_loop::evaluate_walk(&path, None, |_| {}).unwrap();
+        for c in cases.iter().filter(|c| c.law == DamperLaw::Rorag) {
+            let name = format!(
+                "{} / {} / {} / cell {}",
+                c.walk,
+                c.run,
+                variant_name(c.variant),
+                c.load_cell
+            );
+            let m = &c.metrics;
+            assert!(m.strides > 0, "{name}: nothing scored");
+            assert_eq!(m.buckles, 0, "{name}: {} buckles", m.buckles);
+            assert!(
+                m.max_stance_flexion_deg < 25.0,
+                "{name}: stance flexion {:.1} deg",
+                m.max_stance_flexion_deg
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 0 || real_walks().is_empty());
+}
