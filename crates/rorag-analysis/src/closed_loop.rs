@@ -19,12 +19,12 @@
 
 use rorag_core::{Generator, Output};
 use rorag_plant::{
-    Contact, ContactDetector, ContactDetectorConfig, DetectedPhase, Plant, PlantInput, PlantOutput,
-    ThighDifferentiator, ThighKinematics,
+    Contact, ContactDetector, ContactDetectorConfig, DetectedPhase, Plant, PlantConfig, PlantInput,
+    PlantOutput, PlantVariant, ThighDifferentiator, ThighKinematics,
 };
 
 use crate::replay::row_sample;
-use crate::signal::median;
+use crate::signal::{median, percentile};
 
 /// Where foot contact comes from.
 #[derive(Clone, Copy, Debug)]
@@ -85,6 +85,32 @@ pub enum ClosedLoopError {
     /// The thigh differentiator refused the walk's sample interval.
     #[error("thigh kinematics: {0}")]
     Thigh(String),
+}
+
+/// The plant for playing a walk whose thigh is `thigh_deg`: `variant`,
+/// with the walking hip model's thigh centre and half-swing
+/// ([`rorag_plant::BodyConfig`]: `y_hip = A (1 - 2 s^2)`,
+/// `s = (thigh - c) / a`) the walk's own, so that the hip is lowest at this
+/// thigh's extremes and its vertical acceleration is the model's `4 A w^2`
+/// whatever the wearer's swing (the defaults, -10 to +25 deg, stand for a
+/// typical one; a 50 deg swing taken for a 35 deg one doubles it). The
+/// extremes are the thigh's 2nd and 98th percentiles: every stride's turning
+/// points, not a stray sample. A thigh that swings less than 2 deg (no
+/// walking in it) keeps the defaults.
+pub fn plant_config_for_walk(variant: PlantVariant, thigh_deg: &[f64]) -> PlantConfig {
+    let mut cfg = PlantConfig {
+        variant,
+        ..PlantConfig::default()
+    };
+    if let (Some(lo), Some(hi)) = (percentile(thigh_deg, 2.0), percentile(thigh_deg, 98.0))
+        && hi - lo >= 2.0
+        && lo >= -90.0
+        && hi <= 90.0
+    {
+        cfg.body.gait_thigh_mean_deg = 0.5 * (lo + hi);
+        cfg.body.gait_thigh_amplitude_deg = 0.5 * (hi - lo);
+    }
+    cfg
 }
 
 /// Contact per row of a scenario built from a walk: from the walk's events
@@ -250,6 +276,35 @@ fn last_axial_load(rows: &[ClosedLoopRow]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_walking_hip_follows_the_walk_s_own_thigh_swing() {
+        // A thigh from -10 to +40 deg (a long stride) with a stray sample.
+        let mut thigh: Vec<f64> = (0..2000)
+            .map(|k| 15.0 + 25.0 * (f64::from(k) * 0.01 * core::f64::consts::TAU).sin())
+            .collect();
+        thigh[7] = 80.0;
+        let cfg = plant_config_for_walk(PlantVariant::Walk, &thigh);
+        assert_eq!(cfg.variant, PlantVariant::Walk);
+        assert!((cfg.body.gait_thigh_mean_deg - 15.0).abs() < 0.1, "{cfg:?}");
+        assert!(
+            (cfg.body.gait_thigh_amplitude_deg - 25.0).abs() < 0.1,
+            "{cfg:?}"
+        );
+        assert!(Plant::new(&cfg).is_ok());
+        // No walking in it (standing sway, or no samples): the defaults.
+        let body = PlantConfig::default().body;
+        let still: Vec<f64> = thigh.iter().map(|t| 2.0 + 0.01 * t).collect();
+        assert_eq!(
+            plant_config_for_walk(PlantVariant::Bench, &still).body,
+            body
+        );
+        assert_eq!(
+            plant_config_for_walk(PlantVariant::Walk, &[f64::NAN]).body,
+            body
+        );
+        assert_eq!(plant_config_for_walk(PlantVariant::Walk, &[]).body, body);
+    }
 
     #[test]
     fn event_contact_is_stance_from_heel_strike_to_toe_off_with_ramps() {

@@ -7,7 +7,9 @@
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-use rorag_analysis::closed_loop::{ClosedLoopRow, ContactTiming, LoadCell, simulate};
+use rorag_analysis::closed_loop::{
+    ClosedLoopRow, ContactTiming, LoadCell, plant_config_for_walk, simulate,
+};
 use rorag_analysis::metrics::{ClosedLoopMetrics, closed_loop_metrics};
 use rorag_core::{Generator, SyncMode};
 use rorag_formats::ConfigFile;
@@ -92,11 +94,8 @@ pub fn run_walk(
         core.sync.mode = m;
     }
     let mut generator = Generator::new(&core).map_err(|e| OfflineError::Usage(e.to_string()))?;
-    let plant = Plant::new(&PlantConfig {
-        variant,
-        ..PlantConfig::default()
-    })
-    .map_err(|e| OfflineError::Usage(format!("plant: {e}")))?;
+    let plant = Plant::new(&plant_config_for_walk(variant, &walk.thigh_deg))
+        .map_err(|e| OfflineError::Usage(format!("plant: {e}")))?;
     let events = WalkEvents::beside(input)?;
     let contact = events.contact();
     let source = match contact {

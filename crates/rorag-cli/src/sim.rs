@@ -293,7 +293,9 @@ pub fn run_sim(walk: &Walk, options: &SimOptions) -> Result<SimSummary, SimError
         "simulating"
     );
     let knee_plant = match options.plant {
-        Some(variant) => Some(KneePlant::new(variant).map_err(SimError::Settings)?),
+        Some(variant) => {
+            Some(KneePlant::new(variant, &stream.thigh_deg).map_err(SimError::Settings)?)
+        }
         None => None,
     };
     let player = Player {

@@ -356,7 +356,9 @@ impl StopConfig {
 ///   1953: about 4-5 cm at natural speed).
 /// - `gait_thigh_mean_deg` 7.5 and `gait_thigh_amplitude_deg` 17.5: the
 ///   thigh inclination of level walking spans about -10 deg (terminal
-///   stance) to +25 deg (terminal swing) (Winter 2009).
+///   stance) to +25 deg (terminal swing) (Winter 2009). A tool playing a
+///   recorded walk sets both from that walk's thigh instead
+///   (`rorag_analysis::closed_loop::plant_config_for_walk`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]

@@ -5,7 +5,9 @@
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rorag_analysis::closed_loop::{ContactTiming, LoadCell, simulate as run};
+use rorag_analysis::closed_loop::{
+    ContactTiming, LoadCell, plant_config_for_walk, simulate as run,
+};
 use rorag_analysis::metrics::closed_loop_metrics;
 use rorag_core::Generator;
 use rorag_plant::{Plant, PlantConfig, PlantVariant};
@@ -62,11 +64,8 @@ pub fn simulate<'py>(
         .transpose()?;
     let core = config.file.core();
     let mut generator = Generator::new(&core).map_err(|e| from_core(py, &e))?;
-    let plant = Plant::new(&PlantConfig {
-        variant,
-        ..PlantConfig::default()
-    })
-    .map_err(|e| parse_error(py, format!("plant: {e}")))?;
+    let plant = Plant::new(&plant_config_for_walk(variant, &thigh))
+        .map_err(|e| parse_error(py, format!("plant: {e}")))?;
     let cell = if load_cell {
         LoadCell::Fitted
     } else {

@@ -14,7 +14,7 @@ use std::path::Path;
 
 use rorag_analysis::calibrate::{Walk as CoreWalk, calibrate};
 use rorag_analysis::closed_loop::{
-    ClosedLoopRow, ContactTiming, LoadCell, contact_of_scenario, simulate,
+    ClosedLoopRow, ContactTiming, LoadCell, contact_of_scenario, plant_config_for_walk, simulate,
 };
 use rorag_analysis::metrics::{ClosedLoopMetrics, closed_loop_metrics};
 use rorag_analysis::warp::{SpeedProfile, warp};
@@ -46,12 +46,9 @@ pub struct Case {
     pub metrics: ClosedLoopMetrics,
 }
 
-fn plant(variant: PlantVariant) -> Result<Plant, OfflineError> {
-    Plant::new(&PlantConfig {
-        variant,
-        ..PlantConfig::default()
-    })
-    .map_err(|e| OfflineError::Usage(format!("plant: {e}")))
+fn plant(variant: PlantVariant, thigh_deg: &[f64]) -> Result<Plant, OfflineError> {
+    Plant::new(&plant_config_for_walk(variant, thigh_deg))
+        .map_err(|e| OfflineError::Usage(format!("plant: {e}")))
 }
 
 /// One thing played to the closed loop: the recording at a cadence, or a
@@ -82,7 +79,7 @@ fn rows(
     walk: Played<'_>,
 ) -> Result<Vec<ClosedLoopRow>, OfflineError> {
     let mut g = Generator::new(cfg).map_err(|e| OfflineError::Usage(e.to_string()))?;
-    let p = plant(variant)?;
+    let p = plant(variant, walk.thigh_deg)?;
     simulate(
         &mut g,
         &p,

@@ -26,11 +26,13 @@ pub(super) struct KneePlant {
 }
 
 impl KneePlant {
-    pub(super) fn new(variant: rorag_plant::PlantVariant) -> Result<Self, String> {
-        let driver = rorag_plant::Driver::new(&rorag_plant::PlantConfig {
-            variant,
-            ..rorag_plant::PlantConfig::default()
-        })
+    pub(super) fn new(
+        variant: rorag_plant::PlantVariant,
+        thigh_deg: &[f64],
+    ) -> Result<Self, String> {
+        let driver = rorag_plant::Driver::new(&rorag_analysis::closed_loop::plant_config_for_walk(
+            variant, thigh_deg,
+        ))
         .map_err(|e| format!("plant: {e}"))?;
         // Until the first command: the safe current the daemon starts with.
         let current_a = rorag_core::DamperConfig::default().i_safe_a;
