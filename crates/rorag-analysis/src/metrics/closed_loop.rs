@@ -60,6 +60,9 @@ pub struct ClosedLoopMetrics {
     pub peak_flexion_error_deg: f64,
     /// Median plant swing peak, deg.
     pub plant_peak_flexion_deg: f64,
+    /// Median plant swing peak over the strides that did not buckle, deg
+    /// (NaN when all did): a collapsed knee's swing is not a swing.
+    pub sound_stride_peak_flexion_deg: f64,
     /// Median wearer swing peak, deg.
     pub wearer_peak_flexion_deg: f64,
     /// Largest knee speed at the extension stop, deg/s.
@@ -207,6 +210,13 @@ pub fn closed_loop_metrics(
         peak_err.iter().sum::<f64>() / peak_err.len() as f64
     };
     m.plant_peak_flexion_deg = median(strides.iter().map(|s| s.plant_peak_deg).collect());
+    m.sound_stride_peak_flexion_deg = median(
+        strides
+            .iter()
+            .filter(|s| !s.buckled)
+            .map(|s| s.plant_peak_deg)
+            .collect(),
+    );
     m.wearer_peak_flexion_deg = median(strides.iter().map(|s| s.wearer_peak_deg).collect());
     if m.strides > 0 {
         let mean_stride = strides.iter().map(|s| s.duration_s).sum::<f64>() / m.strides as f64;

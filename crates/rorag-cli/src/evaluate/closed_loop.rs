@@ -44,6 +44,22 @@ pub struct Case {
     pub load_cell: bool,
     /// The figures.
     pub metrics: ClosedLoopMetrics,
+    /// The swing peak this plant reaches on this run with the knee held
+    /// in stance and free in swing, deg ([`free_swing`]): the most a
+    /// damper, which only takes energy out, can let it flex.
+    pub free_swing_peak_deg: f64,
+}
+
+/// The configuration of the free-swing bound: the `fsm` law's support cues
+/// (the same as every law's) with its stance current at the loaded one and
+/// no swing damping at all, flexing or extending.
+fn free_swing(cfg: &Config) -> Config {
+    let mut c = cfg.clone();
+    c.damper.law = DamperLaw::Fsm;
+    c.damper.fsm_stance_current_a = c.damper.loaded_current_a();
+    c.damper.fsm_flexion_current_a = c.damper.i_min_a;
+    c.damper.fsm_extension_current_a = c.damper.i_min_a;
+    c
 }
 
 fn plant(variant: PlantVariant, thigh_deg: &[f64]) -> Result<Plant, OfflineError> {
@@ -310,6 +326,12 @@ pub fn evaluate_walk(
                     ContactTiming::PerRow(contact)
                 },
             };
+            let free_swing_peak_deg = metrics_of(
+                &cfg,
+                &rows(&free_swing(&cfg), variant, LoadCell::Fitted, played)?,
+                *from_s,
+            )
+            .sound_stride_peak_flexion_deg;
             for law in DamperLaw::ALL {
                 for load_cell in [true, false] {
                     if law != DamperLaw::Rorag && load_cell {
@@ -340,6 +362,7 @@ pub fn evaluate_walk(
                         law,
                         load_cell,
                         metrics: metrics_of(&c, &r, *from_s),
+                        free_swing_peak_deg,
                     });
                 }
             }
@@ -362,23 +385,23 @@ pub fn report(cases: &[Case]) -> String {
          simulator); `walk`: the hip moving and body weight on the foot in stance. `cell`: the samples \
          carry the plant's axial load. `passive`'s current and `fsm`'s two currents (its targets at 0.8 and 0.3 of the reference's swing peak) calibrated in closed loop on the same window. \
          Delay: `knee_plant` behind `knee_ref` (cross-correlation); RMSE against `knee_ref` (all, swing) \
-         and the wearer's knee; swing peak of the plant (the wearer's); impact: knee speed at the \
+         and the wearer's knee; swing peak of the plant (the wearer's; free: the plant's with the knee held in stance and no swing damping at all, over the strides that did not buckle: the most a damper can let it flex); impact: knee speed at the \
          extension stop; stance flexion under load and buckles (stance flexion beyond 25 deg, or a \
          loaded knee still flexing 0.3 s after loading); current reversals and coil energy per stride.\n"
     );
     let _ = writeln!(
         s,
-        "| walk | run | plant | law | delay ms | RMSE ref deg | swing deg | RMSE wearer deg | swing peak deg (wearer) | impact deg/s | stance flex deg | buckles | reversals/stride | coil J/stride |"
+        "| walk | run | plant | law | delay ms | RMSE ref deg | swing deg | RMSE wearer deg | swing peak deg (wearer) | free swing peak deg | impact deg/s | stance flex deg | buckles | reversals/stride | coil J/stride |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for c in cases {
         let m = &c.metrics;
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {}{} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} ({:.1}) | {:.0} | {:.1} | {} | {:.1} | {:.1} |",
+            "| {} | {} | {} | {}{} | {:.0} | {:.1} | {:.1} | {:.1} | {:.1} ({:.1}) | {:.1} | {:.0} | {:.1} | {} | {:.1} | {:.1} |",
             c.walk,
             c.run,
             crate::closed_loop::variant_name(c.variant),
@@ -390,6 +413,7 @@ pub fn report(cases: &[Case]) -> String {
             m.wearer_rmse_deg,
             m.plant_peak_flexion_deg,
             m.wearer_peak_flexion_deg,
+            c.free_swing_peak_deg,
             m.max_impact_deg_s,
             m.max_stance_flexion_deg,
             m.buckles,
