@@ -10,36 +10,23 @@ evaluated part (after the 15 s calibration window).
 
     python benches/plot_accuracy.py DIR OUT_DIR
 """
-import csv
 import math
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _plot import load, setup  # noqa: E402
 
 
 # The scenario names of `rorag_cli::evaluate::scenarios::SCENARIOS`.
 SCENARIOS = ("stop-and-go", "start-standing", "cadence-1-0.6-1.5", "swing-offset-drift")
 
 
-def load(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
-
-
 def main(argv):
-    if len(argv) != 3:
-        print(__doc__, file=sys.stderr)
-        return 2
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("plot_accuracy: matplotlib is required (pip install matplotlib)", file=sys.stderr)
-        return 1
-    src, out = Path(argv[1]), Path(argv[2])
-    out.mkdir(parents=True, exist_ok=True)
+    started = setup(argv, __doc__, "plot_accuracy")
+    if isinstance(started, int):
+        return started
+    plt, src, out = started
     # The closed-loop traces beside these are benches/plot_closed_loop.py's.
     traces = sorted(p for p in src.glob("*.csv") if "_closed-loop_" not in p.name)
     if not traces:

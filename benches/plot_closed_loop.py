@@ -10,10 +10,12 @@ run's is drawn.
 
     python benches/plot_closed_loop.py DIR OUT_DIR
 """
-import csv
 import math
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _plot import load, setup  # noqa: E402
 
 # Rows of each figure: (run, a title, the window's start in strides after
 # the calibration window's end, its length in strides).
@@ -25,12 +27,6 @@ RUNS = (
 )
 PLANTS = (("bench", "knee_plant, bench", "tab:green"), ("walk", "knee_plant, walk", "tab:red"))
 CALIBRATION_S = 15.0
-
-
-def load(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
 
 
 def stride_s(trace):
@@ -57,19 +53,10 @@ def window(trace, run, start, strides):
 
 
 def main(argv):
-    if len(argv) != 3:
-        print(__doc__, file=sys.stderr)
-        return 2
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("plot_closed_loop: matplotlib is required (pip install matplotlib)", file=sys.stderr)
-        return 1
-    src, out = Path(argv[1]), Path(argv[2])
-    out.mkdir(parents=True, exist_ok=True)
+    started = setup(argv, __doc__, "plot_closed_loop")
+    if isinstance(started, int):
+        return started
+    plt, src, out = started
     walks = sorted({p.name.split("_closed-loop_")[0] for p in src.glob("*_closed-loop_*.csv")})
     if not walks:
         print(f"plot_closed_loop: no closed-loop traces in {src}", file=sys.stderr)

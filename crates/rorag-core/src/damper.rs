@@ -330,39 +330,6 @@ mod tests {
         assert_eq!(DamperLaw::from_name("Passive"), None);
     }
 
-    /// A loaded leg gets `i_max` unless `stance_current_a` says otherwise.
-    #[test]
-    fn a_loaded_knee_at_rest_gets_i_max_or_the_stance_current() {
-        use crate::damper_law::{LawInput, LawState, law_current_a, tracking_gains};
-        let held = |cfg: &DamperConfig| {
-            let (m, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
-            let x = LawInput {
-                knee_ref_deg: 0.0,
-                knee_ref_rate_deg_s: 0.0,
-                knee_deg: 0.0,
-                knee_rate_deg_s: 0.0,
-                knee_peak_deg: 65.0,
-                thigh_deg: 0.0,
-                thigh_centre_deg: 10.0,
-                thigh_rate_deg_s: 0.0,
-                gait_phase: 0.1,
-                axial_load_n: 700.0,
-                release_thigh_rate_deg_s: 4.0,
-                still_hold_s: 0.11,
-                dt_s: 0.001,
-                wearer_in_stance: true,
-            };
-            law_current_a(cfg, &m, &g, &mut LawState::default(), &x)
-        };
-        let cfg = DamperConfig::default();
-        assert_eq!(held(&cfg), 2.0);
-        let low = DamperConfig {
-            stance_current_a: Some(1.5),
-            ..cfg
-        };
-        assert_eq!(held(&low), 1.5);
-    }
-
     /// The slew crosses the whole range `[i_min, i_max]` in one time
     /// constant, whatever `i_min`.
     #[test]

@@ -558,5 +558,22 @@ fn from_terminal_swing_a_flexing_knee_meets_the_stance_current() {
     assert_eq!(law_current_a(&cfg, &m, &g, &mut s, &extending), cfg.i_min_a);
 }
 
+/// A loaded leg gets `i_max` unless `stance_current_a` says otherwise.
+#[test]
+fn a_loaded_knee_at_rest_gets_i_max_or_the_stance_current() {
+    let held = |cfg: &DamperConfig| {
+        let (m, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
+        let x = input(0.1, 0.0, 700.0);
+        law_current_a(cfg, &m, &g, &mut LawState::default(), &x)
+    };
+    let cfg = DamperConfig::default();
+    assert_eq!(held(&cfg), 2.0);
+    let low = DamperConfig {
+        stance_current_a: Some(1.5),
+        ..cfg
+    };
+    assert_eq!(held(&low), 1.5);
+}
+
 #[path = "damper_law_cue_tests.rs"]
 mod cues;
