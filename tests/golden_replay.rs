@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "8a1f9c0425032f27a1fe7cde2b9c87df9fd07a19c83bd88a2ba90b387b238f08",
+        "4c63b5d1c73123fb4649e733d7116f6dbf2938e5613afc454d55f4c70899f903",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "6765b9c92ea91a31098181e210d5b3d0a1cf42656224f7e55aa77f70361a8daa",
+        "ece7536f4bce9e840a573bc8129c1963576e4a08f2e8f54484e79ea6b78a7d1c",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "6944f75216280031668b647f744b787dcc0deeca8d42b8bb1a0154baa321e385",
+        "0295be6ba41cf8279de27b914814961d77213626d69fc51c86134e6b7cdbc4f2",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "dc2ff3fd877eea733b92b69933d8880b7631e45142fa2d570641144f635a54c7",
+        "7f4b89771d5fda44260ed9376826d7b6525426531de33c613e8361cba5b171eb",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "d10bfa4d50fc7c4f848015b9171ce4436dbd0a79282f4f897c8aecce89245845",
+        "6cf29e0290a0c2eed27a7a54e0254292d21673519c72a5f9942dec41f96f1b39",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "1477b9ab14f72916e2a08a13f36718d32809b3997c720dda15e53299baf8890c",
+        "58c7ed7a45601051bb4727e5ae083546ab5f26eb994c2eb147b431dd1e050d30",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "299e594ecc6d1eab451a272a87f5a81f5d99d0cd75c18a3549fde878c8bf8ded",
+        "c72f43251ef3dcc099fb29be60e8e4800b367b24a6419178d417ef608278afe8",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "580cde4ef77e64468d07cfb165b54a2bf09a370416703bd0ce19aeca9d437644",
+        "15d9cf5f142af781f96682b3bbef8e9ad00ac7ea49573b49ff9bfe8ade5c9e96",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "8bf43c635fcbf1af23966a2954058bb3d7c186536167947d3e234db36a409cac",
+        "32ec9928dc797c77cc2681985ed43ffa705fb6007bf6eac724135bc43ec69410",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "6a6211b1da9788d3083865316742b4a94e8a2e9776f8e0ba3767b41dc429ae9b",
+        "b5cf5102446f851683ff974ea8631e8080e7f718cfee88314490e8a48d40f9c1",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "a38a58b354d9538b471e19c57341a24e5d4b4b81bb295e3c5ff13f70536a76f1",
+        "56d236542dc3bd050a96d6009f10c5ce2955c30cc5f892afea93491b721213c7",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "8834cafb5e8f73e440baa6417f9dbc6fd8d8c6749bc528e5f461a5811ca5e36b",
+        "448fe4e002605fcc09f4748053e55e1499241c9b350e16223f0c5de4e7204236",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "2a20e1f0865142aaf3e5d8e3060bdf0f047c425af91fb40d1796c1a4db28c5e2";
+    "0d8b3de99fce65c571664cf384dbc39b205265b093238a7c50ed5eb48da657b2";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

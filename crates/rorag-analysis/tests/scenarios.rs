@@ -245,13 +245,13 @@ fn gait_state_does_not_make_the_plain_walks_worse() {
 ///   with the foot in the air (between a toe-off and the next heel strike of
 ///   the recording's events), which is held
 ///   once the thigh has been still for a tenth of a stride
-///   (`damper_law::still_hold_s`) plus the thigh filter's settling (three
-///   time constants): the wearer puts the foot down no sooner; and a stop in
-///   pre-swing (the thigh out of its peak extension, the foot down), where
-///   the law has released the knee for the swing while walking, which is
-///   held as soon as the stopped thigh's filtered rate shows it, at most
-///   `tau ln(4/3)` (7.6 ms at 6 Hz) after the stop, half the coil's own
-///   time constant;
+///   (`damper_law::still_hold_s`) plus the settling of the smooth thigh
+///   rate the hold cues read (to 5 %: 4.74 time constants, 126 ms at 6 Hz):
+///   the wearer puts the foot down no sooner; and a stop in pre-swing (the
+///   thigh out of its peak extension, the foot down), where the law has
+///   released the knee for the swing while walking, which is held as soon as
+///   the stopped thigh's smooth rate shows it, at most 0.96 time constants
+///   (25.5 ms at 6 Hz) after the stop, plus a sample;
 /// - the run ends standing.
 ///
 /// In the default mode, a stop in mid-stance (the thigh falling through the
@@ -259,6 +259,36 @@ fn gait_state_does_not_make_the_plain_walks_worse() {
 /// (`gait_state::holds_stance`): it never asks for 20 deg more than the
 /// knee, and on every walk the hold is flagged (`Status::STANCE_HOLD`) in
 /// at least one of its own mid-stance stops.
+/// `x` where `(1 + x) e^-x = fraction` (0 < fraction < 1): the time, in
+/// time constants, a critically damped second-order low-pass takes to fall
+/// to `fraction` of a step (bisection; the function falls monotonically).
+fn decay_time(fraction: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 50.0f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if (1.0 + mid) * (-mid).exp() > fraction {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn the_decay_time_solves_its_equation() {
+    assert!(
+        (decay_time(0.75) - 0.9613).abs() < 1e-4,
+        "{}",
+        decay_time(0.75)
+    );
+    assert!(
+        (decay_time(0.05) - 4.7439).abs() < 1e-4,
+        "{}",
+        decay_time(0.05)
+    );
+}
+
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]
 fn a_stop_never_releases_a_loaded_knee_in_any_mode() {
@@ -270,13 +300,20 @@ fn a_stop_never_releases_a_loaded_knee_in_any_mode() {
             rorag_analysis::signal::percentile(&w.thigh_deg, 5.0).unwrap(),
             rorag_analysis::signal::percentile(&w.thigh_deg, 95.0).unwrap(),
         );
+        // The hold cues read the thigh's rate through two first-order
+        // low-passes of time constant `tau` (critically damped): after a dead
+        // stop from rate `r` it reads `r (1 + x) e^-x`, `x = t / tau`.
         let thigh_tau_s = 1.0 / (2.0 * core::f64::consts::PI * cal.config().filter.thigh_cutoff_hz);
-        let swing_release_s = rorag_core::damper_law::still_hold_s(stride) + 3.0 * thigh_tau_s;
+        // A stop with the foot in the air is held once the thigh has been
+        // still for a tenth of a stride, from when the smooth rate has
+        // settled (to 5 % of the swing's rate).
+        let swing_release_s =
+            rorag_core::damper_law::still_hold_s(stride) + decay_time(0.05) * thigh_tau_s;
         // Released at pre-swing (the thigh at twice the release rate or
-        // more), a knee is held again once the dead-stopped thigh's filtered
-        // rate has fallen by half the release rate: at most
-        // `tau ln(4/3)` after the stop, plus a sample.
-        let pre_swing_release_s = thigh_tau_s * (4.0f64 / 3.0).ln() + dt;
+        // more), a knee is held again once the dead-stopped thigh's smooth
+        // rate has fallen by half the release rate: to 3/4 of twice it, plus
+        // a sample.
+        let pre_swing_release_s = decay_time(0.75) * thigh_tau_s + dt;
         let (mut mid_stance_stops, mut held_stops) = (0, 0);
         for k in 0..24 {
             let ts = 20.0 + stride * f64::from(k) / 24.0;

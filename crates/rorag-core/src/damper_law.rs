@@ -39,12 +39,26 @@
 //! all while under 2.5 times the release rate (just released). A walking
 //! thigh accelerates forward from its peak extension to about mid-swing, so
 //! one that slows earlier is stopping, and its wearer is about to stand on
-//! the leg. The half-rate margin keeps sensor noise (a first-order filtered
-//! thigh's rate is noisy: 8 deg/s rms for 0.3 deg of white noise at 1 kHz)
-//! from reading as a stop once the thigh is fast; a dead stop shows within
-//! `tau ln(4/3)` of the thigh filter's time constant (7.6 ms at 6 Hz). After
-//! a stop no pre-swing release follows until the next heel strike or a
-//! thigh moving back.
+//! the leg. After a stop no pre-swing release follows until the next heel
+//! strike or a thigh moving back.
+//!
+//! **Which thigh rate.** The release cues (pre-swing, and thigh-only's
+//! release on flag `A`) read the first-order filtered thigh's rate
+//! ([`LawInput::thigh_rate_deg_s`]): prompt, since every millisecond of
+//! pre-swing the knee is held costs it flexion for the swing, and their
+//! thresholds sit well above its noise (twice the release rate, 26 deg/s
+//! for a 46 deg swing in 1.1 s, against 8 deg/s rms for 0.3 deg of white
+//! sensor noise at 1 kHz) except right at the thigh's reversal, inside the
+//! window, where an early release is still pre-swing. The hold cues
+//! (stopping, still, landing) read the same rate low-passed once more
+//! ([`LawInput::thigh_rate_smooth_deg_s`]: 1.0 deg/s rms for the same
+//! noise): "slower than its fastest" and "slowing at all" compare samples,
+//! and on the prompt rate noise alone makes them true, holding a swinging
+//! knee (the closed loop on a synthetic walk with 0.1 deg of noise at
+//! 1 kHz swung 11 deg instead of 54). The price is one filter lag: a dead
+//! stop just after the release shows within 0.96 of the thigh filter's
+//! time constant (the smooth rate `r (1 + x) e^-x` down to 3/4, 25.5 ms at
+//! 6 Hz), and a still thigh is still once the smooth rate has settled.
 //!
 //! With an axial load (`axial_load_n` finite, the pylon's load cell):
 //! loaded above `load_on_n`; unloaded below half of it (hysteresis against
@@ -168,8 +182,14 @@ pub struct LawInput {
     /// by stride (the calibrated `At / 2 - ht` until its first turning
     /// points).
     pub thigh_centre_deg: f64,
-    /// Filtered thigh rate, deg/s (flexion positive).
+    /// Filtered thigh rate, deg/s (flexion positive): the first-order
+    /// filter's, prompt. The release cues read it.
     pub thigh_rate_deg_s: f64,
+    /// The same rate low-passed once more, deg/s
+    /// ([`crate::stage::conditioning::Conditioned::thigh_cue_rate_deg_per_s`]):
+    /// smooth, one filter lag later. The hold cues read it (module docs,
+    /// "Support").
+    pub thigh_rate_smooth_deg_s: f64,
     /// Gait phase, `[0, 1)` per stride, 0 at heel strike.
     pub gait_phase: f64,
     /// Axial load on the pylon, N; NaN when the sensor has none.
@@ -325,6 +345,9 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
     // at twice the release rate (a stop that comes at the reversal never
     // gets there).
     let pre_swing = in_pre_swing_window && rate > 2.0 * margin && !state.stopped;
+    // The hold cues read the smooth rate: misfired by noise, they would
+    // hold a swinging knee (module docs, "Support").
+    let rate = input.thigh_rate_smooth_deg_s;
     // A released thigh that slows down by the release rate from its fastest
     // before it reaches the middle of its swing is not walking on into
     // swing: a stop. The margin keeps sensor noise from reading as one.
@@ -367,7 +390,7 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
         } else if state.loaded
             && (pre_swing
                 || (in_pre_swing_window
-                    && rate > input.release_thigh_rate_deg_s
+                    && input.thigh_rate_deg_s > input.release_thigh_rate_deg_s
                     && !input.wearer_in_stance))
         {
             state.loaded = false;
@@ -422,7 +445,7 @@ pub fn stop_current_a(
 /// rate), s.
 #[inline]
 fn update_still(state: &mut LawState, input: &LawInput) -> f64 {
-    if libm::fabs(input.thigh_rate_deg_s) < input.release_thigh_rate_deg_s {
+    if libm::fabs(input.thigh_rate_smooth_deg_s) < input.release_thigh_rate_deg_s {
         if input.dt_s > 0.0 {
             state.still_s = (state.still_s + input.dt_s).min(1.0e6);
         }

@@ -154,3 +154,44 @@ fn the_stop_takes_exactly_a_milliradian_of_room_as_none() {
     };
     assert_eq!(stop_current_a(&m, 0.236, &g, &x), 0.0);
 }
+
+/// The release cues read the prompt (first-order) thigh rate, the hold cues
+/// the smooth one: a pre-swing release comes as soon as the prompt rate is
+/// past twice the release rate, whatever the smooth rate says; and a
+/// released thigh whose prompt rate drops (noise, or a dip the smooth rate
+/// does not see) walks on, while the smooth rate slowing holds the knee.
+#[test]
+fn the_release_cues_read_the_prompt_rate_and_the_hold_cues_the_smooth_one() {
+    let cfg = DamperConfig::default();
+    let mut s = LawState::default();
+    assert!(update_support(&cfg, &mut s, &behind(0.5, 0.0)));
+    let prompt_only = LawInput {
+        thigh_rate_smooth_deg_s: 0.0,
+        ..behind(0.51, 30.0)
+    };
+    assert!(!update_support(&cfg, &mut s, &prompt_only), "released");
+    // The smooth rate catches up and keeps rising.
+    for (k, smooth) in [5.0, 10.0, 20.0, 30.0].into_iter().enumerate() {
+        let x = LawInput {
+            thigh_rate_smooth_deg_s: smooth,
+            ..behind(0.52 + 0.001 * k as f64, 30.0)
+        };
+        assert!(!update_support(&cfg, &mut s, &x), "swinging on at {smooth}");
+    }
+    // The prompt rate collapses (a noise spike): still walking on.
+    let dip = LawInput {
+        thigh_rate_smooth_deg_s: 31.0,
+        ..behind(0.53, 0.0)
+    };
+    assert!(!update_support(&cfg, &mut s, &dip), "a prompt-rate dip");
+    // The smooth rate slows by more than half the release rate (2 deg/s):
+    // a stop.
+    let stop = LawInput {
+        thigh_rate_smooth_deg_s: 28.0,
+        ..behind(0.54, 40.0)
+    };
+    assert!(
+        update_support(&cfg, &mut s, &stop),
+        "held on the smooth rate"
+    );
+}

@@ -12,6 +12,7 @@ fn input(p: f64, thigh_rate: f64, load: f64) -> LawInput {
         thigh_deg: 0.0,
         thigh_centre_deg: 10.0,
         thigh_rate_deg_s: thigh_rate,
+        thigh_rate_smooth_deg_s: thigh_rate,
         gait_phase: p,
         axial_load_n: load,
         release_thigh_rate_deg_s: 4.0,
@@ -187,18 +188,22 @@ fn the_support_thresholds_hold_at_their_boundaries() {
     );
     x.gait_phase = 0.3;
     x.thigh_rate_deg_s = -10.0;
+    x.thigh_rate_smooth_deg_s = -10.0;
     assert!(
         !update_support(&cfg, &mut s, &x),
         "exactly the rate back is not landing"
     );
     x.thigh_rate_deg_s = -10.5;
+    x.thigh_rate_smooth_deg_s = -10.5;
     assert!(update_support(&cfg, &mut s, &x), "faster back: landing");
     // Released at exactly the release phase, with the thigh forward.
     x.gait_phase = cfg.release_phase;
     x.thigh_rate_deg_s = 10.5;
+    x.thigh_rate_smooth_deg_s = 10.5;
     assert!(!update_support(&cfg, &mut s, &x));
     // A thigh forward but slower than the release rate does not land it.
     x.thigh_rate_deg_s = 5.0;
+    x.thigh_rate_smooth_deg_s = 5.0;
     x.gait_phase = 0.6;
     assert!(!update_support(&cfg, &mut s, &x));
 }
@@ -230,8 +235,10 @@ fn a_still_thigh_is_a_stop_after_exactly_the_hold_time() {
         update_support(&cfg, &mut s, &x);
     }
     x.thigh_rate_deg_s = 50.0;
+    x.thigh_rate_smooth_deg_s = 50.0;
     update_support(&cfg, &mut s, &x);
     x.thigh_rate_deg_s = 0.0;
+    x.thigh_rate_smooth_deg_s = 0.0;
     assert!(
         !update_support(&cfg, &mut s, &x),
         "the still time restarted"

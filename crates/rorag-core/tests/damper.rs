@@ -29,6 +29,7 @@ fn input(knee_ref: f64, ref_rate: f64, knee: f64, rate: f64) -> LawInput {
         thigh_deg: 0.0,
         thigh_centre_deg: 10.0,
         thigh_rate_deg_s: 0.0,
+        thigh_rate_smooth_deg_s: 0.0,
         gait_phase: 0.7,
         axial_load_n: 0.0,
         release_thigh_rate_deg_s: 10.0,
@@ -52,6 +53,7 @@ proptest! {
         for _ in 0..3 {
             let x = LawInput {
                 thigh_rate_deg_s: thigh,
+                thigh_rate_smooth_deg_s: thigh,
                 gait_phase: phase,
                 axial_load_n: load,
                 ..input(r, rr, k, kr)
@@ -142,6 +144,7 @@ fn thigh_only_support_follows_the_stride() {
         axial_load_n: f64::NAN,
         gait_phase: p,
         thigh_rate_deg_s: thigh,
+        thigh_rate_smooth_deg_s: thigh,
         ..input(0.0, 0.0, 0.0, 0.0)
     };
     for (p, thigh, loaded) in [

@@ -261,6 +261,7 @@ impl Generator {
             knee: c.knee,
             thigh_deg: c.thigh_deg,
             thigh_rate_deg_per_s: c.thigh_rate_deg_per_s,
+            thigh_rate_smooth_deg_per_s: c.thigh_cue_rate_deg_per_s,
             thigh_centre_deg: w.centre_deg,
             gait_state: w.gait_state,
             gait_phase: w.gait_phase,

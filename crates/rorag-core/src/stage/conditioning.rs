@@ -26,6 +26,8 @@ pub struct Conditioning {
 pub struct ConditioningState {
     pub(crate) time: TimeModel,
     thigh: LowPass,
+    /// The thigh's rate, low-passed once more ([`Conditioned::thigh_cue_rate_deg_per_s`]).
+    thigh_rate: LowPass,
     knee: LowPass,
     /// Time the knee filter has run since it last (re)started, s.
     knee_age_s: f64,
@@ -63,6 +65,18 @@ pub struct Conditioned {
     pub thigh_deg: f64,
     /// Its rate, degrees per second.
     pub thigh_rate_deg_per_s: f64,
+    /// The thigh's rate low-passed once more at `thigh_cutoff_hz`, degrees
+    /// per second: the derivative of a critically damped second-order
+    /// low-pass of the thigh. The damper law's support cues read it. The
+    /// first-order filter's derivative passes white sensor noise at a gain
+    /// that levels off at `2 pi f_c` above the cutoff, so its rate is as
+    /// noisy as `2 pi f_c sigma` (about 8 deg/s rms for 0.3 deg at 1 kHz);
+    /// the second order's gain falls as `1 / f` there, leaving
+    /// `2 pi sigma sqrt(pi f_c^3 dt / 2)` (1.1 deg/s rms), and its
+    /// sample-to-sample change is smoother still, which is what a cue that
+    /// asks "is the thigh slowing?" reads. The price is one more lag of
+    /// `1 / (2 pi f_c)` (26.5 ms at 6 Hz) on the cues.
+    pub thigh_cue_rate_deg_per_s: f64,
     /// The filtered knee; `None` when the knee angle is missing or invalid.
     pub knee: Option<FilteredKnee>,
     /// The axial load, N, when the sample carries a usable one
@@ -95,6 +109,11 @@ impl Conditioning {
         let thigh_deg = state
             .thigh
             .update(s.thigh_deg, dt_s, self.filter.thigh_cutoff_hz);
+        let thigh_rate_deg_per_s = state.thigh.derivative_per_s();
+        let thigh_cue_rate_deg_per_s =
+            state
+                .thigh_rate
+                .update(thigh_rate_deg_per_s, dt_s, self.filter.thigh_cutoff_hz);
         let knee_ok = input::knee_usable(s.knee_deg, self.filter.angle_limit_deg);
         if knee_ok {
             state.knee_age_s = if state.knee.is_primed() {
@@ -129,7 +148,8 @@ impl Conditioning {
             dt_s,
             first,
             thigh_deg,
-            thigh_rate_deg_per_s: state.thigh.derivative_per_s(),
+            thigh_rate_deg_per_s,
+            thigh_cue_rate_deg_per_s,
             knee,
             axial_load_n: input::axial_load_usable(s.axial_load_n),
             status,
@@ -143,15 +163,17 @@ impl ConditioningState {
         Self {
             time: TimeModel::new(),
             thigh: LowPass::default(),
+            thigh_rate: LowPass::default(),
             knee: LowPass::default(),
             knee_age_s: 0.0,
         }
     }
 
-    /// Restarts both filters: the next sample primes them again.
+    /// Restarts the filters: the next sample primes them again.
     #[inline]
     pub(crate) fn reset_filters(&mut self) {
         self.thigh.reset();
+        self.thigh_rate.reset();
         self.knee.reset();
     }
 }
@@ -218,8 +240,55 @@ mod tests {
         assert_ne!(after.status & Status::GAP, 0);
         assert_eq!(after.thigh_deg, 20.0);
         assert_eq!(after.thigh_rate_deg_per_s, 0.0);
+        assert_eq!(after.thigh_cue_rate_deg_per_s, 0.0);
         let knee = after.knee.unwrap();
         assert_eq!((knee.angle_deg, knee.rate_deg_per_s), (30.0, 0.0));
         assert!(!knee.settled);
+    }
+
+    /// The cue rate follows a steady slope as the prompt rate does, and on
+    /// white sensor noise (0.3 deg at 1 kHz) it is far quieter: about
+    /// 1.1 deg/s rms against 8 (the field's docs), so at least 5 times.
+    #[test]
+    fn the_cue_rate_follows_the_slope_and_quiets_the_noise() {
+        let filter = FilterConfig::default();
+        let c = Conditioning::new(&filter);
+        let mut s = ConditioningState::new();
+        let mut last = None;
+        for k in 0..2000u64 {
+            last = Some(
+                c.step(&mut s, &sample(k * MS, 0.05 * k as f64, 0.0))
+                    .unwrap(),
+            );
+        }
+        let ramp = last.unwrap();
+        assert!((ramp.thigh_rate_deg_per_s - 50.0).abs() < 1e-6, "{ramp:?}");
+        assert!(
+            (ramp.thigh_cue_rate_deg_per_s - 50.0).abs() < 1e-6,
+            "{ramp:?}"
+        );
+
+        // A deterministic Gaussian-ish noise: the sum of 12 uniforms.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut s = ConditioningState::new();
+        let (mut prompt, mut cue, mut n) = (0.0, 0.0, 0.0);
+        for k in 0..20_000u64 {
+            let noise = 0.3 * ((0..12).map(|_| uniform()).sum::<f64>() - 6.0);
+            let o = c.step(&mut s, &sample(k * MS, noise, 0.0)).unwrap();
+            if k >= 1000 {
+                prompt += o.thigh_rate_deg_per_s * o.thigh_rate_deg_per_s;
+                cue += o.thigh_cue_rate_deg_per_s * o.thigh_cue_rate_deg_per_s;
+                n += 1.0;
+            }
+        }
+        let (prompt, cue) = ((prompt / n).sqrt(), (cue / n).sqrt());
+        assert!(prompt > 5.0 && prompt < 12.0, "prompt {prompt}");
+        assert!(cue < prompt / 5.0, "cue {cue}, prompt {prompt}");
     }
 }

@@ -55,6 +55,9 @@ pub struct DamperInput {
     pub thigh_deg: f64,
     /// The filtered thigh's rate, degrees per second (flexion positive).
     pub thigh_rate_deg_per_s: f64,
+    /// That rate low-passed once more, degrees per second
+    /// ([`crate::stage::conditioning::Conditioned::thigh_cue_rate_deg_per_s`]).
+    pub thigh_rate_smooth_deg_per_s: f64,
     /// Centre of the wearer's thigh swing, degrees: the middle of its
     /// extremes, stride by stride ([`crate::phase::ThighPortrait::centre_deg`];
     /// the calibrated `At / 2 - ht` until the first turning points), so that
@@ -130,6 +133,7 @@ impl DamperControl {
                 thigh_centre_deg: input.thigh_centre_deg,
                 knee_peak_deg: self.knee_peak_deg,
                 thigh_rate_deg_s: input.thigh_rate_deg_per_s,
+                thigh_rate_smooth_deg_s: input.thigh_rate_smooth_deg_per_s,
                 gait_phase: input.gait_phase,
                 axial_load_n: input.axial_load_n.unwrap_or(f64::NAN),
                 release_thigh_rate_deg_s: self.release_thigh_rate_deg_s,
@@ -169,6 +173,7 @@ mod tests {
             }),
             thigh_deg,
             thigh_rate_deg_per_s: thigh_rate,
+            thigh_rate_smooth_deg_per_s: thigh_rate,
             thigh_centre_deg: 5.0,
             gait_state: GaitState::Walking,
             gait_phase: p,
