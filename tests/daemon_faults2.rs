@@ -57,6 +57,7 @@ fn write_recording(dir: &Path, name: &str, n: u64, skip: std::ops::Range<u64>) -
         chunk_size_bytes: 4096,
         rotate_size_bytes: 0,
         rotate_duration_s: 0.0,
+        full_rate_commands: false,
     };
     let info = RecordingInfo {
         core_toml: rorag_formats::commented::to_commented_toml(&cfg, "test"),

@@ -9,12 +9,15 @@
 //! daemon: the daemon's recorder thread feeds [`writer::SegmentWriter`], and
 //! its `verify-recording` drives its control loop over [`steps::inputs`].
 
+pub mod batch;
+pub mod digest;
 pub mod messages;
 pub mod naming;
 pub mod plant;
 pub mod reader;
 pub mod record;
 pub mod recover;
+pub mod retention;
 pub mod steps;
 pub mod writer;
 

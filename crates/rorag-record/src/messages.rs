@@ -2,14 +2,16 @@
 //! its JSON Schema derived from the type's serde keys ([`schema_of`]), so the
 //! schema a file carries and the messages in it cannot disagree.
 //!
-//! Channels (all `json`, log time = the sample's timestamp, or the daemon's
+//! Channels (`json` but for the CDR batches, log time = the sample's timestamp, or the daemon's
 //! `CLOCK_MONOTONIC` for records that answer no sample):
 //!
 //! | topic | one message per | fields |
 //! |---|---|---|
-//! | `/rorag/sensor` | received sample | `step, sequence, t_ns, thigh_deg, knee_deg, axial_load_n, flags, dropped` |
-//! | `/rorag/command` | published command (samples and timeouts) | all of [`Command`] + `timeout`, `mode_name` |
-//! | `/rorag/timing` | processed sample | `step, sequence, recv_ns, sent_ns, loop_ns, e2e_ns` |
+//! | `/rorag/sensor/batch` (default; CDR) | 100 received samples | [`crate::batch`]: the fields of `/rorag/sensor` |
+//! | `/rorag/sensor` (`full_rate_commands`) | received sample | `step, sequence, t_ns, thigh_deg, knee_deg, axial_load_n, flags, dropped` |
+//! | `/rorag/command` | published command: every timeout, and every sample's (`full_rate_commands`) or every 20th step's (default, [`crate::writer::DECIMATION_STEPS`]) | all of [`Command`] + `timeout`, `mode_name` |
+//! | `/rorag/command/digest` | 1000 steps | [`crate::digest::DigestMsg`]: SHA-256 of every command |
+//! | `/rorag/timing` | processed sample (decimated as the commands) | `step, sequence, recv_ns, sent_ns, loop_ns, e2e_ns` |
 //! | `/rorag/status` | status period | all of [`DaemonStatus`] |
 //! | `/rorag/params` | parameter request | the request, the ack's result, message, revision, step |
 //!
@@ -32,8 +34,14 @@ use rorag_protocol::{
 
 /// Topic names.
 pub mod topic {
-    /// Sensor samples.
+    /// Sensor samples, one JSON message each (recordings with
+    /// `full_rate_commands`).
     pub const SENSOR: &str = "/rorag/sensor";
+    /// Sensor samples, full rate, in batches ([`crate::batch`]; default
+    /// recordings).
+    pub const SENSOR_BATCH: &str = "/rorag/sensor/batch";
+    /// Digests of every command ([`crate::digest`]).
+    pub const COMMAND_DIGEST: &str = "/rorag/command/digest";
     /// Commands.
     pub const COMMAND: &str = "/rorag/command";
     /// Loop timing.

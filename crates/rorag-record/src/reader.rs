@@ -5,6 +5,7 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+use crate::digest::DigestMsg;
 use crate::messages::{CommandMsg, ParamsMsg, SensorMsg, StatusMsg, TimingMsg, topic};
 use crate::plant::PlantMsg;
 
@@ -120,10 +121,30 @@ pub struct Recording {
     pub params: Vec<ParamsMsg>,
     /// `/rorag/sim/plant` (only in the simulator's file, [`crate::plant`]).
     pub plant: Vec<PlantMsg>,
+    /// `/rorag/command/digest`: digests of every command (absent in
+    /// recordings made before digests).
+    pub digests: Vec<DigestMsg>,
+    /// One command of how many steps is on `/rorag/command` (timeouts
+    /// always are): 1 for a full-rate recording, and for one that predates
+    /// the `command_decimation` metadata; 0 when not read yet.
+    pub command_decimation: u64,
     /// Why reading stopped early (an unfinished file), if it did.
     pub damage: Option<String>,
     /// The files read, in order.
     pub files: Vec<FileInfo>,
+}
+
+impl Recording {
+    /// One command in how many steps was recorded ([`Self::command_decimation`],
+    /// at least 1).
+    pub fn decimation(&self) -> u64 {
+        self.command_decimation.max(1)
+    }
+
+    /// Whether a sample's command at `step` was recorded (timeouts always are).
+    pub fn records_command_of(&self, step: u64) -> bool {
+        step % self.decimation() == 0
+    }
 }
 
 /// The 8 bytes every MCAP file starts with.
@@ -438,7 +459,7 @@ pub(crate) fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
 struct Lengths {
     core_toml: String,
     file_toml: String,
-    rows: [usize; 6],
+    rows: [usize; 7],
     files: usize,
     damage: Option<String>,
 }
@@ -455,6 +476,7 @@ impl Recording {
                 self.status.len(),
                 self.params.len(),
                 self.plant.len(),
+                self.digests.len(),
             ],
             files: self.files.len(),
             damage: self.damage.clone(),
@@ -464,7 +486,8 @@ impl Recording {
 
 impl Lengths {
     fn restore(self, mut rec: Recording) -> Recording {
-        let [a, b, c, d, e, f] = self.rows;
+        let [a, b, c, d, e, f, g] = self.rows;
+        rec.digests.truncate(g);
         rec.sensor.truncate(a);
         rec.command.truncate(b);
         rec.timing.truncate(c);
@@ -508,6 +531,13 @@ fn read_unguarded<R: std::io::Read>(
             Event::Metadata(m) if m.name == "rorag" => {
                 info.run_id = m.metadata.get("run_id").cloned();
                 info.segment = m.metadata.get("segment").and_then(|s| s.parse().ok());
+                if first {
+                    rec.command_decimation = m
+                        .metadata
+                        .get("command_decimation")
+                        .and_then(|s| s.parse().ok())
+                        .unwrap_or(1);
+                }
             }
             Event::Metadata(_) => {}
             Event::Message { channel, data, .. } => match channel.topic.as_str() {
@@ -517,6 +547,17 @@ fn read_unguarded<R: std::io::Read>(
                 topic::STATUS => rec.status.push(parse(path, topic::STATUS, data)?),
                 topic::PARAMS => rec.params.push(parse(path, topic::PARAMS, data)?),
                 topic::PLANT => rec.plant.push(parse(path, topic::PLANT, data)?),
+                topic::COMMAND_DIGEST => {
+                    rec.digests.push(parse(path, topic::COMMAND_DIGEST, data)?)
+                }
+                topic::SENSOR_BATCH => {
+                    crate::batch::decode(data, &mut rec.sensor).map_err(|why| {
+                        RecordingError::Corrupt {
+                            path: path.to_path_buf(),
+                            detail: format!("{} message: {why}", topic::SENSOR_BATCH),
+                        }
+                    })?
+                }
                 _ => {}
             },
         }

@@ -21,6 +21,7 @@ fn rotation_by_duration_starts_a_segment_per_period() {
         chunk_size_bytes: 64 * 1024,
         rotate_size_bytes: 0,
         rotate_duration_s: 1.0,
+        full_rate_commands: true,
     };
     let info = RecordingInfo {
         core_toml: "x".into(),
@@ -42,7 +43,9 @@ fn rotation_by_duration_starts_a_segment_per_period() {
             recv_ns: t_ns,
             sent_ns: t_ns,
         };
-        assert_eq!(w.write(&record).unwrap(), 3);
+        // Sensor, command and timing; and a digest every 1000 steps.
+        let n = w.write(&record).unwrap();
+        assert!(n == 3 || (n == 4 && (k + 1) % 1000 == 0), "{k}: {n}");
     }
     let files = w.files().to_vec();
     w.finish().unwrap();
@@ -66,6 +69,110 @@ fn rotation_by_duration_starts_a_segment_per_period() {
     let all = read(&files).unwrap();
     assert_eq!(all.sensor.len(), 3500);
     assert_eq!(all.timing.len(), 3500);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The default recording: the samples full rate in batches, the commands
+/// of every `DECIMATION_STEPS`-th step and every timeout, and digests that
+/// cover every command, each segment its own (rotation by duration).
+#[test]
+fn a_default_recording_batches_the_samples_decimates_the_commands_and_digests_all() {
+    use crate::writer::DECIMATION_STEPS;
+    let dir = temp_dir("default-unit");
+    let path = dir.join("dec.mcap");
+    let options = WriterOptions {
+        naming: crate::writer::Naming::Exact,
+        path: path.clone(),
+        chunk_size_bytes: 64 * 1024,
+        rotate_size_bytes: 0,
+        rotate_duration_s: 1.0,
+        full_rate_commands: false,
+    };
+    let info = RecordingInfo {
+        core_toml: "x".into(),
+        file_toml: String::new(),
+        instance: "unit".into(),
+    };
+    let mut w = SegmentWriter::open(&options, &info).unwrap();
+    let mut sent = Vec::new();
+    let mut step = 0;
+    for k in 0..2500u64 {
+        let t_ns = k * 1_000_000;
+        step += 1;
+        let command = Command {
+            t_ns,
+            sequence: k,
+            step,
+            knee_ref_deg: (k as f64 * 1e-3).sin(),
+            ..Default::default()
+        };
+        sent.push(command);
+        let record = Record::Step {
+            sample: SensorSample::new(k, t_ns, 1.0 + k as f64 * 1e-9, 2.0, 0),
+            command,
+            recv_ns: t_ns,
+            sent_ns: t_ns,
+        };
+        w.write(&record).unwrap();
+        if k == 1234 {
+            step += 1;
+            let timeout = Command {
+                step,
+                status: rorag_protocol::STATUS_TIMEOUT_COMMAND,
+                ..command
+            };
+            sent.push(timeout);
+            w.write(&Record::Timeout {
+                command: timeout,
+                at_ns: t_ns + 1,
+            })
+            .unwrap();
+        }
+    }
+    let files = w.files().to_vec();
+    w.finish().unwrap();
+    assert_eq!(files.len(), 3);
+    let rec = read(&files).unwrap();
+    assert_eq!(rec.command_decimation, DECIMATION_STEPS);
+    assert_eq!(rec.sensor.len(), 2500, "every sample, from the batches");
+    for (k, s) in rec.sensor.iter().enumerate() {
+        assert_eq!(s.sequence, k as u64);
+        assert_eq!(s.thigh_deg.to_bits(), (1.0 + k as f64 * 1e-9).to_bits());
+    }
+    let timeouts: Vec<u64> = rec
+        .command
+        .iter()
+        .filter(|c| c.timeout)
+        .map(|c| c.step)
+        .collect();
+    assert_eq!(timeouts, [1236]);
+    let decimated: Vec<u64> = rec
+        .command
+        .iter()
+        .filter(|c| !c.timeout)
+        .map(|c| c.step)
+        .collect();
+    let expected: Vec<u64> = sent
+        .iter()
+        .filter(|c| c.status == 0 && c.step % DECIMATION_STEPS == 0)
+        .map(|c| c.step)
+        .collect();
+    assert_eq!(decimated, expected);
+    assert_eq!(rec.timing.len(), expected.len());
+    // The digests tile every command sent, in order, across the segments.
+    let mut next = 0usize;
+    for d in &rec.digests {
+        let block: Vec<Command> = sent
+            .iter()
+            .filter(|c| (d.first_step..=d.last_step).contains(&c.step))
+            .copied()
+            .collect();
+        assert_eq!(block.first().map(|c| c.step), Some(sent[next].step));
+        next += block.len();
+        assert_eq!(crate::digest::digest_of(&block).as_ref(), Some(d));
+    }
+    assert_eq!(next, sent.len(), "every command is in a digest");
+    assert!(rec.digests.len() >= 4, "{}", rec.digests.len());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -243,6 +350,7 @@ fn a_finished_recording_is_sound_to_its_last_byte() {
         chunk_size_bytes: 4 * 1024,
         rotate_size_bytes: 0,
         rotate_duration_s: 0.0,
+        full_rate_commands: false,
     };
     let info = RecordingInfo {
         core_toml: "x".into(),
@@ -300,6 +408,7 @@ fn the_axial_load_round_trips_through_a_file_and_none_reads_as_nan() {
         chunk_size_bytes: 64 * 1024,
         rotate_size_bytes: 0,
         rotate_duration_s: 0.0,
+        full_rate_commands: false,
     };
     let info = RecordingInfo {
         core_toml: "x".into(),
@@ -330,9 +439,10 @@ fn the_axial_load_round_trips_through_a_file_and_none_reads_as_nan() {
     assert_eq!(back[0].to_bits(), 712.25f64.to_bits());
     assert!(back[1].is_nan(), "no load cell: NaN");
     assert_eq!(back[2], -3.5);
-    // Not finite: written as null, read as NaN; the core treats both as
-    // "no load" (`rorag_core::input::axial_load_usable`).
-    assert!(back[3].is_nan());
+    // Not finite: the batches keep the bit pattern (a JSON sensor message
+    // of a full-rate recording writes null, read as NaN); the core treats
+    // both as "no load" (`rorag_core::input::axial_load_usable`).
+    assert_eq!(back[3], f64::INFINITY);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
