@@ -18,7 +18,7 @@ import time
 
 import iceoryx2 as iox2
 
-LAYOUT_VERSION = 3
+LAYOUT_VERSION = 4
 EVENT_SAMPLE, EVENT_PARAMS = 1, 2
 STATUS_TIMEOUT_COMMAND = 1 << 16
 PARAMS_SET_GAIT, PARAMS_SET_MODE = 1 << 0, 1 << 1
@@ -114,7 +114,7 @@ class ParamsAck(ctypes.Structure):
 
 
 class DaemonStatus(ctypes.Structure):
-    """`rorag::DaemonStatus`, 200 bytes (layout 2)."""
+    """`rorag::DaemonStatus`, 208 bytes (layout 4)."""
 
     _fields_ = [("layout_version", ctypes.c_uint32), ("sensor_stale", ctypes.c_uint32)] + [
         (name, ctypes.c_uint64)
@@ -128,6 +128,7 @@ class DaemonStatus(ctypes.Structure):
         ("reserved", ctypes.c_uint32),
         ("recorder_bytes", ctypes.c_uint64),
         ("recorder_lost", ctypes.c_uint64),
+        ("recorder_deleted_files", ctypes.c_uint64),
     ]
 
     @staticmethod

@@ -5,6 +5,14 @@
 //! every command it computes is compared with the one recorded at that
 //! step, field by field on the bit patterns (NaN equals NaN).
 //!
+//! A default recording holds the commands of every 20th step only (and
+//! every timeout) and SHA-256 digests of every command per block of 1000
+//! steps ([`rorag_record::digest`]): the replay computes every command, so
+//! the recorded ones are compared bit for bit and every block's commands
+//! are hashed and compared with its digest; a differing block names its
+//! step range. A full-rate recording is compared command by command (and
+//! against its digests too).
+//!
 //! Step numbers missing from the recording are records the recorder
 //! dropped: the loop skips them too and they are counted (`dropped_steps`);
 //! a dropped *sample* changes the generator's history, so the commands
@@ -45,6 +53,21 @@ pub enum VerifyError {
         /// Replayed `ACK_*` result.
         replayed: u32,
     },
+    /// The replayed commands of a digest block hash otherwise.
+    #[error(
+        "replay differs from the recorded command digests in {mismatches} of {digests} blocks \
+         (first: the commands of steps {first_step}..={last_step})"
+    )]
+    DigestMismatch {
+        /// Blocks whose digest differs.
+        mismatches: usize,
+        /// Blocks compared.
+        digests: usize,
+        /// The first differing block's first step.
+        first_step: u64,
+        /// Its last step.
+        last_step: u64,
+    },
     /// The replay differs from the recorded commands.
     #[error(
         "replay differs from the recorded commands at {mismatches} of {compared} steps (first: step {first:?})"
@@ -74,6 +97,25 @@ pub struct Verification {
     pub dropped_steps: u64,
     /// First differing step.
     pub first_mismatch_step: Option<u64>,
+    /// Digest blocks compared.
+    pub digests: usize,
+    /// Commands the compared digests cover.
+    pub digested_commands: usize,
+    /// Digest blocks whose replayed commands hash otherwise (or are fewer
+    /// or more).
+    pub digest_mismatches: usize,
+    /// The first such block's step range.
+    pub first_digest_mismatch: Option<(u64, u64)>,
+    /// Replayed commands that no digest covers (a file cut short loses the
+    /// open block; a recording made before digests has none).
+    pub undigested: usize,
+}
+
+impl Verification {
+    /// Whether every check passed: no recorded command and no digest differs.
+    pub fn identical(&self) -> bool {
+        self.mismatches == 0 && self.digest_mismatches == 0
+    }
 }
 
 /// One replayed step: its number, the command, and the core output behind it.
@@ -162,8 +204,60 @@ pub fn verify(rec: &Recording) -> Result<Verification, VerifyError> {
                     v.first_mismatch_step.get_or_insert(r.step);
                 }
             }
-            None => v.missing += 1,
+            // A decimated recording holds only some sample commands.
+            None if !r.sample || rec.records_command_of(r.step) => v.missing += 1,
+            None => {}
         }
+    }
+    check_digests(rec, &replayed, &mut v);
+    Ok(v)
+}
+
+/// Compares every recorded digest with the hash of the replayed commands
+/// of its step range (the commands as the daemon sent them: with the
+/// recording's payload layout version).
+fn check_digests(rec: &Recording, replayed: &[ReplayedStep], v: &mut Verification) {
+    let layout = rec.layout_version;
+    let mut covered = 0;
+    for d in &rec.digests {
+        let from = replayed.partition_point(|r| r.step < d.first_step);
+        let to = replayed.partition_point(|r| r.step <= d.last_step);
+        let block: Vec<Command> = replayed[from..to]
+            .iter()
+            .map(|r| Command {
+                layout_version: if layout == 0 {
+                    r.command.layout_version
+                } else {
+                    layout
+                },
+                ..r.command
+            })
+            .collect();
+        covered += block.len();
+        v.digests += 1;
+        v.digested_commands += d.commands as usize;
+        if rorag_record::digest::digest_of(&block).as_ref() != Some(d) {
+            v.digest_mismatches += 1;
+            v.first_digest_mismatch
+                .get_or_insert((d.first_step, d.last_step));
+        }
+    }
+    v.undigested = replayed.len().saturating_sub(covered);
+}
+
+/// Replaces a decimated recording's commands with the replayed ones, every
+/// step's, when the replay equals every recorded command and digest (what
+/// an analysis of the live run, such as the demo's, reads); the
+/// verification either way. A full-rate recording is left as it is.
+pub fn fill_commands(rec: &mut Recording) -> Result<Verification, VerifyError> {
+    let v = verify(rec)?;
+    if rec.decimation() > 1 && v.identical() {
+        let (replayed, _) = recompute_commands(rec)?;
+        rec.command = replayed
+            .iter()
+            .map(|r| rorag_record::messages::CommandMsg::of(&r.command))
+            .collect();
+        rec.command_decimation = 1;
     }
     Ok(v)
 }
@@ -223,6 +317,14 @@ pub fn verified_rows(inputs: &[PathBuf]) -> Result<ReplayRows, VerifyError> {
             mismatches: v.mismatches,
             compared: v.compared,
             first: v.first_mismatch_step,
+        });
+    }
+    if let Some((first_step, last_step)) = v.first_digest_mismatch {
+        return Err(VerifyError::DigestMismatch {
+            mismatches: v.digest_mismatches,
+            digests: v.digests,
+            first_step,
+            last_step,
         });
     }
     recomputed_rows(&rec)
@@ -307,7 +409,10 @@ fn verify_report(rec: &rorag_record::Recording, v: &Verification) -> Result<(), 
     let before = |step: u64| first_drop.is_none_or(|d| step < d);
     let checked = rec.command.iter().filter(|c| before(c.step)).count();
     let unchecked = rec.command.len() - checked;
-    let differs_before = v.first_mismatch_step.is_some_and(before);
+    let digest_differs_before = v
+        .first_digest_mismatch
+        .is_some_and(|(_, last)| before(last));
+    let differs_before = v.first_mismatch_step.is_some_and(before) || digest_differs_before;
     if dropped > 0 {
         eprintln!(
             "{dropped} records dropped by the recorder ({} steps absent from the file{}; \
@@ -327,9 +432,39 @@ fn verify_report(rec: &rorag_record::Recording, v: &Verification) -> Result<(), 
         );
     }
     let explained = dropped > 0 || rec.damage.is_some();
+    let digests = if v.digests > 0 {
+        format!(
+            "; {} digests of {} commands {}{}",
+            v.digests,
+            v.digested_commands,
+            if v.digest_mismatches == 0 {
+                "match"
+            } else {
+                "checked"
+            },
+            if v.undigested > 0 {
+                format!(
+                    " ({} replayed commands after the last digest: not covered)",
+                    v.undigested
+                )
+            } else {
+                String::new()
+            }
+        )
+    } else {
+        String::new()
+    };
+    let kind = if rec.decimation() > 1 {
+        format!(
+            "recorded commands (1 in {} steps, and every timeout)",
+            rec.decimation()
+        )
+    } else {
+        "checked commands".to_string()
+    };
     if !differs_before && (v.missing == 0 || explained) {
         eprintln!(
-            "replay of {} steps: all {checked} checked commands bit-identical{}",
+            "replay of {} steps: all {checked} {kind} bit-identical{digests}{}",
             v.steps,
             if v.missing > 0 {
                 format!(" ({} replayed steps have no recorded command)", v.missing)
@@ -341,8 +476,18 @@ fn verify_report(rec: &rorag_record::Recording, v: &Verification) -> Result<(), 
     } else {
         Err(CliError::Failed(format!(
             "replay of {} steps: {} of {} recorded commands differ, {} replayed steps have no \
-             recorded command; first difference at step {:?}",
-            v.steps, v.mismatches, v.compared, v.missing, v.first_mismatch_step
+             recorded command; first difference at step {:?}{}",
+            v.steps,
+            v.mismatches,
+            v.compared,
+            v.missing,
+            v.first_mismatch_step,
+            v.first_digest_mismatch
+                .map(|(a, b)| format!(
+                    "; {} of {} digests differ, the first over the commands of steps {a}..={b}",
+                    v.digest_mismatches, v.digests
+                ))
+                .unwrap_or_default()
         )))
     }
 }

@@ -12,12 +12,25 @@ use rorag_daemon::testing::core_config as core;
 /// The samples carry an axial load (none for the first 1000: a sensor
 /// without a load cell, whose NaN must replay as such).
 fn record(dir: &std::path::Path, drop_step: Option<u64>) -> Vec<PathBuf> {
+    record_as(dir, drop_step, None, false)
+}
+
+/// [`record`], the command of `flip_step` sent with the lowest bit of its
+/// current flipped (as a live loop that computed otherwise would have
+/// sent it), in the default (decimated) or full-rate recording.
+fn record_as(
+    dir: &std::path::Path,
+    drop_step: Option<u64>,
+    flip_step: Option<u64>,
+    full_rate_commands: bool,
+) -> Vec<PathBuf> {
     let path = dir.join("unit.mcap");
     let setup = RecorderSetup {
         config: RecorderConfig {
             enabled: true,
             path: path.to_string_lossy().into_owned(),
             naming: rorag_daemon::daemon_config::RecorderNaming::Exact,
+            full_rate_commands,
             ..Default::default()
         },
         info: RecordingInfo {
@@ -45,7 +58,10 @@ fn record(dir: &std::path::Path, drop_step: Option<u64>) -> Vec<PathBuf> {
         let sample =
             rorag_protocol::SensorSample::new(k, t_ns, thigh, 30.0 - 30.0 * phase.cos(), 0)
                 .with_axial_load_n(load_n);
-        let command = lp.on_sample(&sample, t_ns).unwrap();
+        let mut command = lp.on_sample(&sample, t_ns).unwrap();
+        if flip_step == Some(command.step) {
+            command.damper_current_a = f64::from_bits(command.damper_current_a.to_bits() ^ 1);
+        }
         if drop_step != Some(command.step) {
             while !handle.push(Record::Step {
                 sample,
@@ -82,9 +98,21 @@ fn a_recording_written_in_process_replays_bit_identically() {
     let rec = rorag_record::read(&files).unwrap();
     assert_eq!(rec.sensor.len(), 3000);
     let v = verify(&rec).unwrap();
+    // 1 in 20 sample commands (steps 20, 40, ... 3000; the timeout took
+    // step 2002) and the timeout; the digests cover all 3001.
+    assert_eq!(rec.decimation(), 20);
     assert_eq!(
         (v.compared, v.mismatches, v.missing, v.dropped_steps),
-        (3001, 0, 0, 0)
+        (150 + 1, 0, 0, 0)
+    );
+    assert_eq!(
+        (
+            v.digests,
+            v.digested_commands,
+            v.digest_mismatches,
+            v.undigested
+        ),
+        (4, 3001, 0, 0)
     );
     let (t, thigh, outs) = recomputed_rows(&rec).unwrap();
     assert_eq!((t.len(), thigh.len(), outs.len()), (3000, 3000, 3000));
@@ -100,13 +128,71 @@ fn a_recording_written_in_process_replays_bit_identically() {
 }
 
 #[test]
+fn a_full_rate_recording_compares_every_command_and_its_digests() {
+    let dir = temp_dir("verify-full-unit");
+    let files = record_as(&dir, None, None, true);
+    let rec = rorag_record::read(&files).unwrap();
+    assert_eq!(rec.decimation(), 1);
+    let v = verify(&rec).unwrap();
+    assert_eq!((v.compared, v.mismatches, v.missing), (3001, 0, 0));
+    assert_eq!((v.digested_commands, v.digest_mismatches), (3001, 0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A command the daemon sent that the replay does not compute, in a step
+/// the decimated stream leaves out: only its digest can tell, and it does,
+/// naming the block's steps.
+#[test]
+fn a_flipped_bit_in_an_unrecorded_command_fails_the_digest_of_its_block() {
+    let dir = temp_dir("verify-flip-unit");
+    let files = record_as(&dir, None, Some(1234), false);
+    let rec = rorag_record::read(&files).unwrap();
+    assert!(
+        rec.command.iter().all(|c| c.step != 1234),
+        "step 1234 is not one of the recorded 1 in 20"
+    );
+    let v = verify(&rec).unwrap();
+    assert_eq!(v.mismatches, 0, "every recorded command is right");
+    assert_eq!(v.digest_mismatches, 1);
+    let (first, last) = v.first_digest_mismatch.unwrap();
+    assert!(
+        first <= 1234 && 1234 <= last && last - first < 1000,
+        "{first}..={last}"
+    );
+    assert!(!v.identical());
+    let e = verified_rows(&files).unwrap_err().to_string();
+    assert!(e.contains(&format!("steps {first}..={last}")), "{e}");
+    let csv = dir.join("flip.csv");
+    assert!(recording_to_replay_csv(&files, &csv).is_err());
+    assert!(
+        !csv.exists(),
+        "nothing written for a recording that does not replay"
+    );
+    // The same flip in a full-rate recording is the command itself.
+    let full = temp_dir("verify-flip-full-unit");
+    let files = record_as(&full, None, Some(1234), true);
+    let v = verify(&rorag_record::read(&files).unwrap()).unwrap();
+    assert_eq!((v.mismatches, v.first_mismatch_step), (1, Some(1234)));
+    assert_eq!(v.digest_mismatches, 1);
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&full);
+}
+
+#[test]
 fn a_dropped_record_is_counted_as_a_dropped_step() {
     let dir = temp_dir("verify-drop-unit");
-    let files = record(&dir, Some(2500));
+    let files = record_as(&dir, Some(2500), None, true);
     let rec = rorag_record::read(&files).unwrap();
     let v = verify(&rec).unwrap();
     assert_eq!(v.dropped_steps, 1);
     assert_eq!(v.compared, 3000);
+    // Decimated, the same drop is the same missing step.
+    let dir2 = temp_dir("verify-drop-dec-unit");
+    let files = record(&dir2, Some(2500));
+    let v = verify(&rorag_record::read(&files).unwrap()).unwrap();
+    assert_eq!(v.dropped_steps, 1);
+    assert_eq!(v.compared, 150, "149 of the 1 in 20 and the timeout");
+    let _ = std::fs::remove_dir_all(&dir2);
     // The loop never saw sample 2500 in replay: what follows may differ,
     // and it is reported, not hidden.
     assert_eq!(v.first_mismatch_step.is_some(), v.mismatches > 0);

@@ -56,6 +56,8 @@ pub struct RecorderReport {
     pub bytes: u64,
     /// Records taken but not written (after a failure).
     pub lost: u64,
+    /// Recording files the retention budget deleted.
+    pub deleted_files: u64,
 }
 
 /// The control loop's state and logic (see the module doc).
@@ -290,6 +292,7 @@ impl ControlLoop {
             recorder_state: recorder.state,
             recorder_bytes: recorder.bytes,
             recorder_lost: recorder.lost,
+            recorder_deleted_files: recorder.deleted_files,
             ..self.counters
         }
     }

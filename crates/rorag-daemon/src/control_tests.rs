@@ -412,6 +412,7 @@ fn the_status_reports_the_latencies_the_time_and_the_recorder() {
         state: 2,
         bytes: 3,
         lost: 4,
+        deleted_files: 5,
     };
     let st = lp.status(77, report);
     assert_eq!(st.t_ns, 77);
@@ -420,9 +421,10 @@ fn the_status_reports_the_latencies_the_time_and_the_recorder() {
             st.recorder_drops,
             st.recorder_state,
             st.recorder_bytes,
-            st.recorder_lost
+            st.recorder_lost,
+            st.recorder_deleted_files
         ),
-        (1, 2, 3, 4)
+        (1, 2, 3, 4, 5)
     );
     let e2e = 4 * MS + 40_000;
     assert_eq!(

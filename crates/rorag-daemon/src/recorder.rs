@@ -20,6 +20,19 @@
 //! what a crash left unfinished ([`recover_unfinished`]), off the loop and
 //! after its own first file exists, so neither READY nor the first command
 //! waits for it.
+//!
+//! The retention budget (`[recorder] max_total_bytes`, `min_free_bytes`;
+//! [`rorag_record::retention`]) is kept by this thread too, never by the
+//! loop: a pass at start (before the first file, so a full disk of old
+//! runs makes room for the new one), after every segment rotation and
+//! every [`RETENTION_INTERVAL_S`]. It deletes the oldest closed runs,
+//! never this run's files nor those of a run another process still writes;
+//! every deletion is logged and counted (`recorder_deleted_files` in
+//! `P/status`). When even that leaves less than `min_free_bytes` free, the
+//! recording stops cleanly (the open file finished, `recorder_state`
+//! failed); while it is stopped, failed by a full disk or any other write
+//! error, a pass every [`RETRY_INTERVAL_S`] frees what it can and, once the
+//! budget holds again, starts a new run (`recording_resumed`).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -28,6 +41,7 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use rorag_protocol::{ACK_APPLIED, RECORDER_FAILED, RECORDER_OFF, RECORDER_RECORDING};
+use rorag_record::retention::Budget;
 use rorag_record::{Naming, SegmentWriter, WriteError, WriterOptions};
 pub use rorag_record::{Record, RecordingInfo};
 
@@ -42,6 +56,7 @@ pub struct Health {
     state: AtomicU32,
     bytes: AtomicU64,
     lost: AtomicU64,
+    deleted_files: AtomicU64,
 }
 
 impl Health {
@@ -51,7 +66,27 @@ impl Health {
             state: self.state.load(Ordering::Relaxed),
             bytes: self.bytes.load(Ordering::Relaxed),
             lost: self.lost.load(Ordering::Relaxed),
+            deleted_files: self.deleted_files.load(Ordering::Relaxed),
         }
+    }
+}
+
+/// Seconds between two retention passes while recording: 60 s at about
+/// 70 MB an hour is about 1.2 MB of overshoot, far below any budget worth
+/// setting; a directory listing and a `statvfs` a minute cost nothing.
+pub const RETENTION_INTERVAL_S: u64 = 60;
+
+/// Seconds between two attempts to free space and resume a stopped
+/// recording: soon enough that little is lost once space is back, seldom
+/// enough that a disk that stays full costs one directory listing per
+/// interval.
+pub const RETRY_INTERVAL_S: u64 = 5;
+
+/// The retention budget of a `[recorder]` table.
+pub fn budget(config: &RecorderConfig) -> Budget {
+    Budget {
+        max_total_bytes: config.max_total_bytes,
+        min_free_bytes: config.min_free_bytes,
     }
 }
 
@@ -66,6 +101,7 @@ pub fn writer_options(config: &RecorderConfig) -> WriterOptions {
         chunk_size_bytes: config.chunk_size_bytes,
         rotate_size_bytes: config.rotate_size_bytes,
         rotate_duration_s: config.rotate_duration_s,
+        full_rate_commands: config.full_rate_commands,
     }
 }
 
@@ -189,9 +225,10 @@ pub fn spawn(setup: RecorderSetup, notifier: Notifier) -> (RecorderHandle, Recor
     )
 }
 
-/// The recorder thread: opens the recording, completes a crash's unfinished
-/// files in a helper thread, drains the queue into the file, flushes it on
-/// time, and on the stop request drains what is left and finishes the file.
+/// The recorder thread: opens the recording (after a retention pass),
+/// completes a crash's unfinished files in a helper thread, drains the
+/// queue into the file, flushes it on time, keeps the retention budget, and
+/// on the stop request drains what is left and finishes the file.
 fn recorder_main(
     mut consumer: rtrb::Consumer<Record>,
     setup: RecorderSetup,
@@ -199,44 +236,34 @@ fn recorder_main(
     stop: Arc<AtomicBool>,
     health: &Health,
 ) -> RecorderSummary {
-    let mut summary = RecorderSummary::default();
-    let writer = if setup.config.enabled {
-        let options = writer_options(&setup.config);
-        match SegmentWriter::open(&options, &setup.info) {
-            Ok(w) => {
-                if options.naming == Naming::Run {
-                    spawn_recovery(&options, w.run_id());
-                }
-                Some(w)
-            }
-            Err(e) => {
-                tracing::error!(
-                    event = "recorder_failed",
-                    error = %e,
-                    "cannot start the recording; the control loop continues unrecorded"
-                );
-                health.state.store(RECORDER_FAILED, Ordering::Relaxed);
-                summary.error = Some(e.to_string());
-                None
-            }
-        }
-    } else {
-        None
-    };
+    let options = writer_options(&setup.config);
+    let retention = (setup.config.enabled && options.naming == Naming::Run)
+        .then(|| budget(&setup.config))
+        .filter(Budget::is_set);
     let mut writing = Writing {
-        writer,
-        summary,
+        writer: None,
+        summary: RecorderSummary::default(),
         health,
         notifier,
         flush_interval_ms: setup.config.flush_interval_ms,
         last_flush: Instant::now(),
         stale: true,
         seen_sample: false,
+        options,
+        info: setup.info,
+        retention,
+        last_pass: Instant::now(),
+        segments: 0,
+        below_minimum: false,
     };
+    if setup.config.enabled {
+        writing.start(true);
+    }
     loop {
         let stopping = stop.load(Ordering::Acquire);
         let n = writing.drain(&mut consumer);
         writing.flush_if_due();
+        writing.retention_if_due();
         if stopping && consumer.is_empty() {
             break;
         }
@@ -335,9 +362,142 @@ struct Writing<'a> {
     /// timeouts before the first sample are no news.
     stale: bool,
     seen_sample: bool,
+    /// Where and how to write (a resumed recording is a new run of these).
+    options: WriterOptions,
+    info: RecordingInfo,
+    /// The budget, when one is set and the files are named per run.
+    retention: Option<Budget>,
+    last_pass: Instant,
+    /// Segments of the open run when the last pass ran.
+    segments: usize,
+    /// Whether the recording stopped for want of free space (logged once).
+    below_minimum: bool,
 }
 
 impl Writing<'_> {
+    /// Opens a new run after a retention pass; `first`: at start (a
+    /// failure is then the recording's first error; later ones are retries,
+    /// logged only when they succeed).
+    fn start(&mut self, first: bool) {
+        if let Some(pass) = self.retention_pass(None)
+            && !pass.met
+            && pass.free_bytes < self.retention.map_or(0, |b| b.min_free_bytes)
+        {
+            self.stop_below_minimum(pass.free_bytes);
+            return;
+        }
+        match SegmentWriter::open(&self.options, &self.info) {
+            Ok(w) => {
+                if first && self.options.naming == Naming::Run {
+                    spawn_recovery(&self.options, w.run_id());
+                }
+                if !first {
+                    tracing::info!(
+                        event = "recording_resumed",
+                        run = w.run_id(),
+                        lost = self.health.lost.load(Ordering::Relaxed),
+                        "recording again, into a new run"
+                    );
+                }
+                self.segments = w.files().len();
+                self.below_minimum = false;
+                self.health
+                    .state
+                    .store(RECORDER_RECORDING, Ordering::Relaxed);
+                self.writer = Some(w);
+            }
+            Err(e) if first => {
+                tracing::error!(
+                    event = "recorder_failed",
+                    error = %e,
+                    "cannot start the recording; the control loop continues unrecorded"
+                );
+                self.health.state.store(RECORDER_FAILED, Ordering::Relaxed);
+                self.summary.error = Some(e.to_string());
+            }
+            Err(_) => {}
+        }
+    }
+
+    /// One retention pass (when a budget is set), protecting `own` run;
+    /// deletions counted in the health. `None`: no budget, or the pass could
+    /// not read the file system (logged).
+    fn retention_pass(&mut self, own: Option<&str>) -> Option<rorag_record::retention::Pass> {
+        let budget = self.retention?;
+        self.last_pass = Instant::now();
+        let dir = rorag_record::naming::dir_of(&self.options.path);
+        let stem = rorag_record::naming::stem_of(&self.options.path);
+        let protect: Vec<&str> = own.into_iter().collect();
+        match rorag_record::retention::enforce(&dir, &stem, &budget, &protect, false) {
+            Ok(pass) => {
+                let files: usize = pass.deleted.iter().map(|d| d.files.len()).sum();
+                self.health
+                    .deleted_files
+                    .fetch_add(files as u64, Ordering::Relaxed);
+                for (file, error) in &pass.failures {
+                    tracing::warn!(file = %file.display(), %error, "cannot delete an old recording");
+                }
+                Some(pass)
+            }
+            Err(e) => {
+                tracing::warn!(error = %e, "retention pass failed");
+                None
+            }
+        }
+    }
+
+    /// Stops recording for want of free space: the open file finished, the
+    /// state failed, logged once.
+    fn stop_below_minimum(&mut self, free_bytes: u64) {
+        let min = self.retention.map_or(0, |b| b.min_free_bytes);
+        let reason = format!(
+            "{} bytes free, below recorder.min_free_bytes ({min}), and no closed run left to delete",
+            free_bytes
+        );
+        if let Some(w) = self.writer.take() {
+            self.summary.files.extend_from_slice(w.files());
+            if let Err(e) = w.finish() {
+                tracing::warn!(error = %e, "finishing the recording failed");
+            }
+        }
+        if !self.below_minimum {
+            tracing::error!(
+                event = "recorder_failed",
+                error = %reason,
+                "recording paused; the control loop continues unrecorded"
+            );
+        }
+        self.below_minimum = true;
+        self.health.state.store(RECORDER_FAILED, Ordering::Relaxed);
+        self.summary.error.get_or_insert(reason);
+    }
+
+    /// The periodic pass (and the pass after a rotation); while the
+    /// recording is stopped, the attempt to resume it.
+    fn retention_if_due(&mut self) {
+        let Some(budget) = self.retention else { return };
+        let elapsed = self.last_pass.elapsed().as_secs();
+        match &self.writer {
+            Some(w) => {
+                let rotated = w.files().len() != self.segments;
+                if !rotated && elapsed < RETENTION_INTERVAL_S {
+                    return;
+                }
+                self.segments = w.files().len();
+                let own = w.run_id().to_string();
+                if let Some(pass) = self.retention_pass(Some(&own))
+                    && pass.free_bytes < budget.min_free_bytes
+                {
+                    self.stop_below_minimum(pass.free_bytes);
+                }
+            }
+            None if self.summary.error.is_some() && elapsed >= RETRY_INTERVAL_S => {
+                self.start(false);
+            }
+            None => {}
+        }
+    }
+
     /// Takes up to 4096 records from the queue (then lets the flush have
     /// its turn), logs and writes each; returns how many it took.
     fn drain(&mut self, consumer: &mut rtrb::Consumer<Record>) -> usize {
@@ -376,6 +536,7 @@ impl Writing<'_> {
                     fail(&mut self.summary, self.health, w, e);
                     self.health.lost.fetch_add(1, Ordering::Relaxed);
                     self.writer = None;
+                    self.last_pass = Instant::now();
                 }
             },
             None if self.summary.error.is_some() => {
@@ -410,7 +571,7 @@ impl Writing<'_> {
     fn finish(self) -> RecorderSummary {
         let mut summary = self.summary;
         if let Some(w) = self.writer {
-            summary.files = w.files().to_vec();
+            summary.files.extend_from_slice(w.files());
             if let Err(e) = w.finish() {
                 tracing::error!(event = "recorder_failed", error = %e, "finishing the recording failed");
                 self.health.state.store(RECORDER_FAILED, Ordering::Relaxed);
@@ -431,7 +592,7 @@ fn fail(summary: &mut RecorderSummary, health: &Health, w: &SegmentWriter, e: Wr
     );
     health.state.store(RECORDER_FAILED, Ordering::Relaxed);
     summary.error = Some(e.to_string());
-    summary.files = w.files().to_vec();
+    summary.files.extend_from_slice(w.files());
 }
 
 /// Logs stale/recovered transitions and sends `STATUS=` lines (off the loop).

@@ -297,6 +297,18 @@ pub const DAEMON_TABLES: &[TableDoc] = &[
             ),
             key("rotate_size_bytes", "bytes per file (0: never)"),
             key("rotate_duration_s", "seconds per file (0: never)"),
+            key(
+                "full_rate_commands",
+                "every command as sent (lab, ~650 MB/h at 1 kHz) | false: samples full rate, commands 1 in 20 + digests (~70 MB/h)",
+            ),
+            key(
+                "max_total_bytes",
+                "the runs together at most this (oldest closed runs deleted; 0: no limit)",
+            ),
+            key(
+                "min_free_bytes",
+                "keep this much free on the disk (oldest closed runs deleted, else recording paused; 0: off)",
+            ),
         ],
     },
     TableDoc {

@@ -155,7 +155,28 @@ pub struct RecorderConfig {
     pub rotate_size_bytes: u64,
     /// Start a new file after this much recorded time, s. 0 = never.
     pub rotate_duration_s: f64,
+    /// Record every command, sample and timing as its own JSON message
+    /// (lab use, about 650 MB an hour at 1 kHz). Off (the default): the
+    /// samples at full rate in batches, the commands and timing of every
+    /// 20th step, and a SHA-256 digest of every command, from which replay
+    /// proves every command bit for bit (`docs/PROTOCOL.md`, *Recording*;
+    /// about 70 MB an hour at 1 kHz).
+    pub full_rate_commands: bool,
+    /// The most bytes the runs of the recording stem may take together,
+    /// the open run included; the oldest closed runs are deleted, whole,
+    /// beyond it. 0 = no limit (the default: the file does not know the
+    /// card; `min_free_bytes` keeps it from filling). Else >= 65536.
+    pub max_total_bytes: u64,
+    /// The least free space to keep on the recordings' file system, bytes;
+    /// the oldest closed runs are deleted below it, and with none left to
+    /// delete the recording stops (and resumes when space is back). 0 =
+    /// no minimum. Default 1 GiB, ROS 1 `rosbag record --min-space`'s
+    /// default: room for the system's own logs and updates.
+    pub min_free_bytes: u64,
 }
+
+/// Default `recorder.min_free_bytes`: 1 GiB (`rosbag record --min-space`).
+pub const DEFAULT_MIN_FREE_BYTES: u64 = 1 << 30;
 
 impl Default for RecorderConfig {
     fn default() -> Self {
@@ -168,6 +189,9 @@ impl Default for RecorderConfig {
             flush_interval_ms: 1000,
             rotate_size_bytes: 0,
             rotate_duration_s: 0.0,
+            full_rate_commands: false,
+            max_total_bytes: 0,
+            min_free_bytes: DEFAULT_MIN_FREE_BYTES,
         }
     }
 }
@@ -271,6 +295,12 @@ impl DaemonTables {
         }
         if r.path.is_empty() {
             return refuse("recorder.path", "must not be empty".into());
+        }
+        if r.max_total_bytes != 0 && r.max_total_bytes < 64 * 1024 {
+            return refuse(
+                "recorder.max_total_bytes",
+                format!("{} must be 0 (no limit) or >= 65536", r.max_total_bytes),
+            );
         }
         let rt = &self.realtime;
         if !(0..=99).contains(&rt.fifo_priority) {

@@ -23,7 +23,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use rorag_core::{GaitParams, Output, SyncMode};
 
 /// Version of every payload layout in this file. Bumped on any change.
-pub const LAYOUT_VERSION: u32 = 3;
+pub const LAYOUT_VERSION: u32 = 4;
 
 /// Event id the sensor sends on `P/wake` after publishing a sample.
 pub const EVENT_SAMPLE: usize = 1;
@@ -410,6 +410,10 @@ pub struct DaemonStatus {
     /// a failure); with `recorder_drops` (queue full) what the recording lacks.
     #[cfg_attr(feature = "serde", serde(default))]
     pub recorder_lost: u64,
+    /// Recording files the retention budget deleted since start
+    /// (`[recorder] max_total_bytes`, `min_free_bytes`). (Layout 4.)
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub recorder_deleted_files: u64,
 }
 
 #[cfg(feature = "serde")]
@@ -442,7 +446,11 @@ mod tests {
         assert_eq!(core::mem::offset_of!(Command, gait_state), 75);
         assert_eq!(core::mem::size_of::<ParamsRequest>(), 88);
         assert_eq!(core::mem::size_of::<ParamsAck>(), 128);
-        assert_eq!(core::mem::size_of::<DaemonStatus>(), 200);
+        assert_eq!(core::mem::size_of::<DaemonStatus>(), 208);
+        assert_eq!(
+            core::mem::offset_of!(DaemonStatus, recorder_deleted_files),
+            200
+        );
         assert_eq!(core::mem::offset_of!(DaemonStatus, backlog_dropped), 160);
         assert_eq!(core::mem::offset_of!(DaemonStatus, recorder_state), 176);
         assert_eq!(core::mem::offset_of!(DaemonStatus, recorder_lost), 192);

@@ -465,6 +465,7 @@ mod tests {
             "recorder_state",
             "recorder_bytes",
             "recorder_lost",
+            "recorder_deleted_files",
         ];
         expected.sort();
         assert_eq!(keys, expected);

@@ -128,6 +128,9 @@ pub struct Recording {
     /// always are): 1 for a full-rate recording, and for one that predates
     /// the `command_decimation` metadata; 0 when not read yet.
     pub command_decimation: u64,
+    /// The payload layout the daemon wrote (`rorag` metadata; 0 when absent):
+    /// the `layout_version` its commands carried, which their digests cover.
+    pub layout_version: u32,
     /// Why reading stopped early (an unfinished file), if it did.
     pub damage: Option<String>,
     /// The files read, in order.
@@ -532,6 +535,11 @@ fn read_unguarded<R: std::io::Read>(
                 info.run_id = m.metadata.get("run_id").cloned();
                 info.segment = m.metadata.get("segment").and_then(|s| s.parse().ok());
                 if first {
+                    rec.layout_version = m
+                        .metadata
+                        .get("layout_version")
+                        .and_then(|s| s.parse().ok())
+                        .unwrap_or(0);
                     rec.command_decimation = m
                         .metadata
                         .get("command_decimation")

@@ -125,7 +125,18 @@ pub fn analyse(
     standing: &[StandingInterval],
     rate_hz: f64,
 ) -> Result<DemoReport, CliError> {
-    let replay = verify::verify(rec).map_err(failed)?;
+    // A default recording holds 1 command in 20 steps: the figures are
+    // computed on every step's, replayed and proved against the recorded
+    // commands and digests.
+    let filled;
+    let (replay, rec) = if rec.decimation() > 1 {
+        let mut all = rec.clone();
+        let v = verify::fill_commands(&mut all).map_err(failed)?;
+        filled = all;
+        (v, &filled)
+    } else {
+        (verify::verify(rec).map_err(failed)?, rec)
+    };
     let deadline_misses = deadline_misses(rec);
     let by_step: HashMap<u64, &CommandMsg> = rec
         .command
@@ -418,15 +429,32 @@ pub fn print_report(r: &DemoReport) {
         "samples: {} recorded, {} rejected, {} lost in transit; deadline misses: {}; recorder drops: {}",
         r.samples, r.rejected, r.sequence_lost, r.deadline_misses, r.recorder_drops
     );
-    if r.replay.mismatches == 0 && r.replay.missing == 0 {
+    let digests = if r.replay.digests > 0 {
+        format!(
+            " and {} of {} digests ({} commands) match",
+            r.replay.digests - r.replay.digest_mismatches,
+            r.replay.digests,
+            r.replay.digested_commands
+        )
+    } else {
+        String::new()
+    };
+    if r.replay.identical() && r.replay.missing == 0 {
         println!(
-            "replay of the recording: all {} commands bit-identical",
+            "replay of the recording: all {} recorded commands bit-identical{digests}",
             r.replay.compared
         );
     } else {
         println!(
-            "replay of the recording: {} of {} commands DIFFER, {} missing (first at step {:?})",
-            r.replay.mismatches, r.replay.compared, r.replay.missing, r.replay.first_mismatch_step
+            "replay of the recording: {} of {} commands DIFFER, {} missing (first at step {:?}), \
+             {} of {} digests differ (first over steps {:?})",
+            r.replay.mismatches,
+            r.replay.compared,
+            r.replay.missing,
+            r.replay.first_mismatch_step,
+            r.replay.digest_mismatches,
+            r.replay.digests,
+            r.replay.first_digest_mismatch
         );
     }
 }
