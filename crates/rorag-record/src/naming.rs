@@ -116,6 +116,43 @@ pub fn parse_segment(name: &str, stem: &str) -> Option<(String, usize, bool)> {
     Some((format!("{stem}-{run_rest}"), seg.parse().ok()?, recovered))
 }
 
+/// A segment file's name taken apart whatever its stem: `(stem, run id,
+/// segment, recovered)`, or `None` for a name that is no run segment.
+pub fn parse_any_segment(name: &str) -> Option<(String, String, usize, bool)> {
+    let base = name
+        .strip_suffix(RECOVERED_SUFFIX)
+        .or_else(|| name.strip_suffix(".mcap"))?;
+    // <stem>-<stamp>-<boot>-<NNN>-<SSSS>: the stem is what precedes the
+    // last four fields (it may hold `-` itself).
+    let mut fields = base.rsplitn(5, '-');
+    let _segment = fields.next()?;
+    let _counter = fields.next()?;
+    let _boot = fields.next()?;
+    let _stamp = fields.next()?;
+    let stem = fields.next()?;
+    let (run, segment, recovered) = parse_segment(name, stem)?;
+    Some((stem.to_string(), run, segment, recovered))
+}
+
+/// The stem of a run id (`rorag-20250314T091502Z-3f9a1c2e-001` -> `rorag`),
+/// or `None` for text that is no run id.
+pub fn stem_of_run(run_id: &str) -> Option<String> {
+    parse_any_segment(&format!("{run_id}-0000.mcap")).map(|(stem, ..)| stem)
+}
+
+/// The stems of the runs in `dir`, sorted (an unreadable directory has none).
+pub fn stems_in(dir: &Path) -> Vec<String> {
+    let mut stems: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| parse_any_segment(&e.file_name().to_string_lossy()).map(|(s, ..)| s))
+        .collect();
+    stems.sort();
+    stems.dedup();
+    stems
+}
+
 /// The segments of one run, in order.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Run {
@@ -220,7 +257,22 @@ mod tests {
         assert_eq!(parse_segment(name, "rorag"), Some((id.clone(), 12, false)));
         let rec = recovered_path(&f);
         let rname = rec.file_name().unwrap().to_str().unwrap();
-        assert_eq!(parse_segment(rname, "rorag"), Some((id, 12, true)));
+        assert_eq!(parse_segment(rname, "rorag"), Some((id.clone(), 12, true)));
+        assert_eq!(
+            parse_any_segment(name),
+            Some(("rorag".into(), id.clone(), 12, false))
+        );
+        assert_eq!(
+            parse_any_segment("knee-left-20231114T221320Z-0a1b2c3d-007-0001.mcap"),
+            Some((
+                "knee-left".into(),
+                "knee-left-20231114T221320Z-0a1b2c3d-007".into(),
+                1,
+                false
+            ))
+        );
+        assert_eq!(stem_of_run(&id).as_deref(), Some("rorag"));
+        assert_eq!(stem_of_run("rorag-x"), None);
         for other in [
             "rorag.mcap",
             "rorag.1.mcap",
@@ -229,6 +281,10 @@ mod tests {
             "rorag-20231114T221320Z-0a1b2c3d-007-0012.mcap.part",
         ] {
             assert_eq!(parse_segment(other, "rorag"), None, "{other}");
+            assert!(
+                parse_any_segment(other).is_none_or(|(stem, ..)| stem != "rorag"),
+                "{other}"
+            );
         }
     }
 }

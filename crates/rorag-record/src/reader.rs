@@ -550,6 +550,15 @@ fn read_unguarded<R: std::io::Read>(
             Event::Metadata(_) => {}
             Event::Message { channel, data, .. } => match channel.topic.as_str() {
                 topic::SENSOR => rec.sensor.push(parse(path, topic::SENSOR, data)?),
+                topic::COMMAND if channel.message_encoding == "cdr" => {
+                    rec.command
+                        .push(crate::messages::command_cdr::decode(data).map_err(|why| {
+                            RecordingError::Corrupt {
+                                path: path.to_path_buf(),
+                                detail: format!("{} message: {why}", topic::COMMAND),
+                            }
+                        })?)
+                }
                 topic::COMMAND => rec.command.push(parse(path, topic::COMMAND, data)?),
                 topic::TIMING => rec.timing.push(parse(path, topic::TIMING, data)?),
                 topic::STATUS => rec.status.push(parse(path, topic::STATUS, data)?),
@@ -578,6 +587,40 @@ fn read_unguarded<R: std::io::Read>(
     }
     rec.files.push(info);
     Ok(())
+}
+
+/// What a finished file's summary says of it: message count and the first
+/// and last log times, ns (the Statistics record); `None` for a file
+/// without a summary (unfinished) or without statistics. Reads the footer
+/// and the summary section only (at most 16 MiB of it).
+pub fn summary_statistics(path: &Path) -> Option<(u64, u64, u64)> {
+    use std::io::{Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    let mut tail = [0u8; 37];
+    f.seek(SeekFrom::Start(len.checked_sub(37)?)).ok()?;
+    f.read_exact(&mut tail).ok()?;
+    if tail[0] != OP_FOOTER || &tail[29..] != MCAP_MAGIC.as_slice() {
+        return None;
+    }
+    let start = u64_at(&tail, 9)?;
+    let end = len - 37;
+    if start == 0 || start >= end || end - start > MAX_CHUNK_BYTES {
+        return None;
+    }
+    let mut summary = vec![0u8; (end - start) as usize];
+    f.seek(SeekFrom::Start(start)).ok()?;
+    f.read_exact(&mut summary).ok()?;
+    let mut at = 0usize;
+    while at + RECORD_HEADER <= summary.len() {
+        let len = usize::try_from(u64_at(&summary, at + 1)?).ok()?;
+        let body = summary.get(at + RECORD_HEADER..at + RECORD_HEADER + len)?;
+        if summary[at] == op::STATISTICS {
+            return Some((u64_at(body, 0)?, u64_at(body, 26)?, u64_at(body, 34)?));
+        }
+        at += RECORD_HEADER + len;
+    }
+    None
 }
 
 /// Reads the segments of one recording, in order. Refuses a set whose
@@ -658,6 +701,7 @@ mod op {
     pub const MESSAGE: u8 = 0x05;
     pub const CHUNK: u8 = 0x06;
     pub const ATTACHMENT: u8 = 0x09;
+    pub const STATISTICS: u8 = 0x0B;
     pub const METADATA: u8 = 0x0C;
     pub const DATA_END: u8 = 0x0F;
 }

@@ -132,6 +132,13 @@ fn a_default_recording_batches_the_samples_decimates_the_commands_and_digests_al
     let files = w.files().to_vec();
     w.finish().unwrap();
     assert_eq!(files.len(), 3);
+    let (messages, first_ns, last_ns) = summary_statistics(&files[0]).unwrap();
+    assert!(messages > 0);
+    assert_eq!(first_ns, 0, "the first sample's time");
+    assert!(
+        (999_000_000..=1_000_000_000).contains(&last_ns),
+        "{last_ns}"
+    );
     let rec = read(&files).unwrap();
     assert_eq!(rec.command_decimation, DECIMATION_STEPS);
     assert_eq!(rec.sensor.len(), 2500, "every sample, from the batches");
@@ -158,7 +165,13 @@ fn a_default_recording_batches_the_samples_decimates_the_commands_and_digests_al
         .map(|c| c.step)
         .collect();
     assert_eq!(decimated, expected);
-    assert_eq!(rec.timing.len(), expected.len());
+    let timed: Vec<u64> = rec.timing.iter().map(|t| t.step).collect();
+    let expected_timing: Vec<u64> = expected
+        .iter()
+        .copied()
+        .filter(|s| s % crate::writer::TIMING_DECIMATION_STEPS == 0)
+        .collect();
+    assert_eq!(timed, expected_timing);
     // The digests tile every command sent, in order, across the segments.
     let mut next = 0usize;
     for d in &rec.digests {

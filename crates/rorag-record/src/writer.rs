@@ -35,10 +35,23 @@ use crate::record::Record;
 ///
 /// 20 (50 Hz at 1 kHz): the budget of 80 MB an hour at 1 kHz
 /// (`docs/PROTOCOL.md`, *Recording*) holds the full-rate sensor batches
-/// (about 52 MB) and the decimated JSON commands and timing (about 5 and
-/// 2.6 bytes a step at 50 Hz, twice that at 100 Hz, which would not fit);
-/// 50 points per 1 s stride still draw every phase of the gait in Foxglove.
+/// (about 52 MB: the sensor's own noise) and the decimated commands in CDR
+/// ([`crate::messages::command_cdr`], about 13 MB at 50 Hz; at 100 Hz it
+/// would not fit); 50 points per 1 s stride still draw every phase of the
+/// gait in Foxglove.
 pub const DECIMATION_STEPS: u64 = 20;
+
+/// In a default recording, `/rorag/timing` holds every
+/// `TIMING_DECIMATION_STEPS`-th step's loop and end-to-end times (10 Hz at
+/// 1 kHz): enough to see a latency trend; the distribution since start is
+/// in every `/rorag/status` (`loop_p99_ns` ...). At the commands' 50 Hz it
+/// would cost 7 MB an hour.
+pub const TIMING_DECIMATION_STEPS: u64 = 100;
+
+/// zstd level of the chunks: 9 writes 2 % less than the default 3 on the
+/// demo's recording for about 60 kB/s of input, a few percent of one core of
+/// the board (never the control loop's); higher levels gain under 0.5 %.
+const ZSTD_LEVEL: u32 = 9;
 
 /// How [`WriterOptions::path`] names the files.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -293,6 +306,7 @@ impl SegmentWriter {
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(self.config.chunk_size_bytes))
+            .compression_level(ZSTD_LEVEL)
             .library(format!("rorag {}", env!("CARGO_PKG_VERSION")))
             .create(counting)
             .map_err(e)?;
@@ -351,6 +365,17 @@ impl SegmentWriter {
                 "cdr",
             )?
         };
+        let command_cdr = if full {
+            0
+        } else {
+            declare(
+                topic::COMMAND,
+                crate::messages::command_cdr::SCHEMA_NAME,
+                "ros2msg",
+                crate::messages::COMMAND_CDR_SCHEMA.as_bytes().to_vec(),
+                "cdr",
+            )?
+        };
         let mut add = |name: &str, title: &str, schema: Vec<u8>| {
             declare(name, title, "jsonschema", schema, "json")
         };
@@ -370,11 +395,15 @@ impl SegmentWriter {
                 "rorag.CommandDigest",
                 schema_of::<DigestMsg>("rorag.CommandDigest"),
             )?,
-            command: add(
-                topic::COMMAND,
-                "rorag.Command",
-                schema_of::<CommandMsg>("rorag.Command"),
-            )?,
+            command: if full {
+                add(
+                    topic::COMMAND,
+                    "rorag.Command",
+                    schema_of::<CommandMsg>("rorag.Command"),
+                )?
+            } else {
+                command_cdr
+            },
             timing: add(
                 topic::TIMING,
                 "rorag.Timing",
@@ -473,6 +502,7 @@ impl SegmentWriter {
             } => {
                 n += seg.digest(command, buf, &path)?;
                 let decimated = command.step % DECIMATION_STEPS == 0;
+                let timing_due = full || command.step % TIMING_DECIMATION_STEPS == 0;
                 if full {
                     seg.put_json(
                         c_sensor,
@@ -485,8 +515,15 @@ impl SegmentWriter {
                 } else {
                     n += seg.add_sample(SensorMsg::of(sample, command.step, false), buf, &path)?;
                 }
-                if full || decimated {
+                if full {
                     seg.put_json(c_command, log_ns, &CommandMsg::of(command), buf, &path)?;
+                    n += 1;
+                } else if decimated {
+                    let bytes = crate::messages::command_cdr::encode(command);
+                    seg.put_bytes(c_command, log_ns, &bytes, &path)?;
+                    n += 1;
+                }
+                if timing_due {
                     let t = TimingMsg {
                         step: command.step,
                         sequence: sample.sequence,
@@ -496,7 +533,7 @@ impl SegmentWriter {
                         e2e_ns: sent_ns.saturating_sub(sample.t_ns),
                     };
                     seg.put_json(c_timing, log_ns, &t, buf, &path)?;
-                    n += 2;
+                    n += 1;
                 }
             }
             Record::Dropped { sample, step, .. } => {
@@ -515,7 +552,12 @@ impl SegmentWriter {
             }
             Record::Timeout { command, .. } => {
                 n += seg.digest(command, buf, &path)?;
-                seg.put_json(c_command, log_ns, &CommandMsg::of(command), buf, &path)?;
+                if full {
+                    seg.put_json(c_command, log_ns, &CommandMsg::of(command), buf, &path)?;
+                } else {
+                    let bytes = crate::messages::command_cdr::encode(command);
+                    seg.put_bytes(c_command, log_ns, &bytes, &path)?;
+                }
                 n += 1;
             }
             Record::Params { request, ack, .. } => {
