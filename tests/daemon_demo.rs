@@ -22,6 +22,19 @@ fn announced_stand(report: &str) -> Option<(f64, f64)> {
     Some((a.parse().ok()?, b.parse().ok()?))
 }
 
+/// The recording's size per hour of samples, without what a file holds
+/// once (header, metadata with the config, schemas: the bytes before its
+/// first chunk; a few kB a file): the rate a day of recording grows at.
+fn steady_mb_per_hour(path: &std::path::Path, rec: &rorag_record::Recording) -> f64 {
+    let bytes = std::fs::read(path).unwrap();
+    let mut at = 8;
+    while at + 9 <= bytes.len() && bytes[at] != 0x06 {
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+    }
+    let span_s = (rec.sensor.last().unwrap().t_ns - rec.sensor[0].t_ns) as f64 * 1e-9;
+    (bytes.len() - at) as f64 / span_s * 3600.0 / 1e6
+}
+
 #[test]
 fn demo_runs_records_and_reports() {
     let dir = temp_dir("demo");
@@ -71,7 +84,19 @@ fn demo_runs_records_and_reports() {
         );
     }
     assert!(out.exists(), "recording written to --output");
-    let rec = rorag_record::read(std::slice::from_ref(&out)).unwrap();
+    let mut rec = rorag_record::read(std::slice::from_ref(&out)).unwrap();
+    assert_eq!(
+        rec.decimation(),
+        rorag_record::writer::DECIMATION_STEPS,
+        "the default recording"
+    );
+    let mb_per_hour = steady_mb_per_hour(&out, &rec);
+    eprintln!("demo recording: {mb_per_hour:.1} MB an hour at 1 kHz");
+    assert!(mb_per_hour <= 80.0, "{mb_per_hour} MB an hour");
+    // Every step's command, replayed and proved against the recorded 1 in
+    // 20 and the digests: what the figures below are computed on.
+    let v = rorag_cli::verify::fill_commands(&mut rec).unwrap();
+    assert!(v.identical() && v.digests > 0, "{v:?}");
     // Closed loop with a load cell: every sample carries the plant's load
     // (0 on the bench), and the simulated knee's file holds one row a tick.
     assert!(

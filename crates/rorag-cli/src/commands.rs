@@ -41,6 +41,8 @@ pub enum Command {
     Recover(RecoverArgs),
     /// Re-run the core on a recording's sensor stream and check every recorded command bit for bit.
     VerifyRecording(crate::verify::VerifyRecordingArgs),
+    /// The runs of a recordings directory: list, verify, prune to a budget, export to CSV.
+    Recordings(crate::recordings::RecordingsArgs),
     /// Accuracy benchmark (MODEL.md §8): every mode on every walk of a
     /// directory, on speed-changing versions of it, and on the
     /// real-life scenarios (stop-and-go, start from standing, cadence
@@ -60,6 +62,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Demo(options) => crate::demo::demo(&options).map(|_| ()),
         Command::Recover(args) => recover_command(args),
         Command::VerifyRecording(args) => crate::verify::verify_recording_command(args),
+        Command::Recordings(args) => crate::recordings::recordings_command(args),
         Command::Evaluate(args) => Ok(crate::evaluate::evaluate_command(args)?),
     }
 }

@@ -13,6 +13,7 @@ pub mod demo;
 pub mod error;
 pub mod evaluate;
 pub mod offline;
+pub mod recordings;
 pub mod replay;
 pub mod report;
 pub mod sim;

@@ -17,11 +17,15 @@ pub struct ReplayArgs {
     /// walk, refused for an MCAP recording (which carries its own).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Walk CSV, or a `rorag run` MCAP recording (`.mcap`): then the core
-    /// re-runs on its sensor channel, and the commands it computes are
-    /// first checked bit-identical to the recorded ones.
-    #[arg(long)]
-    pub input: PathBuf,
+    /// Walk CSV, or a `rorag run` recording: then the core re-runs on its
+    /// sensor stream, and every command it computes is first checked
+    /// bit-identical to the recorded commands and digests. A recording is
+    /// one `.mcap` file, the segments of one run in order (`--input` again
+    /// for each), or a whole run by its path without a segment
+    /// (`/var/lib/rorag/rorag-20250314T091502Z-3f9a1c2e-001`: every segment,
+    /// in order; `rorag recordings list` names the runs).
+    #[arg(long, required = true, num_args = 1..)]
+    pub input: Vec<PathBuf>,
     /// Output CSV (one row per input row).
     #[arg(long)]
     pub output: PathBuf,
@@ -46,6 +50,47 @@ pub struct ReplayArgs {
     pub no_load_cell: bool,
 }
 
+/// The recording files `input` names: `None` for a CSV walk; else each
+/// `.mcap` as given, and a path whose file name is a run id (no
+/// `.mcap`) as every segment of that run in its directory.
+fn resolve_recording(input: &[PathBuf]) -> Result<Option<Vec<PathBuf>>, OfflineError> {
+    let mut files = Vec::new();
+    let mut any = false;
+    let mut other = None;
+    for p in input {
+        let name = p.file_name().map(|n| n.to_string_lossy().into_owned());
+        if p.extension().is_some_and(|e| e == "mcap") {
+            files.push(p.clone());
+            any = true;
+        } else if let Some(run_id) = name.filter(|n| rorag_record::naming::stem_of_run(n).is_some())
+        {
+            let dir = rorag_record::naming::dir_of(p);
+            let stem = rorag_record::naming::stem_of_run(&run_id).unwrap_or_default();
+            let run = rorag_record::naming::runs_in(&dir, &stem)
+                .into_iter()
+                .find(|r| r.id == run_id)
+                .ok_or_else(|| {
+                    OfflineError::Replay(format!(
+                        "{}: no segment of run `{run_id}` in {}",
+                        p.display(),
+                        dir.display()
+                    ))
+                })?;
+            files.extend(run.segments);
+            any = true;
+        } else {
+            other.get_or_insert(p);
+        }
+    }
+    match other {
+        Some(p) if any => Err(OfflineError::Usage(format!(
+            "{}: not a recording; give the segments of one recording, or one CSV walk",
+            p.display()
+        ))),
+        _ => Ok(any.then_some(files)),
+    }
+}
+
 fn parse_mode(s: &str) -> Result<SyncMode, String> {
     SyncMode::from_name(s).ok_or_else(|| {
         format!(
@@ -68,7 +113,17 @@ pub fn replay_command(args: ReplayArgs) -> Result<(), OfflineError> {
         plant,
         no_load_cell,
     } = args;
-    let is_mcap = input.extension().is_some_and(|e| e == "mcap");
+    let inputs = resolve_recording(&input)?;
+    let is_mcap = inputs.is_some();
+    let csv_input = || -> Result<PathBuf, OfflineError> {
+        match input.as_slice() {
+            [one] => Ok(one.clone()),
+            _ => Err(OfflineError::Usage(
+                "a CSV walk is one --input; several are the segments of one recording (.mcap)"
+                    .into(),
+            )),
+        }
+    };
     if let Some(variant) = plant {
         let Some(config) = config.filter(|_| !is_mcap) else {
             return Err(OfflineError::Usage(
@@ -77,7 +132,7 @@ pub fn replay_command(args: ReplayArgs) -> Result<(), OfflineError> {
         };
         let (summary, metrics, contact) = crate::closed_loop::walk_to_closed_loop_csv(
             &config,
-            &input,
+            &csv_input()?,
             &output,
             mode,
             variant,
@@ -100,11 +155,18 @@ pub fn replay_command(args: ReplayArgs) -> Result<(), OfflineError> {
     let mut cut_short = None;
     let summary = match (is_mcap, config) {
         (true, None) if mode.is_none() => {
-            let inputs = std::slice::from_ref(&input);
-            let fail = |e: String| OfflineError::Replay(format!("{}: {e}", input.display()));
+            let inputs = inputs.unwrap_or_default();
+            let name = inputs
+                .first()
+                .map(|f| f.display().to_string())
+                .unwrap_or_default();
+            let fail = |e: String| OfflineError::Replay(format!("{name}: {e}"));
             // The reader stops at the first unreadable record and
             // says so (`Recording::damage`): a file cut short.
-            let rec = rorag_record::read(inputs).map_err(|e| fail(e.to_string()))?;
+            if inputs.len() > 1 {
+                eprintln!("replaying {} segments: {name} ...", inputs.len());
+            }
+            let rec = rorag_record::read(&inputs).map_err(|e| fail(e.to_string()))?;
             if let Some(damage) = rec.damage {
                 if !accept_cut_short {
                     return Err(fail(format!(
@@ -116,14 +178,14 @@ pub fn replay_command(args: ReplayArgs) -> Result<(), OfflineError> {
                 }
                 cut_short = Some(damage);
             }
-            crate::verify::recording_to_replay_csv(inputs, &output).map_err(fail)?
+            crate::verify::recording_to_replay_csv(&inputs, &output).map_err(fail)?
         }
         (true, _) => {
             return Err(OfflineError::Usage(
                 "an MCAP recording replays with its own recorded config and mode: drop --config/--mode".into(),
             ));
         }
-        (false, Some(config)) => walk_to_replay_csv(&config, &input, &output, mode)?,
+        (false, Some(config)) => walk_to_replay_csv(&config, &csv_input()?, &output, mode)?,
         (false, None) => {
             return Err(OfflineError::Usage(
                 "--config is required to replay a CSV walk".into(),

@@ -628,8 +628,18 @@ pub fn summary_statistics(path: &Path) -> Option<(u64, u64, u64)> {
 /// whose segments are not consecutive in the order given: concatenated,
 /// their steps would read as one run with records dropped.
 pub fn read(paths: &[PathBuf]) -> Result<Recording, RecordingError> {
+    read_with_progress(paths, |_, _| {})
+}
+
+/// [`read`], calling `progress(i, path)` before reading the `i`-th file
+/// (a day's run of many segments takes a while).
+pub fn read_with_progress(
+    paths: &[PathBuf],
+    mut progress: impl FnMut(usize, &Path),
+) -> Result<Recording, RecordingError> {
     let mut rec = Recording::default();
     for (i, p) in paths.iter().enumerate() {
+        progress(i, p);
         read_into(p, &mut rec, i == 0)?;
     }
     check_one_run(&rec.files)?;
