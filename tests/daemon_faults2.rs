@@ -57,7 +57,8 @@ fn write_recording(dir: &Path, name: &str, n: u64, skip: std::ops::Range<u64>) -
         chunk_size_bytes: 4096,
         rotate_size_bytes: 0,
         rotate_duration_s: 0.0,
-        full_rate_commands: false,
+        // Every command recorded: what the verdict counts below.
+        full_rate_commands: true,
     };
     let info = RecordingInfo {
         core_toml: rorag_formats::commented::to_commented_toml(&cfg, "test"),
@@ -329,7 +330,7 @@ fn python_reads_a_kill_9_recording_as_protocol_md_advises() {
         &dir,
         &inst,
         &format!(
-            "[loop]\ndeadline_ms = 100.0\n[recorder]\nenabled = true\npath = \"{}\"\nchunk_size_bytes = 8192\nflush_interval_ms = 0\n",
+            "[loop]\ndeadline_ms = 100.0\n[recorder]\nenabled = true\npath = \"{}\"\nchunk_size_bytes = 8192\nflush_interval_ms = 0\nfull_rate_commands = true\n",
             file.display()
         ),
     );

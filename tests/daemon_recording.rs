@@ -16,7 +16,10 @@ use rorag_suite::daemon::{
 };
 use rorag_suite::temp_dir;
 
-/// Python check: reads FILE with `mcap` and prints `sensor_count first last status_count config_bytes`.
+/// Python check: reads FILE with `mcap` and prints `sensor_count first last
+/// status_count config_bytes`; the sensor samples of a default recording
+/// from its CDR batches (docs/PROTOCOL.md: the sequence column, after the
+/// step column, byte plane by byte plane, as differences).
 const PY_READ: &str = r#"
 import json, sys
 from mcap.reader import make_reader
@@ -29,6 +32,17 @@ with open(sys.argv[1], "rb") as f:
             m = json.loads(message.data)
             assert message.log_time == m["t_ns"]
             seqs.append(m["sequence"])
+        elif channel.topic == "/rorag/sensor/batch":
+            assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+            d = message.data
+            n = int.from_bytes(d[4:8], "little")
+            col = d[12 + 8 * n:12 + 16 * n]
+            prev = 0  # the first row is its difference to 0
+            for i in range(n):
+                prev = (prev + sum(col[j * n + i] << (8 * j) for j in range(8))) % (1 << 64)
+                seqs.append(prev)
+        elif channel.topic == "/rorag/command":
+            assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
         elif channel.topic == "/rorag/status":
             status += 1
     for md in r.iter_metadata():
@@ -161,7 +175,12 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
         "the silence produced safe-state commands"
     );
     assert_eq!(rec.params.len(), 1);
-    assert_eq!(rec.timing.len(), published);
+    // The default recording: timing of 1 step in 100, commands of 1 in 20
+    // (and every timeout), digests of every command.
+    assert!(rec.timing.iter().all(|t| t.step % 100 == 0));
+    assert!(rec.timing.len() + 2 >= published / 100, "{}", rec.timing.len());
+    assert!(rec.command.iter().all(|c| c.timeout || c.step % 20 == 0));
+    assert!(!rec.digests.is_empty());
     assert!(rec.status.len() >= 10);
     assert!(rec.core_toml.contains("cycle_time_s"));
 
@@ -172,7 +191,15 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
     );
     assert_eq!(v.missing, 0);
     assert_eq!(v.compared, rec.command.len());
-    assert!(v.compared > published, "samples and timeouts compared");
+    assert!(
+        v.compared > published / 20,
+        "1 in 20 samples' commands and the timeouts compared"
+    );
+    assert_eq!(v.digest_mismatches, 0, "{v:?}");
+    assert!(
+        v.digested_commands > published,
+        "every sample's and timeout's command in a digest: {v:?}"
+    );
 
     // The CLI check agrees.
     let mut verify = Proc::start(
@@ -272,7 +299,7 @@ fn rotation_by_size_splits_the_recording_into_segments_that_replay_together() {
         &dir,
         &inst,
         &format!(
-            "[loop]\ndeadline_ms = 100.0\n[recorder]\nenabled = true\npath = \"{}\"\nchunk_size_bytes = 8192\nrotate_size_bytes = 65536\n",
+            "[loop]\ndeadline_ms = 100.0\n[recorder]\nenabled = true\npath = \"{}\"\nchunk_size_bytes = 8192\nrotate_size_bytes = 65536\nfull_rate_commands = true\n",
             file.display()
         ),
     );

@@ -95,10 +95,18 @@ def test_read_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr[-2000:]
     rec = rorag.read_mcap(out)
     sensor = rec["/rorag/sensor"]
+    # A default recording: every sample, from the CDR batches.
     assert np.array_equal(np.sort(sensor["sequence"]), np.arange(len(sensor["sequence"])))
     assert len(sensor["sequence"]) >= 11000
+    assert np.all(np.diff(sensor["step"].astype(np.int64)) >= 1)
+    # The commands of every 20th step (CDR) and every timeout; the rest only
+    # as digests, which `rorag replay` checks.
     command = rec["/rorag/command"]
-    assert set(sensor["sequence"]) <= set(command["sequence"])
+    assert rec.digest_only and rec.decimation == 20
+    sample_commands = command["step"][~command["timeout"].astype(bool)]
+    assert np.all(sample_commands % 20 == 0) and len(sample_commands) >= 11000 // 20
+    assert set(command["sequence"][~command["timeout"].astype(bool)]) <= set(sensor["sequence"])
+    assert len(rec["/rorag/command/digest"]["sha256"]) >= 11
     assert np.all(np.isfinite(command["thigh_ref_deg"]))
     info = rorag.recording.read_mcap_info(out)
     cfg = rorag.Config.from_toml(info["metadata"]["config"]["core_toml"])
@@ -107,4 +115,7 @@ def test_read_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
     assert sensor["t_s"][0] == 0.0 and sensor["t_ns"].dtype == np.uint64
     assert command["status"].dtype == np.uint32 and command["phase_a"].dtype == bool
     v = rec.verify()
-    assert v["compared"] >= 11000 and v["mismatches"] == 0 and v["missing"] == 0, v
+    assert v["compared"] >= 11000 // 20 and v["mismatches"] == 0 and v["missing"] == 0, v
+    assert v["decimation"] == 20 and v["digests_unchecked"] >= 11, v
+    # Every step's command, regenerated: the replay has a row per sample.
+    assert len(rec.replay()["step"]) >= len(sensor["step"])

@@ -90,7 +90,7 @@ def test_verify_replays_and_finds_one_changed_bit(tmp_path: Path, walk: Dict[str
     write_run(p, walk, walk_config)
     v = rorag.read_mcap(p).verify()
     assert v == {"steps": 3001, "compared": 3001, "mismatches": 0, "missing": 0, "first_mismatch_step": None,
-                 "differing_columns": []}
+                 "differing_columns": [], "decimation": 1, "digests_unchecked": 0}
     bad = tmp_path / "bad.mcap"
     write_run(bad, walk, walk_config, corrupt_step=2500)
     v = rorag.read_mcap(bad).verify()

@@ -1,21 +1,31 @@
 """Reading ``rorag`` MCAP recordings into numpy arrays (needs the ``mcap``
 package: ``pip install rorag[mcap]``).
 
-The daemon records JSON-encoded channels (sensor, command, status, timing,
-params) with scalar fields and log time = sample time (the daemon's
-``CLOCK_MONOTONIC``). :func:`read_mcap` returns a :class:`Recording`: one
-dict of arrays per topic, times also relative to the first sample, the
-columns of ``Generator.process`` in its dtypes, the recorded configuration
-as a :class:`rorag.Config`, and :meth:`Recording.verify` to replay the
-recording through the core and compare every command. It reads the file in
-one forward pass, so a file cut short by a crash (no summary section) still
-yields every complete message before the damage (``recovered``).
+The daemon records channels with scalar fields and log time = sample time
+(the daemon's ``CLOCK_MONOTONIC``). A default recording holds the sensor
+samples at full rate in CDR batches (``/rorag/sensor/batch``, read here into
+the ``/rorag/sensor`` topic, bit for bit), the commands of every 20th step
+and every timeout in CDR (``/rorag/command``), and SHA-256 digests of every
+command (``/rorag/command/digest``); a recording with ``[recorder]
+full_rate_commands`` holds every sample and command as JSON. The other
+channels (status, timing, params) are JSON. :func:`read_mcap` returns a
+:class:`Recording`: one dict of arrays per topic, times also relative to the
+first sample, the columns of ``Generator.process`` in its dtypes, the
+recorded configuration as a :class:`rorag.Config`, and
+:meth:`Recording.verify` to replay the recording through the core and
+compare every recorded command. The digests of the commands a default
+recording leaves out are checked by ``rorag replay`` and ``rorag
+verify-recording``, not here (:attr:`Recording.digest_only`). It reads the
+file in one forward pass, so a file cut short by a crash (no summary
+section) still yields every complete message before the damage
+(``recovered``).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import struct
 import warnings
 from typing import IO, Any, Dict, Iterable, List, Optional, Tuple, TypedDict, Union
 
@@ -28,7 +38,8 @@ from ._checks import input_error
 __all__ = ["MCAP_MAGIC", "Recording", "Verification", "read_mcap", "read_mcap_info"]
 
 PathLike = Union[str, "os.PathLike[str]"]
-Records = Tuple[Dict[str, List[Dict[str, Any]]], Dict[str, List[int]], Dict[str, Dict[str, str]], bool, str]
+Records = Tuple[Dict[str, List[Dict[str, Any]]], Dict[str, List[int]], Dict[str, Dict[str, str]], bool, str,
+                Dict[str, List[npt.NDArray[Any]]]]
 
 #: The first bytes of every MCAP file.
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -40,6 +51,45 @@ SENSOR_FLAG_NO_KNEE = 1
 #: Topics of a daemon recording (``rorag_record::topic``).
 SENSOR, COMMAND, STATUS, TIMING, PARAMS = (
     "/rorag/sensor", "/rorag/command", "/rorag/status", "/rorag/timing", "/rorag/params")
+#: The full-rate sensor batches of a default recording, and the command digests.
+SENSOR_BATCH, COMMAND_DIGEST = "/rorag/sensor/batch", "/rorag/command/digest"
+
+#: The columns of a sensor batch (``rorag_record::batch``): name, bytes,
+#: dtype, and whether stored as differences to the previous row.
+_BATCH_COLUMNS = (("step", 8, "<u8", True), ("sequence", 8, "<u8", True), ("t_ns", 8, "<u8", True),
+                  ("thigh_deg", 8, "<f8", False), ("knee_deg", 8, "<f8", False),
+                  ("axial_load_n", 8, "<f8", False), ("flags", 4, "<u4", False), ("dropped", 1, "u1", False))
+#: A CDR command (``rorag_record::messages::command_cdr``): its fields after
+#: the 4-byte encapsulation header.
+_COMMAND_CDR = struct.Struct("<4xQQQdddddBBBBIdQ?")
+_COMMAND_CDR_FIELDS = ("step", "sequence", "t_ns", "knee_ref_deg", "thigh_ref_deg", "damper_current_a",
+                       "omega_rad_s", "thigh_filtered_deg", "mode", "phase_a", "phase_b", "gait_state",
+                       "status", "gait_phase", "params_revision", "timeout")
+
+
+def _decode_batch(data: bytes, out: Dict[str, List[npt.NDArray[Any]]]) -> None:
+    """Appends the columns of one ``/rorag/sensor/batch`` message to ``out``."""
+    if data[:4] != b"\x00\x01\x00\x00" or len(data) < 12:
+        raise ValueError("not a little-endian CDR sensor batch")
+    n, length = struct.unpack_from("<II", data, 4)
+    raw = np.frombuffer(data, dtype=np.uint8, offset=12)
+    if length != n * 53 or raw.size != length:
+        raise ValueError(f"a sensor batch of {n} samples declares {length} bytes and holds {raw.size}")
+    at = 0
+    for name, width, dtype, delta in _BATCH_COLUMNS:
+        planes = raw[at:at + width * n].reshape(width, n)
+        col = np.ascontiguousarray(planes.T).view(dtype).reshape(n)
+        if delta:
+            col = np.cumsum(col, dtype=np.uint64)  # wraps modulo 2**64, as the writer's differences
+        out.setdefault(name, []).append(col.copy())
+        at += width * n
+
+
+def _decode_command(data: bytes) -> Dict[str, Any]:
+    """The fields of one CDR ``/rorag/command`` message."""
+    if len(data) != _COMMAND_CDR.size or data[:4] != b"\x00\x01\x00\x00":
+        raise ValueError(f"{len(data)} bytes, not a {_COMMAND_CDR.size}-byte CDR command")
+    return dict(zip(_COMMAND_CDR_FIELDS, _COMMAND_CDR.unpack(data)))
 
 #: Dtypes of the ``Generator.process`` columns a command carries.
 _PROCESS_DTYPES = {"phase_a": np.bool_, "phase_b": np.bool_, "status": np.uint32, "gait_state": np.uint8}
@@ -56,6 +106,10 @@ class Verification(TypedDict):
     first_mismatch_step: Optional[int]
     #: Columns that differ somewhere (empty when ``mismatches`` is 0).
     differing_columns: List[str]
+    #: One sample command in how many steps was recorded (1: all).
+    decimation: int
+    #: Digest blocks of the commands, checked by ``rorag replay``, not here.
+    digests_unchecked: int
 
 
 def _import_mcap() -> Any:
@@ -93,6 +147,7 @@ def _scan(stream: IO[bytes], topics: Optional[Iterable[str]], name: str) -> Reco
     rows: Dict[str, List[Dict[str, Any]]] = {}
     times: Dict[str, List[int]] = {}
     metadata: Dict[str, Dict[str, str]] = {}
+    batches: Dict[str, List[npt.NDArray[Any]]] = {}
     recovered = False
     problem = ""
     reader = StreamReader(stream, validate_crcs=False)
@@ -104,18 +159,27 @@ def _scan(stream: IO[bytes], topics: Optional[Iterable[str]], name: str) -> Reco
                 metadata[record.name] = dict(record.metadata)
             elif isinstance(record, Message):
                 channel = channels.get(record.channel_id)
-                if channel is None or (wanted is not None and channel.topic not in wanted):
+                if channel is None:
                     continue
-                if channel.message_encoding != "json":
+                topic = SENSOR if channel.topic == SENSOR_BATCH else channel.topic
+                if wanted is not None and topic not in wanted:
+                    continue
+                if channel.message_encoding == "cdr" and channel.topic == SENSOR_BATCH:
+                    _decode_batch(record.data, batches)
                     continue
                 flat: Dict[str, Any] = {}
-                _flatten("", json.loads(record.data), flat)
-                rows.setdefault(channel.topic, []).append(flat)
-                times.setdefault(channel.topic, []).append(record.log_time)
+                if channel.message_encoding == "cdr" and channel.topic == COMMAND:
+                    flat = _decode_command(record.data)
+                elif channel.message_encoding == "json":
+                    _flatten("", json.loads(record.data), flat)
+                else:
+                    continue
+                rows.setdefault(topic, []).append(flat)
+                times.setdefault(topic, []).append(record.log_time)
     except Exception as e:  # a truncated or damaged tail: keep what was read
         recovered = True
         problem = f"{type(e).__name__}: {e}"
-    return rows, times, metadata, recovered, problem
+    return rows, times, metadata, recovered, problem, batches
 
 
 def _column(values: List[Any]) -> npt.NDArray[Any]:
@@ -168,6 +232,21 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         self.recovered = recovered
         self.problem = problem
         self.path = path
+
+    @property
+    def decimation(self) -> int:
+        """One sample command in how many steps the file holds (1: every
+        command; a default recording: 20, and every timeout)."""
+        return int(self.metadata.get("rorag", {}).get("command_decimation", "1") or 1)
+
+    @property
+    def digest_only(self) -> bool:
+        """Whether the commands between the recorded ones exist only as
+        SHA-256 digests (``/rorag/command/digest``): :meth:`replay`
+        regenerates them, :meth:`verify` compares the recorded ones, and
+        ``rorag replay --input FILE`` (or ``rorag verify-recording``) checks
+        the digests too."""
+        return self.decimation > 1
 
     @property
     def config(self) -> _rorag.Config:
@@ -246,7 +325,12 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         with the recorded one, bit for bit (NaN equals NaN; status on the
         core's bits, ``rorag.CORE_STATUS_MASK``): ``{"steps", "compared",
         "mismatches", "missing", "first_mismatch_step",
-        "differing_columns"}``. A faithful recording gives 0 mismatches."""
+        "differing_columns", "decimation", "digests_unchecked"}``. A
+        faithful recording gives 0 mismatches. In a default recording
+        (:attr:`digest_only`) only the recorded commands (1 in
+        ``decimation`` steps and every timeout) are compared, ``missing``
+        counts only those, and ``digests_unchecked`` says how many digest
+        blocks cover the rest: ``rorag replay`` checks them."""
         if COMMAND not in self or "step" not in self[COMMAND]:
             raise input_error(f"{self.path}: no {COMMAND} messages to compare with (read with topics= that leave "
                               f"it out? read_mcap(path) reads every topic; verify needs {SENSOR} and {COMMAND})")
@@ -255,6 +339,8 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
         index = {int(step): i for i, step in enumerate(c["step"])}
         rows = np.array([index.get(int(s), -1) for s in out["step"]], dtype=np.int64)
         have = rows >= 0
+        timeouts = set(int(s) for s, t in zip(c["step"], c.get("timeout", np.zeros(0, bool))) if t)
+        expected = np.array([int(s) % self.decimation == 0 or int(s) in timeouts for s in out["step"]], dtype=bool)
         r = rows[have]
         bad = np.zeros(int(have.sum()), dtype=bool)
         differing = []
@@ -283,9 +369,11 @@ class Recording(Dict[str, Dict[str, npt.NDArray[Any]]]):
             "steps": int(len(out["step"])),
             "compared": int(have.sum()),
             "mismatches": int(bad.sum()),
-            "missing": int((~have).sum()),
+            "missing": int((~have & expected).sum()),
             "first_mismatch_step": first,
             "differing_columns": differing,
+            "decimation": self.decimation,
+            "digests_unchecked": len(self.get(COMMAND_DIGEST, {}).get("sha256", ())),
         }
 
 
@@ -307,7 +395,7 @@ def read_mcap(path: PathLike, topics: Optional[Iterable[str]] = None) -> Recordi
     """
     name = os.fspath(path)
     with open(path, "rb") as f:
-        rows, times, metadata, recovered, problem = _scan(f, topics, name)
+        rows, times, metadata, recovered, problem, batches = _scan(f, topics, name)
     if recovered:
         warnings.warn(f"{name}: recording is damaged or unfinished ({problem}); "
                       "returning the messages before the damage", RuntimeWarning, stacklevel=2)
@@ -324,6 +412,11 @@ def read_mcap(path: PathLike, topics: Optional[Iterable[str]] = None) -> Recordi
         for field in names:
             cols[field] = _typed(field, _column([m.get(field) for m in messages])[order])
         result[topic] = cols
+    if batches:
+        cols = {k: np.concatenate(v) for k, v in batches.items()}
+        cols["dropped"] = cols["dropped"].astype(bool)
+        order = np.argsort(cols["t_ns"], kind="stable")
+        result[SENSOR] = {"log_time_ns": cols["t_ns"][order], **{k: v[order] for k, v in cols.items()}}
     t0 = _first_stamp(result)
     for cols in result.values():
         cols["log_time_s"] = _relative(cols["log_time_ns"], t0)
@@ -353,10 +446,13 @@ def read_mcap_info(path: PathLike) -> Dict[str, Any]:
     gives the same on its :class:`Recording`."""
     name = os.fspath(path)
     with open(path, "rb") as f:
-        rows, _, metadata, recovered, problem = _scan(f, None, name)
+        rows, _, metadata, recovered, problem, batches = _scan(f, None, name)
+    counts = {k: len(v) for k, v in rows.items()}
+    if batches:
+        counts[SENSOR] = int(sum(len(b) for b in batches["step"]))
     return {
         "metadata": metadata,
-        "message_counts": {k: len(v) for k, v in rows.items()},
+        "message_counts": counts,
         "recovered": recovered,
         "problem": problem,
     }
