@@ -2,8 +2,11 @@
 //! derived JSON Schemas ([`messages`]), the control loop's [`Record`], the
 //! segment writer ([`writer`]) and the names of its files ([`naming`]),
 //! reading back ([`reader`]), recovering unfinished files ([`recover`]),
-//! the step-by-step inputs a verifier replays ([`steps`]) and the simulated
-//! knee's own file ([`plant`]).
+//! the step-by-step inputs a verifier replays ([`steps`]), the simulated
+//! knee's own file ([`plant`]), the full-rate sensor batches of a default
+//! recording ([`batch`]), the digests that prove its decimated commands
+//! ([`digest`]) and the retention budget of a recordings directory
+//! ([`retention`]).
 //!
 //! Depends on the protocol (the payloads it records) and on mcap; not on the
 //! daemon: the daemon's recorder thread feeds [`writer::SegmentWriter`], and
