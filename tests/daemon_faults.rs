@@ -185,10 +185,20 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
     let status = client
         .status_until(Duration::from_secs(3), |s| s.samples >= 1000)
         .expect("status");
-    assert_eq!(status.recorder_state, rorag_protocol::RECORDER_FAILED, "{status:?}");
+    assert_eq!(
+        status.recorder_state,
+        rorag_protocol::RECORDER_FAILED,
+        "{status:?}"
+    );
     assert_eq!(status.recorder_deleted_files, 1, "the old run went first");
-    assert!(!old.exists() && junk.exists(), "only recordings are deleted");
-    assert!(status.commands >= 1000, "the knee is controlled: {status:?}");
+    assert!(
+        !old.exists() && junk.exists(),
+        "only recordings are deleted"
+    );
+    assert!(
+        status.commands >= 1000,
+        "the knee is controlled: {status:?}"
+    );
     assert!(rorag_record::naming::runs_in(&disk, "r").is_empty());
     // Room again: the recording resumes, into a new run.
     std::fs::remove_file(&junk).unwrap();
@@ -208,11 +218,22 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
     daemon.signal(libc::SIGTERM);
     let exit = daemon.wait(Duration::from_secs(10));
     let log = daemon.log_text();
-    assert_eq!(exit.code(), Some(3), "a recording with a gap fails the run: {log}");
-    assert_eq!(log.matches("recorder_failed").count(), 1, "said once: {log}");
+    assert_eq!(
+        exit.code(),
+        Some(3),
+        "a recording with a gap fails the run: {log}"
+    );
+    assert_eq!(
+        log.matches("recorder_failed").count(),
+        1,
+        "said once: {log}"
+    );
     assert!(log.contains("recording_resumed"), "{log}");
     let runs = rorag_record::naming::runs_in(&disk, "r");
     assert_eq!(runs.len(), 1, "{runs:?}");
     let rec = rorag_record::read(&runs[0].segments).unwrap();
-    assert!(rec.sensor.iter().any(|s| s.sequence >= 1000), "recorded after the resume");
+    assert!(
+        rec.sensor.iter().any(|s| s.sequence >= 1000),
+        "recorded after the resume"
+    );
 }

@@ -178,7 +178,11 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
     // The default recording: timing of 1 step in 100, commands of 1 in 20
     // (and every timeout), digests of every command.
     assert!(rec.timing.iter().all(|t| t.step % 100 == 0));
-    assert!(rec.timing.len() + 2 >= published / 100, "{}", rec.timing.len());
+    assert!(
+        rec.timing.len() + 2 >= published / 100,
+        "{}",
+        rec.timing.len()
+    );
     assert!(rec.command.iter().all(|c| c.timeout || c.step % 20 == 0));
     assert!(!rec.digests.is_empty());
     assert!(rec.status.len() >= 10);

@@ -122,7 +122,7 @@ fn stems(dir: &Path, stem: Option<&str>) -> Vec<String> {
 
 /// `YYYY-mm-dd HH:MM:SS` of a run id's UTC stamp.
 fn start_of(run_id: &str) -> String {
-    let stamp = run_id.rsplitn(4, '-').nth(2).unwrap_or("");
+    let stamp = run_id.rsplit('-').nth(2).unwrap_or("");
     if stamp.len() != 16 {
         return "?".into();
     }
@@ -381,7 +381,7 @@ fn export(a: &ExportArgs) -> Result<(), CliError> {
     writeln!(out, "{EXPORT_COLUMNS}").map_err(werr)?;
     let mut rows = 0usize;
     for s in rec.sensor.iter().filter(|s| !s.dropped) {
-        let t_s = s.t_ns.saturating_sub(t0) as f64 * 1e-9;
+        let t_s = rorag_core::time::ns_to_seconds(s.t_ns.saturating_sub(t0));
         if a.from_s.is_some_and(|f| t_s < f) || a.to_s.is_some_and(|t| t_s > t) {
             continue;
         }
@@ -412,7 +412,7 @@ fn export(a: &ExportArgs) -> Result<(), CliError> {
         )
         .map_err(werr)?;
         rows += 1;
-        if rows % 1_000_000 == 0 {
+        if rows.is_multiple_of(1_000_000) {
             eprintln!("  {rows} rows ...");
         }
     }

@@ -673,6 +673,12 @@ fn status_line(
         ),
         _ => "not recording".to_string(),
     };
+    let deleted = health.deleted_files.load(Ordering::Relaxed);
+    let recorder = if deleted > 0 {
+        format!("{recorder}, {deleted} old recording files deleted by the budget")
+    } else {
+        recorder
+    };
     format!(
         "{} samples, {} rejected, {} deadline misses, {} backlog dropped, {} recorder drops, loop p99 {} us, {recorder}{}",
         s.samples,

@@ -146,7 +146,7 @@ impl Recording {
 
     /// Whether a sample's command at `step` was recorded (timeouts always are).
     pub fn records_command_of(&self, step: u64) -> bool {
-        step % self.decimation() == 0
+        step.is_multiple_of(self.decimation())
     }
 }
 

@@ -261,13 +261,8 @@ mod tests {
             min_free_bytes: 0,
         };
         let dry = enforce(&dir, "r", &budget, &[], true).unwrap();
-        assert_eq!(
-            dry.deleted
-                .iter()
-                .map(|d| d.run_id.clone())
-                .collect::<Vec<_>>(),
-            [oldest.clone()]
-        );
+        let would: Vec<&str> = dry.deleted.iter().map(|d| d.run_id.as_str()).collect();
+        assert_eq!(would, [oldest.as_str()]);
         assert_eq!(ids(&dir).len(), 3, "a dry run deletes nothing");
         let pass = enforce(&dir, "r", &budget, &[], false).unwrap();
         assert!(pass.met, "{pass:?}");

@@ -501,8 +501,8 @@ impl SegmentWriter {
                 sent_ns,
             } => {
                 n += seg.digest(command, buf, &path)?;
-                let decimated = command.step % DECIMATION_STEPS == 0;
-                let timing_due = full || command.step % TIMING_DECIMATION_STEPS == 0;
+                let decimated = command.step.is_multiple_of(DECIMATION_STEPS);
+                let timing_due = full || command.step.is_multiple_of(TIMING_DECIMATION_STEPS);
                 if full {
                     seg.put_json(
                         c_sensor,
