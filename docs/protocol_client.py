@@ -167,7 +167,7 @@ def main() -> int:
     n = int(sys.argv[2]) if len(sys.argv) > 2 else 300
     assert ctypes.sizeof(SensorSample) == 48 and ctypes.sizeof(Command) == 96
     assert ctypes.sizeof(ParamsRequest) == 88 and ctypes.sizeof(ParamsAck) == 128
-    assert ctypes.sizeof(DaemonStatus) == 200
+    assert ctypes.sizeof(DaemonStatus) == 208
 
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
     sensor = pubsub(node, f"{instance}/sensor", SensorSample, 4, 0).publisher_builder().create()

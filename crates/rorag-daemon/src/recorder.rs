@@ -30,9 +30,11 @@
 //! every deletion is logged and counted (`recorder_deleted_files` in
 //! `P/status`). When even that leaves less than `min_free_bytes` free, the
 //! recording stops cleanly (the open file finished, `recorder_state`
-//! failed); while it is stopped, failed by a full disk or any other write
-//! error, a pass every [`RETRY_INTERVAL_S`] frees what it can and, once the
-//! budget holds again, starts a new run (`recording_resumed`).
+//! failed), and a pass every [`RETRY_INTERVAL_S`] starts a new run once the
+//! space is back (`recording_resumed`). After a write error (a full disk
+//! below a `min_free_bytes` of 0, an I/O error) the same happens once a pass
+//! has deleted an old run. A run that alone exceeds `max_total_bytes` goes
+//! on: only closed runs are deleted.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -491,8 +493,18 @@ impl Writing<'_> {
                     self.stop_below_minimum(pass.free_bytes);
                 }
             }
+            // Paused for want of space: try again once the pass finds it.
+            None if self.below_minimum && elapsed >= RETRY_INTERVAL_S => self.start(false),
+            // A write error (a full disk): a new run only after a pass
+            // freed space, so that a disk that stays full does not get a
+            // new, at once failing file every interval.
             None if self.summary.error.is_some() && elapsed >= RETRY_INTERVAL_S => {
-                self.start(false);
+                if self
+                    .retention_pass(None)
+                    .is_some_and(|pass| !pass.deleted.is_empty())
+                {
+                    self.start(false);
+                }
             }
             None => {}
         }
