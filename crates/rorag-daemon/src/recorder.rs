@@ -479,34 +479,34 @@ impl Writing<'_> {
     fn retention_if_due(&mut self) {
         let Some(budget) = self.retention else { return };
         let elapsed = self.last_pass.elapsed().as_secs();
-        match &self.writer {
-            Some(w) => {
-                let rotated = w.files().len() != self.segments;
-                if !rotated && elapsed < RETENTION_INTERVAL_S {
-                    return;
-                }
-                self.segments = w.files().len();
-                let own = w.run_id().to_string();
-                if let Some(pass) = self.retention_pass(Some(&own))
-                    && pass.free_bytes < budget.min_free_bytes
-                {
-                    self.stop_below_minimum(pass.free_bytes);
-                }
+        if let Some(w) = &self.writer {
+            let rotated = w.files().len() != self.segments;
+            if !rotated && elapsed < RETENTION_INTERVAL_S {
+                return;
             }
+            self.segments = w.files().len();
+            let own = w.run_id().to_string();
+            if let Some(pass) = self.retention_pass(Some(&own))
+                && pass.free_bytes < budget.min_free_bytes
+            {
+                self.stop_below_minimum(pass.free_bytes);
+            }
+            return;
+        }
+        if self.summary.error.is_none() || elapsed < RETRY_INTERVAL_S {
+            return;
+        }
+        if self.below_minimum {
             // Paused for want of space: try again once the pass finds it.
-            None if self.below_minimum && elapsed >= RETRY_INTERVAL_S => self.start(false),
+            self.start(false);
+        } else if self
+            .retention_pass(None)
+            .is_some_and(|pass| !pass.deleted.is_empty())
+        {
             // A write error (a full disk): a new run only after a pass
             // freed space, so that a disk that stays full does not get a
             // new, at once failing file every interval.
-            None if self.summary.error.is_some() && elapsed >= RETRY_INTERVAL_S => {
-                if self
-                    .retention_pass(None)
-                    .is_some_and(|pass| !pass.deleted.is_empty())
-                {
-                    self.start(false);
-                }
-            }
-            None => {}
+            self.start(false);
         }
     }
 
