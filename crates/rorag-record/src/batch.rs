@@ -95,41 +95,42 @@ pub fn decode(data: &[u8], out: &mut Vec<SensorMsg>) -> Result<(), String> {
             columns.len()
         ));
     }
+    // Filled in place, column by column: no memory beyond the rows read.
+    let first = out.len();
+    out.resize(first + n, SensorMsg::default());
+    let rows = &mut out[first..];
     let mut at = 0usize;
-    let mut column = |width: usize| -> Vec<u64> {
-        let mut v = vec![0u64; n];
-        for plane in 0..width {
-            for (i, x) in v.iter_mut().enumerate() {
-                *x |= u64::from(columns[at + plane * n + i]) << (8 * plane);
+    let mut column = |width: usize, put: &mut dyn FnMut(&mut SensorMsg, u64)| {
+        for (i, row) in rows.iter_mut().enumerate() {
+            let mut x = 0u64;
+            for plane in 0..width {
+                x |= u64::from(columns[at + plane * n + i]) << (8 * plane);
             }
+            put(row, x);
         }
         at += width * n;
-        v
     };
-    let undelta = |mut v: Vec<u64>| {
-        for i in 1..v.len() {
-            v[i] = v[i].wrapping_add(v[i - 1]);
-        }
-        v
-    };
-    let step = undelta(column(8));
-    let sequence = undelta(column(8));
-    let t_ns = undelta(column(8));
-    let thigh = column(8);
-    let knee = column(8);
-    let load = column(8);
-    let flags = column(4);
-    let dropped = column(1);
-    out.extend((0..n).map(|i| SensorMsg {
-        step: step[i],
-        sequence: sequence[i],
-        t_ns: t_ns[i],
-        thigh_deg: f64::from_bits(thigh[i]),
-        knee_deg: f64::from_bits(knee[i]),
-        axial_load_n: f64::from_bits(load[i]),
-        flags: flags[i] as u32,
-        dropped: dropped[i] != 0,
-    }));
+    // The integer columns are differences to the previous row.
+    let mut prev = 0u64;
+    column(8, &mut |r, x| {
+        prev = prev.wrapping_add(x);
+        r.step = prev;
+    });
+    let mut prev = 0u64;
+    column(8, &mut |r, x| {
+        prev = prev.wrapping_add(x);
+        r.sequence = prev;
+    });
+    let mut prev = 0u64;
+    column(8, &mut |r, x| {
+        prev = prev.wrapping_add(x);
+        r.t_ns = prev;
+    });
+    column(8, &mut |r, x| r.thigh_deg = f64::from_bits(x));
+    column(8, &mut |r, x| r.knee_deg = f64::from_bits(x));
+    column(8, &mut |r, x| r.axial_load_n = f64::from_bits(x));
+    column(4, &mut |r, x| r.flags = x as u32);
+    column(1, &mut |r, x| r.dropped = x != 0);
     Ok(())
 }
 
