@@ -74,7 +74,7 @@ impl Health {
 }
 
 /// Seconds between two retention passes while recording: 60 s at about
-/// 70 MB an hour is about 1.2 MB of overshoot, far below any budget worth
+/// 75 MB an hour is about 1.3 MB of overshoot, far below any budget worth
 /// setting; a directory listing and a `statvfs` a minute cost nothing.
 pub const RETENTION_INTERVAL_S: u64 = 60;
 

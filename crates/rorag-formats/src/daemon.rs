@@ -160,7 +160,7 @@ pub struct RecorderConfig {
     /// samples at full rate in batches, the commands and timing of every
     /// 20th step, and a SHA-256 digest of every command, from which replay
     /// proves every command bit for bit (`docs/PROTOCOL.md`, *Recording*;
-    /// about 70 MB an hour at 1 kHz).
+    /// about 75 MB an hour at 1 kHz on the demo).
     pub full_rate_commands: bool,
     /// The most bytes the runs of the recording stem may take together,
     /// the open run included; the oldest closed runs are deleted, whole,
