@@ -157,8 +157,8 @@ pub struct RecorderConfig {
     pub rotate_duration_s: f64,
     /// Record every command, sample and timing as its own JSON message
     /// (lab use, about 650 MB an hour at 1 kHz). Off (the default): the
-    /// samples at full rate in batches, the commands and timing of every
-    /// 20th step, and a SHA-256 digest of every command, from which replay
+    /// samples at full rate in batches, the commands of every 20th step
+    /// (the timing of every 100th), and a SHA-256 digest of every command, from which replay
     /// proves every command bit for bit (`docs/PROTOCOL.md`, *Recording*;
     /// about 75 MB an hour at 1 kHz on the demo).
     pub full_rate_commands: bool,
