@@ -236,4 +236,6 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
         rec.sensor.iter().any(|s| s.sequence >= 1000),
         "recorded after the resume"
     );
+    drop(_unmount);
+    let _ = std::fs::remove_dir_all(&dir);
 }
