@@ -5,6 +5,7 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+use crate::digest::DigestMsg;
 use crate::messages::{CommandMsg, ParamsMsg, SensorMsg, StatusMsg, TimingMsg, topic};
 use crate::plant::PlantMsg;
 
@@ -120,10 +121,33 @@ pub struct Recording {
     pub params: Vec<ParamsMsg>,
     /// `/rorag/sim/plant` (only in the simulator's file, [`crate::plant`]).
     pub plant: Vec<PlantMsg>,
+    /// `/rorag/command/digest`: digests of every command (absent in
+    /// recordings made before digests).
+    pub digests: Vec<DigestMsg>,
+    /// One command of how many steps is on `/rorag/command` (timeouts
+    /// always are): 1 for a full-rate recording, and for one that predates
+    /// the `command_decimation` metadata; 0 when not read yet.
+    pub command_decimation: u64,
+    /// The payload layout the daemon wrote (`rorag` metadata; 0 when absent):
+    /// the `layout_version` its commands carried, which their digests cover.
+    pub layout_version: u32,
     /// Why reading stopped early (an unfinished file), if it did.
     pub damage: Option<String>,
     /// The files read, in order.
     pub files: Vec<FileInfo>,
+}
+
+impl Recording {
+    /// One command in how many steps was recorded ([`Self::command_decimation`],
+    /// at least 1).
+    pub fn decimation(&self) -> u64 {
+        self.command_decimation.max(1)
+    }
+
+    /// Whether a sample's command at `step` was recorded (timeouts always are).
+    pub fn records_command_of(&self, step: u64) -> bool {
+        step.is_multiple_of(self.decimation())
+    }
 }
 
 /// The 8 bytes every MCAP file starts with.
@@ -438,7 +462,7 @@ pub(crate) fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
 struct Lengths {
     core_toml: String,
     file_toml: String,
-    rows: [usize; 6],
+    rows: [usize; 7],
     files: usize,
     damage: Option<String>,
 }
@@ -455,6 +479,7 @@ impl Recording {
                 self.status.len(),
                 self.params.len(),
                 self.plant.len(),
+                self.digests.len(),
             ],
             files: self.files.len(),
             damage: self.damage.clone(),
@@ -464,7 +489,8 @@ impl Recording {
 
 impl Lengths {
     fn restore(self, mut rec: Recording) -> Recording {
-        let [a, b, c, d, e, f] = self.rows;
+        let [a, b, c, d, e, f, g] = self.rows;
+        rec.digests.truncate(g);
         rec.sensor.truncate(a);
         rec.command.truncate(b);
         rec.timing.truncate(c);
@@ -508,15 +534,47 @@ fn read_unguarded<R: std::io::Read>(
             Event::Metadata(m) if m.name == "rorag" => {
                 info.run_id = m.metadata.get("run_id").cloned();
                 info.segment = m.metadata.get("segment").and_then(|s| s.parse().ok());
+                if first {
+                    rec.layout_version = m
+                        .metadata
+                        .get("layout_version")
+                        .and_then(|s| s.parse().ok())
+                        .unwrap_or(0);
+                    rec.command_decimation = m
+                        .metadata
+                        .get("command_decimation")
+                        .and_then(|s| s.parse().ok())
+                        .unwrap_or(1);
+                }
             }
             Event::Metadata(_) => {}
             Event::Message { channel, data, .. } => match channel.topic.as_str() {
                 topic::SENSOR => rec.sensor.push(parse(path, topic::SENSOR, data)?),
+                topic::COMMAND if channel.message_encoding == "cdr" => {
+                    rec.command
+                        .push(crate::messages::command_cdr::decode(data).map_err(|why| {
+                            RecordingError::Corrupt {
+                                path: path.to_path_buf(),
+                                detail: format!("{} message: {why}", topic::COMMAND),
+                            }
+                        })?)
+                }
                 topic::COMMAND => rec.command.push(parse(path, topic::COMMAND, data)?),
                 topic::TIMING => rec.timing.push(parse(path, topic::TIMING, data)?),
                 topic::STATUS => rec.status.push(parse(path, topic::STATUS, data)?),
                 topic::PARAMS => rec.params.push(parse(path, topic::PARAMS, data)?),
                 topic::PLANT => rec.plant.push(parse(path, topic::PLANT, data)?),
+                topic::COMMAND_DIGEST => {
+                    rec.digests.push(parse(path, topic::COMMAND_DIGEST, data)?)
+                }
+                topic::SENSOR_BATCH => {
+                    crate::batch::decode(data, &mut rec.sensor).map_err(|why| {
+                        RecordingError::Corrupt {
+                            path: path.to_path_buf(),
+                            detail: format!("{} message: {why}", topic::SENSOR_BATCH),
+                        }
+                    })?
+                }
                 _ => {}
             },
         }
@@ -531,13 +589,57 @@ fn read_unguarded<R: std::io::Read>(
     Ok(())
 }
 
+/// What a finished file's summary says of it: message count and the first
+/// and last log times, ns (the Statistics record); `None` for a file
+/// without a summary (unfinished) or without statistics. Reads the footer
+/// and the summary section only (at most 16 MiB of it).
+pub fn summary_statistics(path: &Path) -> Option<(u64, u64, u64)> {
+    use std::io::{Seek, SeekFrom};
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    let mut tail = [0u8; 37];
+    f.seek(SeekFrom::Start(len.checked_sub(37)?)).ok()?;
+    f.read_exact(&mut tail).ok()?;
+    if tail[0] != OP_FOOTER || &tail[29..] != MCAP_MAGIC.as_slice() {
+        return None;
+    }
+    let start = u64_at(&tail, 9)?;
+    let end = len - 37;
+    if start == 0 || start >= end || end - start > MAX_CHUNK_BYTES {
+        return None;
+    }
+    let mut summary = vec![0u8; (end - start) as usize];
+    f.seek(SeekFrom::Start(start)).ok()?;
+    f.read_exact(&mut summary).ok()?;
+    let mut at = 0usize;
+    while at + RECORD_HEADER <= summary.len() {
+        let len = usize::try_from(u64_at(&summary, at + 1)?).ok()?;
+        let body = summary.get(at + RECORD_HEADER..at + RECORD_HEADER + len)?;
+        if summary[at] == op::STATISTICS {
+            return Some((u64_at(body, 0)?, u64_at(body, 26)?, u64_at(body, 34)?));
+        }
+        at += RECORD_HEADER + len;
+    }
+    None
+}
+
 /// Reads the segments of one recording, in order. Refuses a set whose
 /// files come from different runs (their `run_id` metadata differ), or
 /// whose segments are not consecutive in the order given: concatenated,
 /// their steps would read as one run with records dropped.
 pub fn read(paths: &[PathBuf]) -> Result<Recording, RecordingError> {
+    read_with_progress(paths, |_, _| {})
+}
+
+/// [`read`], calling `progress(i, path)` before reading the `i`-th file
+/// (a day's run of many segments takes a while).
+pub fn read_with_progress(
+    paths: &[PathBuf],
+    mut progress: impl FnMut(usize, &Path),
+) -> Result<Recording, RecordingError> {
     let mut rec = Recording::default();
     for (i, p) in paths.iter().enumerate() {
+        progress(i, p);
         read_into(p, &mut rec, i == 0)?;
     }
     check_one_run(&rec.files)?;
@@ -609,6 +711,7 @@ mod op {
     pub const MESSAGE: u8 = 0x05;
     pub const CHUNK: u8 = 0x06;
     pub const ATTACHMENT: u8 = 0x09;
+    pub const STATISTICS: u8 = 0x0B;
     pub const METADATA: u8 = 0x0C;
     pub const DATA_END: u8 = 0x0F;
 }
