@@ -48,6 +48,8 @@ fn another_user_cannot_publish_samples_to_the_daemon() {
 
     let out = as_nobody(&[
         "sim",
+        "--root-dir",
+        &rorag_suite::daemon::root_arg(),
         "--instance",
         &inst,
         "--duration-s",
@@ -106,10 +108,10 @@ fn changed_since(
 }
 
 /// Iceoryx2 0.10 `fchmod`s its global management segment
-/// (`/dev/shm/iox2_<hash>_node.<version>.global_mgmt`, the node counter) to 0666
+/// (`/dev/shm/<prefix><hash>_node.<version>.global_mgmt`, the node counter) to 0666
 /// whatever the umask; the daemon makes it owner-only at start-up. Every
-/// entry the daemon created or changed in `/dev/shm` (iceoryx2's `iox2_`
-/// files) and under `/tmp/iceoryx2`, and the global segment itself, is
+/// entry the daemon created or changed in `/dev/shm` (its domain's prefix)
+/// and under its root directory, and the global segment itself, is
 /// then not writable by group or others.
 #[test]
 fn the_daemons_shared_memory_and_iceoryx2_files_are_not_writable_by_group_or_others() {
@@ -129,16 +131,17 @@ fn the_daemons_shared_memory_and_iceoryx2_files_are_not_writable_by_group_or_oth
         .expect("the daemon runs");
 
     let shm = std::path::Path::new(rorag_protocol::services::SHM_DIR);
-    let global = rorag_protocol::services::global_segment_files(shm);
+    let prefix = rorag_suite::daemon::domain().shm_prefix().to_string();
+    let global = rorag_protocol::services::global_segment_files(shm, &prefix);
     assert!(
         !global.is_empty(),
         "iceoryx2's global segment is in {}",
         shm.display()
     );
     let mut entries = global.clone();
-    changed_since(shm, since_s, "iox2_", &mut entries);
-    let root = std::path::Path::new(rorag_daemon::instance_lock::ICEORYX2_ROOT);
-    changed_since(root, since_s, "", &mut entries);
+    changed_since(shm, since_s, &prefix, &mut entries);
+    let root = rorag_suite::daemon::root_dir();
+    changed_since(&root, since_s, "", &mut entries);
     assert!(
         entries.len() > global.len(),
         "the daemon's own entries: {entries:?}"

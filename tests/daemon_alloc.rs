@@ -18,7 +18,7 @@ use rorag_daemon::daemon_config::RunConfig;
 use rorag_daemon::run::{RunOptions, run_daemon};
 use rorag_protocol::{ACK_APPLIED, ParamsRequest, STATUS_TIMEOUT_COMMAND};
 use rorag_suite::alloc_count::{self, CountingAllocator};
-use rorag_suite::daemon::{Client, GAIT_TOML, instance, send_walk};
+use rorag_suite::daemon::{Client, GAIT_TOML, instance, ipc_table, send_walk};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
@@ -27,7 +27,8 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 fn control_loop_does_not_allocate() {
     let inst = instance("alloc");
     let text = format!(
-        "{GAIT_TOML}[ipc]\ninstance = \"{inst}\"\n[loop]\ndeadline_ms = 30.0\nstatus_interval_ms = 10.0\n"
+        "{GAIT_TOML}{}[loop]\ndeadline_ms = 30.0\nstatus_interval_ms = 10.0\n",
+        ipc_table(&inst)
     );
     let mut options = RunOptions::new(RunConfig::from_toml(&text).unwrap());
     options.handle_signals = false;

@@ -34,6 +34,8 @@ fn the_daemon_closes_the_loop_on_a_simulated_knee_over_iceoryx2() {
     let mut sim = Proc::start(
         &[
             "sim",
+            "--root-dir",
+            &rorag_suite::daemon::root_arg(),
             "--instance",
             &inst,
             "--duration-s",
@@ -157,6 +159,8 @@ fn the_simulated_knee_publishes_its_load_and_the_recording_replays() {
     let mut sim = Proc::start(
         &[
             "sim",
+            "--root-dir",
+            &rorag_suite::daemon::root_arg(),
             "--instance",
             &inst,
             "--duration-s",

@@ -87,6 +87,8 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
     let mut sim = Proc::start(
         &[
             "sim",
+            "--root-dir",
+            &rorag_suite::daemon::root_arg(),
             "--instance",
             &inst,
             "--duration-s",

@@ -12,6 +12,8 @@ fn sim(inst: &str, first: u64, log: std::path::PathBuf) -> Proc {
     Proc::start(
         &[
             "sim",
+            "--root-dir",
+            &rorag_suite::daemon::root_arg(),
             "--instance",
             inst,
             "--duration-s",

@@ -25,8 +25,9 @@ pub(crate) fn write_config(
     settings: &Settings,
 ) -> Result<PathBuf, String> {
     let mut text = format!(
-        "{}\n[ipc]\ninstance = \"{instance}\"\n[loop]\nwait = \"{wait}\"\n",
-        rorag_suite::daemon::GAIT_TOML
+        "{}\n{}[loop]\nwait = \"{wait}\"\n",
+        rorag_suite::daemon::GAIT_TOML,
+        rorag_suite::daemon::ipc_table(instance)
     );
     text.push_str("[realtime]\n");
     if let Some(cpu) = settings.answer_cpu {
@@ -59,7 +60,8 @@ pub(crate) struct IceoryxLink {
 impl IceoryxLink {
     pub(crate) fn open(instance: &str, busy: bool) -> Result<Self, String> {
         let e = |e: ipc::IpcError| e.to_string();
-        let (node, _) = ipc::create_node("rorag-loop-latency").map_err(e)?;
+        let (node, _) =
+            ipc::create_node_in("rorag-loop-latency", &rorag_suite::daemon::domain()).map_err(e)?;
         let services = Services::open(&node, instance).map_err(e)?;
         Ok(Self {
             sensor: ipc::publisher(&services.sensor).map_err(e)?,

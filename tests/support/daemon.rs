@@ -40,10 +40,36 @@ pub fn instance(test: &str) -> String {
     format!("t{}-{test}-{nanos:x}", std::process::id())
 }
 
+/// The iceoryx2 domain of the tests (`[ipc] root_dir`, `--root-dir`): one
+/// directory of the test user's (0700), not the service's `/run/rorag`;
+/// tests keep apart by their instance prefixes.
+pub fn root_dir() -> PathBuf {
+    std::env::temp_dir().join("rorag-test-ipc")
+}
+
+/// [`root_dir`] as a command-line argument (`--root-dir`).
+pub fn root_arg() -> String {
+    root_dir().display().to_string()
+}
+
+/// The tests' domain ([`root_dir`]).
+pub fn domain() -> rorag_protocol::Domain {
+    rorag_protocol::Domain::new(&root_dir()).expect("test root dir")
+}
+
+/// The `[ipc]` table of `instance` in the tests' domain (the start of a
+/// config's daemon tables; `[ipc]` keys may follow).
+pub fn ipc_table(instance: &str) -> String {
+    format!(
+        "[ipc]\ninstance = \"{instance}\"\nroot_dir = \"{}\"\n",
+        root_dir().display()
+    )
+}
+
 /// Writes a config with `extra` daemon sections (e.g. `[loop]\ndeadline_ms = 30.0\n`).
 pub fn write_config(dir: &Path, instance: &str, extra: &str) -> PathBuf {
     let path = dir.join("rorag.toml");
-    let text = format!("{GAIT_TOML}\n[ipc]\ninstance = \"{instance}\"\n{extra}");
+    let text = format!("{GAIT_TOML}\n{}{extra}", ipc_table(instance));
     std::fs::write(&path, text).expect("write config");
     path
 }
@@ -232,7 +258,7 @@ pub struct Client {
 impl Client {
     /// Opens every service of `instance` (creating them if the daemon is not up yet).
     pub fn new(instance: &str) -> Client {
-        let (node, _) = ipc::create_node("rorag-test-client").expect("node");
+        let (node, _) = ipc::create_node_in("rorag-test-client", &domain()).expect("node");
         let services = Services::open(&node, instance).expect("services");
         let commands = ipc::subscriber(&services.command, 4096).expect("command subscriber");
         let command_event = ipc::listener(&services.command_event).expect("listener");

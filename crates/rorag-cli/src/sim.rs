@@ -19,7 +19,7 @@
 //! published, the wearer's recorded knee and the plant's step, which the
 //! daemon's recording cannot hold (its sensor knee is the plant's).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -95,6 +95,8 @@ impl Fault {
 pub struct SimOptions {
     /// Instance prefix of the services.
     pub instance: String,
+    /// The iceoryx2 domain's directory (`[ipc] root_dir` of the daemon).
+    pub root_dir: PathBuf,
     /// Publication rate, Hz.
     pub rate_hz: f64,
     /// Playback speed profile applied to the walk (1 = as recorded).
@@ -134,6 +136,7 @@ impl SimOptions {
     pub fn new(instance: &str) -> Self {
         Self {
             instance: instance.to_string(),
+            root_dir: PathBuf::from(rorag_protocol::DEFAULT_ROOT_DIR),
             rate_hz: 1000.0,
             profile: SpeedProfile::Constant(1.0),
             duration_s: None,
@@ -283,7 +286,11 @@ pub fn run_sim(walk: &Walk, options: &SimOptions) -> Result<SimSummary, SimError
     if stream.t_s.is_empty() {
         return Err(SimError::EmptyWalk);
     }
-    let sensor = Sensor::open(&options.instance, options.plant.is_some())?;
+    let sensor = Sensor::open(
+        &options.instance,
+        &options.root_dir,
+        options.plant.is_some(),
+    )?;
     sensor.wait_for_subscriber(options);
     tracing::info!(
         sensor = %sensor.services.names.sensor,
@@ -339,8 +346,15 @@ struct Sensor {
 impl Sensor {
     /// Opens the instance's services (after cleaning up dead nodes) and
     /// creates the sensor publisher and the wake-up notifier.
-    fn open(instance: &str, with_commands: bool) -> Result<Self, SimError> {
-        let (node, cleaned) = ipc::create_node("rorag-sim")?;
+    fn open(instance: &str, root_dir: &Path, with_commands: bool) -> Result<Self, SimError> {
+        let domain = rorag_protocol::Domain::new(root_dir).map_err(|e| {
+            SimError::Ipc(rorag_protocol::IpcError {
+                what: "invalid --root-dir",
+                name: None,
+                detail: e.to_string(),
+            })
+        })?;
+        let (node, cleaned) = ipc::create_node_in("rorag-sim", &domain)?;
         if cleaned > 0 {
             tracing::info!(
                 count = cleaned,
@@ -353,8 +367,22 @@ impl Sensor {
         } else {
             None
         };
+        // One sensor per instance (the service admits one publisher): say
+        // so rather than iceoryx2's error name.
+        let publisher = ipc::publisher(&services.sensor).map_err(|e| {
+            if services.sensor.dynamic_config().number_of_publishers() >= ipc::SENSOR_MAX_PUBLISHERS
+            {
+                rorag_protocol::IpcError {
+                    what: "another sensor already publishes",
+                    name: Some(services.names.sensor.clone()),
+                    detail: "one sensor per instance: stop it first".into(),
+                }
+            } else {
+                e
+            }
+        })?;
         Ok(Self {
-            publisher: ipc::publisher(&services.sensor)?,
+            publisher,
             commands,
             wake: ipc::notifier(&services.wake)?,
             services,

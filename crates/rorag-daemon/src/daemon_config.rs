@@ -118,6 +118,14 @@ mod tests {
             rorag_formats::daemon::MAX_SENSOR_BUFFER_SAMPLES,
             rorag_protocol::services::MAX_BUFFER
         );
+        assert_eq!(
+            rorag_formats::daemon::DEFAULT_ROOT_DIR,
+            rorag_protocol::DEFAULT_ROOT_DIR
+        );
+        assert_eq!(
+            rorag_formats::daemon::MAX_ROOT_DIR_BYTES,
+            rorag_protocol::domain::MAX_ROOT_DIR_BYTES
+        );
     }
 
     #[test]

@@ -1,20 +1,26 @@
-//! One daemon per instance, under a race: an exclusive `flock(2)` on
-//! `<dir>/<instance>.lock`, taken before any iceoryx2 service is opened and
-//! held (by the open file) until the process exits — also by `kill -9`, since
-//! the kernel drops the lock with the last descriptor.
+//! One daemon per instance, under a race and whatever the environment: an
+//! exclusive `flock(2)` on `<root_dir>/<instance>.lock`, in the iceoryx2
+//! domain's own directory ([`rorag_protocol::Domain`]), taken before any
+//! iceoryx2 service is opened and held (by the open file) until the
+//! process exits — also by `kill -9`, since the kernel drops the lock with
+//! the last descriptor.
 //!
-//! `<dir>` is `$RUNTIME_DIRECTORY` (systemd `RuntimeDirectory=rorag`, i.e.
-//! `/run/rorag`) when set, else `<temp>/rorag-<uid>`. It is created owner-only
-//! (0700) and refused when it belongs to another user or is writable by
-//! group or others: a directory someone else prepared could hold a lock file
-//! they control. (The "already publishes" check of the command service that
-//! came before this lock lost the race when two daemons started together:
-//! both passed it before either had created its publisher.)
+//! The lock lives where the services live: two daemons that could serve
+//! the same services (the same `ipc.root_dir` and so the same iceoryx2
+//! domain, the same instance) always meet at the same lock file, whatever
+//! their `RUNTIME_DIRECTORY`, `TMPDIR` or user; daemons of different
+//! domains cannot exchange a sample, so they do not conflict. (A lock in
+//! `$RUNTIME_DIRECTORY` or `<temp>` let two daemons of one domain run
+//! when those differed.) The directory belongs to this user and is
+//! writable by nobody else ([`rorag_protocol::domain::check_private_dir`]),
+//! so nobody else can hold, remove or replace the lock file.
 
 use std::fs::{File, OpenOptions};
-use std::os::unix::fs::{DirBuilderExt, MetadataExt, OpenOptionsExt, PermissionsExt};
+use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
 use std::os::unix::io::AsRawFd;
 use std::path::{Path, PathBuf};
+
+use rorag_protocol::Domain;
 
 /// Why the lock could not be taken.
 #[derive(Debug, thiserror::Error)]
@@ -59,77 +65,20 @@ impl InstanceLock {
     }
 }
 
-/// The directory the lock files live in (see the module doc).
-pub fn lock_dir() -> PathBuf {
-    match std::env::var_os("RUNTIME_DIRECTORY") {
-        // systemd may pass several, separated by ':'; the first is ours.
-        Some(dirs) if !dirs.is_empty() => {
-            let dirs = dirs.to_string_lossy().into_owned();
-            PathBuf::from(dirs.split(':').next().unwrap_or_default())
-        }
-        _ => {
-            // SAFETY: geteuid(2) cannot fail.
-            let uid = unsafe { libc::geteuid() };
-            std::env::temp_dir().join(format!("rorag-{uid}"))
-        }
-    }
-}
-
 /// Checks that `dir` belongs to this user and is not writable by others.
 pub fn check_private_dir(dir: &Path) -> Result<(), LockError> {
-    let meta = std::fs::symlink_metadata(dir).map_err(|source| LockError::Io {
+    rorag_protocol::domain::check_private_dir(dir).map_err(|e| LockError::Unsafe {
         path: dir.to_path_buf(),
-        source,
-    })?;
-    let unsafe_dir = |reason: String| LockError::Unsafe {
-        path: dir.to_path_buf(),
-        reason,
-    };
-    if !meta.is_dir() {
-        return Err(unsafe_dir("not a directory (a symlink?)".into()));
-    }
-    // SAFETY: geteuid(2) cannot fail.
-    let uid = unsafe { libc::geteuid() };
-    if meta.uid() != uid {
-        return Err(unsafe_dir(format!(
-            "owned by uid {}, not by this daemon's uid {uid}",
-            meta.uid()
-        )));
-    }
-    let mode = meta.permissions().mode() & 0o7777;
-    if mode & 0o022 != 0 {
-        return Err(unsafe_dir(format!(
-            "mode {mode:o} lets group or others write"
-        )));
-    }
-    Ok(())
+        reason: match e {
+            rorag_protocol::DomainError::Unsafe { reason, .. } => reason,
+            other => other.to_string(),
+        },
+    })
 }
 
-/// Where iceoryx2 0.10 keeps its node, service and event-socket files with
-/// the default configuration (the one the daemon uses).
-pub const ICEORYX2_ROOT: &str = "/tmp/iceoryx2";
-
-/// Refuses iceoryx2 directories that another user could tamper with:
-/// `root` and its `nodes/` and `services/` (those that exist; iceoryx2
-/// creates them on first use with the creator's umask) must belong to this
-/// user and not be writable by group or others. Someone who pre-created
-/// `/tmp/iceoryx2` could otherwise rename the daemon's `services/` under it.
-pub fn check_iceoryx2_dirs(root: &Path) -> Result<(), LockError> {
-    for dir in [
-        root.to_path_buf(),
-        root.join("nodes"),
-        root.join("services"),
-    ] {
-        if std::fs::symlink_metadata(&dir).is_ok() {
-            check_private_dir(&dir)?;
-        }
-    }
-    Ok(())
-}
-
-/// Takes the exclusive lock of `instance` in [`lock_dir`].
-pub fn lock(instance: &str) -> Result<InstanceLock, LockError> {
-    lock_in(&lock_dir(), instance)
+/// Takes the exclusive lock of `instance` in `domain`'s root directory.
+pub fn lock(domain: &Domain, instance: &str) -> Result<InstanceLock, LockError> {
+    lock_in(domain.root_dir(), instance)
 }
 
 /// Takes the exclusive lock of `instance` in `dir` (created 0700 if absent).
@@ -199,32 +148,6 @@ mod tests {
         assert!(lock_in(&d, "a/b").is_ok());
         let mode = std::fs::metadata(&d).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o700);
-        let _ = std::fs::remove_dir_all(&d);
-    }
-
-    #[test]
-    fn iceoryx2_dirs_of_another_user_or_open_to_others_are_refused() {
-        let d = dir("iox");
-        assert!(
-            check_iceoryx2_dirs(&d).is_ok(),
-            "absent: iceoryx2 creates them"
-        );
-        std::fs::create_dir_all(d.join("services")).unwrap();
-        std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o750)).unwrap();
-        assert!(check_iceoryx2_dirs(&d).is_ok());
-        std::fs::set_permissions(d.join("services"), std::fs::Permissions::from_mode(0o777))
-            .unwrap();
-        let err = check_iceoryx2_dirs(&d).unwrap_err();
-        assert!(err.to_string().contains("services"), "{err}");
-        std::fs::set_permissions(d.join("services"), std::fs::Permissions::from_mode(0o750))
-            .unwrap();
-        // Owned by someone else (the test runs as root in CI: chown works).
-        // SAFETY: geteuid(2) cannot fail.
-        if unsafe { libc::geteuid() } == 0 {
-            std::os::unix::fs::chown(&d, Some(65534), Some(65534)).unwrap();
-            let err = check_iceoryx2_dirs(&d).unwrap_err();
-            assert!(err.to_string().contains("owned by uid 65534"), "{err}");
-        }
         let _ = std::fs::remove_dir_all(&d);
     }
 

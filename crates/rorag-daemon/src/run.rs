@@ -65,6 +65,10 @@ pub enum RunError {
     /// its directory is unsafe) (exit code 1).
     #[error(transparent)]
     Lock(#[from] crate::instance_lock::LockError),
+    /// The iceoryx2 domain's directory or shared memory is not ours alone
+    /// (exit code 1); the message names the path.
+    #[error("{0}")]
+    Domain(rorag_protocol::DomainError),
     /// SIGTERM/SIGINT handlers could not be installed (exit code 1).
     #[error("cannot install signal handler: {0}")]
     Signals(std::io::Error),
@@ -189,37 +193,103 @@ struct Claim {
     lock: crate::instance_lock::InstanceLock,
 }
 
-/// Takes the instance (its lock, then iceoryx2's node and services) and
-/// creates the loop's ports; refuses an instance another daemon serves.
-/// Everything that checks who else could touch the instance's files is
-/// done here, before the first service exists.
+/// The longest the daemon's start-up may take from the domain's check to
+/// its last port, after which it gives up with the step it hangs in
+/// (exit 1). The known causes of a hang are checked before iceoryx2 sees
+/// them ([`rorag_protocol::Domain::prepare`]: planted or empty shared
+/// memory) or bounded by iceoryx2 itself
+/// ([`rorag_protocol::domain::CREATION_TIMEOUT`] for a service another
+/// process never finished creating); this bounds whatever else could make
+/// iceoryx2 wait. A start-up takes a few milliseconds; 2 s leaves room
+/// for a machine under load.
+pub const STARTUP_BOUND: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// Gives up the process (exit 1, naming the step) when start-up has not
+/// finished within [`STARTUP_BOUND`]; dropping the guard ends the watch.
+struct StartupWatch {
+    state: Arc<(std::sync::Mutex<&'static str>, AtomicBool)>,
+}
+
+impl StartupWatch {
+    fn start() -> Self {
+        let state = Arc::new((
+            std::sync::Mutex::new("checking the iceoryx2 domain"),
+            AtomicBool::new(false),
+        ));
+        let watched = Arc::clone(&state);
+        let spawned = std::thread::Builder::new()
+            .name("rorag-startup-watch".into())
+            .spawn(move || {
+                let until = std::time::Instant::now() + STARTUP_BOUND;
+                while std::time::Instant::now() < until {
+                    if watched.1.load(Ordering::Acquire) {
+                        return;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                }
+                if !watched.1.load(Ordering::Acquire) {
+                    let step = *watched.0.lock().unwrap_or_else(|p| p.into_inner());
+                    tracing::error!(
+                        step,
+                        bound_s = STARTUP_BOUND.as_secs_f64(),
+                        "start-up hangs while {step}: giving up (a resource of another process in the way?)"
+                    );
+                    std::process::exit(1);
+                }
+            });
+        if let Err(error) = spawned {
+            tracing::warn!(%error, "cannot start the start-up watch; start-up is not bounded");
+        }
+        Self { state }
+    }
+
+    fn step(&self, step: &'static str) {
+        *self.state.0.lock().unwrap_or_else(|p| p.into_inner()) = step;
+    }
+}
+
+impl Drop for StartupWatch {
+    fn drop(&mut self) {
+        self.state.1.store(true, Ordering::Release);
+    }
+}
+
+/// Takes the instance (the domain's check, its lock, then iceoryx2's node
+/// and services) and creates the loop's ports; refuses an instance another
+/// daemon serves. Everything that checks who else could touch the
+/// instance's files is done here, before the first service exists, and
+/// the whole of it is bounded by [`STARTUP_BOUND`].
 fn claim_instance(d: &RunTables) -> Result<Claim, RunError> {
+    let watch = StartupWatch::start();
     let instance = &d.ipc.instance;
-    // iceoryx2's own directories must be ours alone: another user who can
-    // write there could replace the daemon's service files.
-    crate::instance_lock::check_iceoryx2_dirs(std::path::Path::new(
-        crate::instance_lock::ICEORYX2_ROOT,
-    ))?;
+    let domain = rorag_protocol::Domain::new(std::path::Path::new(&d.ipc.root_dir))
+        .map_err(|e| RunError::Config(e.to_string()))?;
+    // The domain's directory must be ours alone before the lock file in it
+    // means anything (created 0700 if absent).
+    domain
+        .prepare(std::path::Path::new(ipc::SHM_DIR))
+        .map_err(RunError::Domain)?;
     // One daemon per instance: the lock first, before any service exists.
-    let lock = crate::instance_lock::lock(instance)?;
+    watch.step("taking the instance lock");
+    let lock = crate::instance_lock::lock(&domain, instance)?;
     tracing::debug!(lock = %lock.path().display(), "instance lock held");
 
-    // iceoryx2: node (after dead-node cleanup), services, ports.
-    let (node, dead_nodes_cleaned) = ipc::create_node("rorag-daemon")?;
-    // iceoryx2 makes its global management segment writable by everyone;
-    // owner-only before any service opens, for the same reason.
-    let secured = ipc::secure_global_segment(std::path::Path::new(ipc::SHM_DIR))?;
-    tracing::debug!(files = ?secured, "iceoryx2 global management segment owner-only");
+    // iceoryx2: node (after dead-node cleanup; its global management
+    // segment made owner-only), services, ports.
+    watch.step("creating the iceoryx2 node");
+    let (node, dead_nodes_cleaned) = ipc::create_node_in("rorag-daemon", &domain)?;
     if dead_nodes_cleaned > 0 {
         tracing::info!(
             count = dead_nodes_cleaned,
             "removed stale resources of dead iceoryx2 nodes"
         );
     }
+    watch.step("opening the services");
     let services = Services::open(&node, instance)?;
     if services.command.dynamic_config().number_of_publishers() > 0 {
         return Err(RunError::InstanceTaken(services.names.command.clone()));
     }
+    watch.step("creating the ports");
     let ports = Ports {
         sensor: ipc::subscriber(&services.sensor, d.ipc.sensor_buffer_samples)?,
         wake: ipc::listener(&services.wake)?,
@@ -229,6 +299,7 @@ fn claim_instance(d: &RunTables) -> Result<Claim, RunError> {
         ack: ipc::publisher(&services.params_ack)?,
         status: ipc::publisher(&services.status)?,
     };
+    drop(watch);
     Ok(Claim {
         ports,
         services,

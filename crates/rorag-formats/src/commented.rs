@@ -247,6 +247,10 @@ pub const DAEMON_TABLES: &[TableDoc] = &[
                 "sensor_buffer_samples",
                 "samples kept while the loop is late, 1..1024; the oldest beyond are lost",
             ),
+            key(
+                "root_dir",
+                "the service user's own directory (0700): iceoryx2 files, instance locks; every client names the same",
+            ),
         ],
     },
     TableDoc {

@@ -65,13 +65,30 @@ pub struct IpcConfig {
     /// only beyond this many the oldest are overwritten (counted as lost
     /// sequence numbers). 256 = a quarter second at 1 kHz.
     pub sensor_buffer_samples: usize,
+    /// The iceoryx2 domain's directory: absolute, owned by the daemon's
+    /// user and writable by nobody else (checked at start): iceoryx2's
+    /// node, service and socket files live under `<root_dir>/iceoryx2`,
+    /// the instance locks in it, and the shared-memory names derive from
+    /// it. The sensor and actuator bridges, `rorag sim` and every tool
+    /// name the same directory (docs/PROTOCOL.md). Default
+    /// [`DEFAULT_ROOT_DIR`], the unit's `RuntimeDirectory=`.
+    pub root_dir: String,
 }
+
+/// Default `ipc.root_dir`: the systemd unit's `RuntimeDirectory=rorag`.
+pub const DEFAULT_ROOT_DIR: &str = "/run/rorag";
+
+/// Longest `ipc.root_dir`, bytes: the IPC layer's limit (iceoryx2's
+/// socket paths below it must fit `sockaddr_un`; pinned by a test in the
+/// daemon crate).
+pub const MAX_ROOT_DIR_BYTES: usize = 29;
 
 impl Default for IpcConfig {
     fn default() -> Self {
         Self {
             instance: DEFAULT_INSTANCE.to_string(),
             sensor_buffer_samples: 256,
+            root_dir: DEFAULT_ROOT_DIR.to_string(),
         }
     }
 }
@@ -215,6 +232,15 @@ impl DaemonTables {
                 format!(
                     "{} must be within [1, {MAX_SENSOR_BUFFER_SAMPLES}]",
                     i.sensor_buffer_samples
+                ),
+            );
+        }
+        if !i.root_dir.starts_with('/') || i.root_dir.len() > MAX_ROOT_DIR_BYTES {
+            return refuse(
+                "ipc.root_dir",
+                format!(
+                    "`{}` must be an absolute path of at most {MAX_ROOT_DIR_BYTES} bytes",
+                    i.root_dir
                 ),
             );
         }

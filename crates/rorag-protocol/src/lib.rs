@@ -1,7 +1,8 @@
 //! The IPC contract of RORAG over iceoryx2 0.10: the `#[repr(C)]` payloads
 //! ([`payload`]), the service names of an instance ([`names`]), the one
 //! function that opens every service with the documented settings
-//! ([`services::Services::open`]) and the clock samples are stamped with
+//! ([`services::Services::open`]), the iceoryx2 domain they live in
+//! ([`domain`]: a directory of the service user's) and the clock samples are stamped with
 //! ([`clock`]). `docs/PROTOCOL.md` is the human-readable form.
 //!
 //! This crate is what a sensor or actuator bridge, `rorag sim`, the tests
@@ -10,10 +11,12 @@
 //! `serde` feature, which the recorder uses for the status message).
 
 pub mod clock;
+pub mod domain;
 pub mod names;
 pub mod payload;
 pub mod services;
 
+pub use domain::{DEFAULT_ROOT_DIR, Domain, DomainError};
 pub use names::{DEFAULT_INSTANCE, InstanceError, ServiceNames, validate_instance};
 pub use payload::*;
 pub use services::{IpcError, Services};

@@ -20,12 +20,17 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
+pub use crate::domain::{Domain, SHM_DIR};
 use crate::names::ServiceNames;
 use crate::payload::{Command, DaemonStatus, ParamsAck, ParamsRequest, SensorSample};
 
-/// Publishers a sensor service admits (the sensor, plus one restarting
-/// before the dead one is cleaned up).
-pub const SENSOR_MAX_PUBLISHERS: usize = 4;
+/// Publishers a sensor service admits: one. A second sensor's samples
+/// would interleave with the first's (two walks in one stream, only the
+/// sequence-gap flags showing it), so iceoryx2 refuses its publisher
+/// (`ExceedsMaxSupportedPublishers`). A sensor restarting after `kill -9`
+/// is not a second one: [`create_node_in`] removes the dead node's
+/// publisher before the new one is created.
+pub const SENSOR_MAX_PUBLISHERS: usize = 1;
 /// Subscribers of every publish-subscribe service (daemon, recorders, tests, tools).
 pub const MAX_SUBSCRIBERS: usize = 8;
 /// Largest subscriber buffer any party may ask for, samples.
@@ -77,18 +82,42 @@ pub type PubSub<T> = PubSubFactory<Ipc, T, ()>;
 /// An event service.
 pub type Event = EventFactory<Ipc>;
 
-/// Creates a node named `name`, with iceoryx2's own signal handling off (the
-/// caller installs its own SIGTERM/SIGINT handling), after removing the
-/// stale resources of dead nodes (left behind by `kill -9`). Returns the
-/// node and the number of dead nodes cleaned.
+/// Creates a node named `name` in the service's domain
+/// ([`crate::domain::DEFAULT_ROOT_DIR`]); see [`create_node_in`].
 pub fn create_node(name: &str) -> Result<(Node<Ipc>, u64), IpcError> {
+    create_node_in(name, &Domain::service_default())
+}
+
+/// Creates a node named `name` in `domain`, after checking the domain
+/// ([`Domain::prepare`]: the root directory ours alone, no planted
+/// shared memory), with iceoryx2's own signal handling off (the caller
+/// installs its own SIGTERM/SIGINT handling), then removes the stale
+/// resources of dead nodes (left behind by `kill -9`) and makes the
+/// domain's global management segment owner-only
+/// ([`secure_global_segment`]). Returns the node and the number of dead
+/// nodes cleaned.
+pub fn create_node_in(name: &str, domain: &Domain) -> Result<(Node<Ipc>, u64), IpcError> {
     quiet_iceoryx2();
+    let shm = std::path::Path::new(SHM_DIR);
+    domain.prepare(shm).map_err(|e| IpcError {
+        what: "iceoryx2 domain refused",
+        name: None,
+        detail: e.to_string(),
+    })?;
     let node_name = NodeName::new(name).map_err(ipc_err("invalid node name"))?;
     let node = NodeBuilder::new()
         .name(&node_name)
+        .config(domain.config())
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(ipc_err("cannot create iceoryx2 node"))?;
+        .map_err(|e| {
+            IpcError::new(
+                "cannot create iceoryx2 node",
+                Some(&domain.root_dir().display().to_string()),
+                e,
+            )
+        })?;
+    secure_global_segment(shm, domain.shm_prefix())?;
     let cleaned = node.try_cleanup_dead_nodes();
     if cleaned.failed_cleanups > 0 {
         tracing::warn!(
@@ -99,17 +128,17 @@ pub fn create_node(name: &str) -> Result<(Node<Ipc>, u64), IpcError> {
     Ok((node, cleaned.cleanups))
 }
 
-/// Where POSIX shared memory lives on Linux (`shm_open` names).
-pub const SHM_DIR: &str = "/dev/shm";
-
-/// The files of iceoryx2's global management segment in `shm_dir`:
-/// `<global.prefix><hash>_node.<version><global.node.global_mgmt_suffix>`
-/// (`/dev/shm/iox2_9204dd…_node.0_10_0.global_mgmt` with the defaults),
-/// one per iceoryx2 version.
-pub fn global_segment_files(shm_dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-    let global = &iceoryx2::config::Config::global_config().global;
-    let start = global.prefix.to_string();
-    let end = global.node.global_mgmt_suffix.to_string();
+/// The files of the global management segment of the domain whose
+/// shared-memory prefix is `prefix`, in `shm_dir`:
+/// `<prefix><hash>_node.<version><global.node.global_mgmt_suffix>`
+/// (`/dev/shm/rorag_…_9204dd…_node.0_10_0.global_mgmt`), one per
+/// iceoryx2 version.
+pub fn global_segment_files(shm_dir: &std::path::Path, prefix: &str) -> Vec<std::path::PathBuf> {
+    let end = iceoryx2::config::Config::default()
+        .global
+        .node
+        .global_mgmt_suffix
+        .to_string();
     let Ok(entries) = std::fs::read_dir(shm_dir) else {
         return Vec::new();
     };
@@ -119,7 +148,7 @@ pub fn global_segment_files(shm_dir: &std::path::Path) -> Vec<std::path::PathBuf
         .filter(|p| {
             p.file_name()
                 .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with(&start) && n.contains("node.") && n.ends_with(&end))
+                .is_some_and(|n| n.starts_with(prefix) && n.contains("node.") && n.ends_with(&end))
         })
         .collect();
     files.sort();
@@ -143,6 +172,7 @@ pub fn global_segment_files(shm_dir: &std::path::Path) -> Vec<std::path::PathBuf
 /// clients run as its user. Returns the files now owner-only.
 pub fn secure_global_segment(
     shm_dir: &std::path::Path,
+    prefix: &str,
 ) -> Result<Vec<std::path::PathBuf>, IpcError> {
     use std::os::unix::fs::{MetadataExt, OpenOptionsExt, PermissionsExt};
     let refuse = |path: &std::path::Path, detail: String| IpcError {
@@ -153,7 +183,7 @@ pub fn secure_global_segment(
     // SAFETY: plain getter.
     let uid = unsafe { libc::geteuid() };
     let mut secured = Vec::new();
-    for path in global_segment_files(shm_dir) {
+    for path in global_segment_files(shm_dir, prefix) {
         let file = std::fs::OpenOptions::new()
             .read(true)
             .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
@@ -259,14 +289,29 @@ impl Services {
     /// Opens or creates every service of `instance`.
     pub fn open(node: &Node<Ipc>, instance: &str) -> Result<Self, IpcError> {
         let names = ServiceNames::new(instance);
+        let sensor = pubsub::<SensorSample>(node, &names.sensor, SENSOR_MAX_PUBLISHERS, 0)?;
+        // iceoryx2 opens a service whose capacities exceed the request: a
+        // sensor service created by a party of an older protocol (4
+        // publishers) would admit a second sensor.
+        let admits = sensor.static_config().max_publishers();
+        if admits > SENSOR_MAX_PUBLISHERS {
+            return Err(IpcError {
+                what: "the sensor service admits more than one publisher",
+                name: Some(names.sensor.clone()),
+                detail: format!(
+                    "created for {admits} publishers by a client of an older protocol; stop every \
+                     process of the instance and start again"
+                ),
+            });
+        }
         Ok(Self {
-            sensor: pubsub(node, &names.sensor, SENSOR_MAX_PUBLISHERS, 0)?,
+            sensor,
             wake: event(node, &names.wake)?,
-            command: pubsub(node, &names.command, 2, 0)?,
+            command: pubsub(node, &names.command, DAEMON_MAX_PUBLISHERS, 0)?,
             command_event: event(node, &names.command_event)?,
             params: pubsub(node, &names.params, 8, 0)?,
-            params_ack: pubsub(node, &names.params_ack, 2, 16)?,
-            status: pubsub(node, &names.status, 2, 1)?,
+            params_ack: pubsub(node, &names.params_ack, DAEMON_MAX_PUBLISHERS, 16)?,
+            status: pubsub(node, &names.status, DAEMON_MAX_PUBLISHERS, STATUS_HISTORY)?,
             names,
         })
     }
@@ -283,6 +328,39 @@ pub fn subscriber<T: core::fmt::Debug + ZeroCopySend + 'static>(
         .create()
         .map_err(ipc_err("cannot create subscriber"))
 }
+
+/// Opens the existing publish-subscribe service `name` of payload `T`
+/// (never creates it: a monitor must not bring up services nobody serves);
+/// `Ok(None)` when it does not exist.
+pub fn pubsub_existing<T: core::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    name: &str,
+    max_publishers: usize,
+    history: usize,
+) -> Result<Option<PubSub<T>>, IpcError> {
+    use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
+    match node
+        .service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .max_publishers(max_publishers)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_nodes(MAX_NODES)
+        .subscriber_max_buffer_size(MAX_BUFFER)
+        .history_size(history)
+        .enable_safe_overflow(true)
+        .open()
+    {
+        Ok(s) => Ok(Some(s)),
+        Err(PublishSubscribeOpenError::DoesNotExist) => Ok(None),
+        Err(e) => Err(IpcError::new("cannot open service", Some(name), e)),
+    }
+}
+
+/// History of `P/status` (the newest status, for a monitor that joins late).
+pub const STATUS_HISTORY: usize = 1;
+/// Publishers of `P/status`, `P/command`, `P/params/ack` (the daemon, plus
+/// one restarting before the dead one is cleaned up).
+pub const DAEMON_MAX_PUBLISHERS: usize = 2;
 
 /// Creates a publisher (one preallocated loan is plenty: samples are sent at once).
 pub fn publisher<T: core::fmt::Debug + ZeroCopySend + 'static>(
@@ -416,14 +494,18 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("rorag-gmgmt-unit-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let name = "iox2_9204dd183d1c4d8e1ff592a30766ffa6765aa8b5_node.0_10_0.global_mgmt";
+        let prefix = "rorag_0123456789abcdef_";
+        let name = "rorag_0123456789abcdef_9204dd183d1c4d8e1ff592a30766ffa6765aa8b5_node.0_10_0.global_mgmt";
         let file = dir.join(name);
         std::fs::write(&file, [0u8; 8]).unwrap();
         std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o666)).unwrap();
-        std::fs::write(dir.join("iox2_other.service"), b"").unwrap();
-        assert_eq!(global_segment_files(&dir), std::slice::from_ref(&file));
+        std::fs::write(dir.join("rorag_0123456789abcdef_other.service"), b"").unwrap();
         assert_eq!(
-            secure_global_segment(&dir).unwrap(),
+            global_segment_files(&dir, prefix),
+            std::slice::from_ref(&file)
+        );
+        assert_eq!(
+            secure_global_segment(&dir, prefix).unwrap(),
             std::slice::from_ref(&file)
         );
         let mode = std::fs::metadata(&file).unwrap().permissions().mode();
@@ -435,7 +517,7 @@ mod tests {
         std::fs::write(&target, b"").unwrap();
         std::fs::set_permissions(&target, std::fs::Permissions::from_mode(0o666)).unwrap();
         std::os::unix::fs::symlink(&target, &file).unwrap();
-        let err = secure_global_segment(&dir).unwrap_err();
+        let err = secure_global_segment(&dir, prefix).unwrap_err();
         assert!(err.to_string().contains(name), "{err}");
         let mode = std::fs::metadata(&target).unwrap().permissions().mode();
         assert_eq!(mode & 0o777, 0o666, "the link's target is untouched");
@@ -446,7 +528,7 @@ mod tests {
             std::fs::remove_file(&file).unwrap();
             std::fs::write(&file, [0u8; 8]).unwrap();
             std::os::unix::fs::chown(&file, Some(65534), None).unwrap();
-            let err = secure_global_segment(&dir).unwrap_err();
+            let err = secure_global_segment(&dir, prefix).unwrap_err();
             assert!(err.to_string().contains("belongs to uid 65534"), "{err}");
         }
         let _ = std::fs::remove_dir_all(&dir);

@@ -174,10 +174,14 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
     let source = load_walk(options, &profile)?;
     let core = calibrate_start(&source.walk)?;
     let instance = format!("rorag-demo-{}", std::process::id());
+    // The demo's own iceoryx2 domain, in its private working directory:
+    // the daemon and the simulator name it, nothing of the service's is touched.
+    let work_dir = std::env::temp_dir().join(format!("rorag-demo-{}", std::process::id()));
+    let root_dir = work_dir.join("ipc");
     // Real-time scheduling when permitted (root, CAP_SYS_NICE, LimitRTPRIO):
     // the simulator (the "sensor") above the control loop, as on the knee.
     let fifo = rorag_daemon::realtime::fifo_permitted();
-    let config = run_config(options, &core, &instance, fifo);
+    let config = run_config(options, &core, &instance, &root_dir, fifo);
     let played = play(&source.walk, options, &profile);
     print_intro(
         options,
@@ -188,7 +192,7 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         fifo,
         &core,
     );
-    let work = write_work_files(&core, &config, &played.walk)?;
+    let work = write_work_files(&work_dir, &core, &config, &played.walk)?;
 
     let interrupted = Arc::new(AtomicBool::new(false));
     stop_on_signals(&interrupted)?;
@@ -196,6 +200,7 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         exe: std::env::current_exe().map_err(failed)?,
         log_level: std::env::var("RORAG_LOG").unwrap_or_else(|_| "warn".into()),
         instance,
+        root_dir,
         fifo,
     };
     let sim_plant = options.plant.variant().map(|variant| SimPlant {
@@ -327,10 +332,12 @@ fn run_config(
     options: &DemoOptions,
     core: &rorag_core::Config,
     instance: &str,
+    root_dir: &std::path::Path,
     fifo: bool,
 ) -> RunConfig {
     let mut daemon = RunTables::default();
     daemon.ipc.instance = instance.to_string();
+    daemon.ipc.root_dir = root_dir.to_string_lossy().into_owned();
     daemon.recorder.enabled = true;
     daemon.recorder.path = options.recording().to_string_lossy().into_owned();
     // A one-shot run: `--output` is the file itself, not a run's stem.
@@ -477,13 +484,19 @@ struct WorkFiles {
 /// Writes the daemon's config (commented core sections plus the daemon
 /// tables) and the played walk where the two processes read them.
 fn write_work_files(
+    work: &std::path::Path,
     core: &rorag_core::Config,
     config: &RunConfig,
     played: &rorag_formats::walk::Walk,
 ) -> Result<WorkFiles, CliError> {
-    let work = std::env::temp_dir().join(format!("rorag-demo-{}", std::process::id()));
+    use std::os::unix::fs::PermissionsExt;
+    let work = work.to_path_buf();
     std::fs::create_dir_all(&work)
         .map_err(|e| failed(format!("cannot create {}: {e}", work.display())))?;
+    // Ours alone: the demo's iceoryx2 domain lives in it.
+    std::fs::set_permissions(&work, std::fs::Permissions::from_mode(0o700))
+        .map_err(|e| failed(format!("cannot make {} private: {e}", work.display())))?;
+    rorag_protocol::domain::check_private_dir(&work).map_err(failed)?;
     let config_path = work.join("demo.toml");
     let mut text = rorag_formats::commented::to_commented_toml(
         core,

@@ -24,6 +24,8 @@ pub(super) struct Launch {
     pub(super) exe: PathBuf,
     pub(super) log_level: String,
     pub(super) instance: String,
+    /// The demo's iceoryx2 domain (`[ipc] root_dir`, `rorag sim --root-dir`).
+    pub(super) root_dir: PathBuf,
     pub(super) fifo: bool,
 }
 
@@ -50,7 +52,9 @@ impl Daemon {
                 .stdin(std::process::Stdio::null())
                 .stdout(std::process::Stdio::null()),
         )?;
-        let (node, _) = rorag_protocol::services::create_node("rorag-demo").map_err(failed)?;
+        let domain = rorag_protocol::Domain::new(&launch.root_dir).map_err(failed)?;
+        let (node, _) =
+            rorag_protocol::services::create_node_in("rorag-demo", &domain).map_err(failed)?;
         let services = rorag_protocol::Services::open(&node, &launch.instance).map_err(failed)?;
         let status = rorag_protocol::services::subscriber(&services.status, 4).map_err(failed)?;
         let started = Instant::now();
@@ -94,7 +98,9 @@ pub(super) fn start_sim(
 ) -> Result<Child, CliError> {
     let mut sim_cmd = std::process::Command::new(&launch.exe);
     sim_cmd
-        .args(["sim", "--instance", &launch.instance, "--input"])
+        .args(["sim", "--instance", &launch.instance, "--root-dir"])
+        .arg(&launch.root_dir)
+        .arg("--input")
         .arg(&work.walk)
         .args(["--rate-hz", &rate_hz.to_string(), "--speed", "constant:1"])
         .args(["--duration-s", &play_s.to_string()])

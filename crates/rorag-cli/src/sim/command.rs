@@ -17,6 +17,9 @@ pub struct SimArgs {
     /// Service-name prefix.
     #[arg(long, default_value = rorag_protocol::DEFAULT_INSTANCE)]
     pub instance: String,
+    /// The daemon's `[ipc] root_dir` (the iceoryx2 domain; run as its owner).
+    #[arg(long, default_value = rorag_protocol::DEFAULT_ROOT_DIR)]
+    pub root_dir: PathBuf,
     /// Publication rate, Hz (the walk is resampled).
     #[arg(long, default_value_t = 1000.0)]
     pub rate_hz: f64,
@@ -75,6 +78,7 @@ pub fn sim_command(args: SimArgs) -> Result<(), CliError> {
     let SimArgs {
         input,
         instance,
+        root_dir,
         rate_hz,
         speed,
         duration_s,
@@ -119,6 +123,7 @@ pub fn sim_command(args: SimArgs) -> Result<(), CliError> {
         }
     };
     let mut options = SimOptions::new(&instance);
+    options.root_dir = root_dir;
     options.rate_hz = rate_hz;
     options.profile = speed;
     options.duration_s = duration_s;
