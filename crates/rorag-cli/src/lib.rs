@@ -1,7 +1,8 @@
 //! The `rorag` command as a library: one [`clap`] command tree
 //! ([`commands`]) and the tools behind it: the offline commands on the
 //! file formats of `rorag-formats` ([`offline`]), the synthetic walker
-//! ([`synth`]), the simulated sensor ([`sim`]), the demo ([`demo`]), the
+//! ([`synth`]), the simulated sensor ([`sim`]), the daemon's one-screen
+//! status ([`status`]), the demo ([`demo`]), the
 //! accuracy benchmark ([`evaluate`]) and recording verification
 //! ([`verify`]). The daemon itself is `rorag-daemon`'s; `main.rs` only
 //! parses arguments, sets up logging ([`init_logging`]) and maps errors to
@@ -16,6 +17,7 @@ pub mod offline;
 pub mod replay;
 pub mod report;
 pub mod sim;
+pub mod status;
 pub mod synth;
 pub mod verify;
 

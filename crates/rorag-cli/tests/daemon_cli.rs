@@ -17,7 +17,14 @@ fn daemon_subcommands_are_listed() {
     let out = rorag(&["--help"]);
     assert!(out.status.success());
     let help = String::from_utf8_lossy(&out.stdout);
-    for sub in ["run", "sim", "demo", "recover", "verify-recording"] {
+    for sub in [
+        "run",
+        "sim",
+        "status",
+        "demo",
+        "recover",
+        "verify-recording",
+    ] {
         assert!(help.contains(sub), "`rorag --help` lists `{sub}`:\n{help}");
     }
 }

@@ -50,7 +50,9 @@ pub const MAX_ROOT_DIR_BYTES: usize = 29;
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum DomainError {
     /// `root_dir` is not an absolute path, or too long for iceoryx2.
-    #[error("ipc.root_dir `{0}` must be an absolute path of at most {MAX_ROOT_DIR_BYTES} bytes (iceoryx2's socket paths below it)")]
+    #[error(
+        "ipc.root_dir `{0}` must be an absolute path of at most {MAX_ROOT_DIR_BYTES} bytes (iceoryx2's socket paths below it)"
+    )]
     NotAbsolute(String),
     /// A directory or file is not ours alone.
     #[error("{path}: {reason}; refusing to use it")]
