@@ -29,8 +29,8 @@
 //! physically can): the knee is held at once and let go at the rate the
 //! coil allows.
 
-use crate::error::{ConfigError, Reason, finite, non_negative, positive, within};
-use crate::mr_damper::{BinghamFields, BinghamModel};
+use crate::error::{ConfigError, Reason, finite, positive, within};
+use crate::mr_damper::{BinghamFields, BinghamModel, MAX_COIL_CURRENT_A};
 
 /// The law that chooses the current while the wearer walks
 /// ([`crate::damper_law`]).
@@ -179,12 +179,13 @@ impl Default for DamperConfig {
 }
 
 impl DamperConfig {
-    /// Validates the settings. Currents are within [0, 10] A (MR coil
-    /// drivers deliver a few A; LORD's RD-8040-1 takes 2 A).
+    /// Validates the settings. Every current is within
+    /// `[0, MAX_COIL_CURRENT_A]` (5 A; [`crate::mr_damper::MAX_COIL_CURRENT_A`]
+    /// gives the datasheets), ordered `i_min <= i_safe <= i_stand <= i_max`.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        non_negative("damper.i_min_a", self.i_min_a)?;
+        within("damper.i_min_a", self.i_min_a, 0.0, MAX_COIL_CURRENT_A)?;
         finite("damper.i_max_a", self.i_max_a)?;
-        within("damper.i_max_a", self.i_max_a, 0.0, 10.0)?;
+        within("damper.i_max_a", self.i_max_a, 0.0, MAX_COIL_CURRENT_A)?;
         finite("damper.i_safe_a", self.i_safe_a)?;
         if !(self.i_min_a < self.i_max_a) {
             return Err(ConfigError::new(

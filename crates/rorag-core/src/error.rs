@@ -103,16 +103,6 @@ pub(crate) fn positive(field: &'static str, x: f64) -> Result<f64, ConfigError> 
     }
 }
 
-/// Checks `x` is finite and `>= 0`.
-pub(crate) fn non_negative(field: &'static str, x: f64) -> Result<f64, ConfigError> {
-    finite(field, x)?;
-    if x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(ConfigError::new(field, x, Reason::Negative))
-    }
-}
-
 /// Checks `x` is finite and within `[min, max]`.
 pub(crate) fn within(field: &'static str, x: f64, min: f64, max: f64) -> Result<f64, ConfigError> {
     finite(field, x)?;

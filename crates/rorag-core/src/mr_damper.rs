@@ -38,6 +38,17 @@
 
 use crate::error::{ConfigError, Reason, positive, within};
 
+/// The largest coil current any configuration may command, A.
+///
+/// MR dampers of a prosthetic knee's size are 1-2 A parts: the LORD
+/// RD-8040-1 damper (the short-stroke MR damper of knee prototypes; its
+/// product bulletin gives a 2 A maximum input current, and the < 15 ms
+/// response of [`crate::damper::COIL_TIME_CONSTANT_S`]). 5 A is 2.5 times
+/// that rating: room for a stronger coil, while a unit slip (mA written
+/// as A, `i_max_a = 1000`) or a runaway value is refused at load, never
+/// commanded to a coil and its driver.
+pub const MAX_COIL_CURRENT_A: f64 = 5.0;
+
 /// Bingham MR-damper model (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -85,8 +96,10 @@ impl BinghamModel {
 
     /// Checks the model; `fields` names its keys in messages.
     /// Bounds: torques within [0, 1000] N m (a prosthetic knee's damper is of
-    /// order 50 N m), viscosities within [0, 1000] N m s/rad, currents within
-    /// (0, 10] A (MR coil drivers: a few A).
+    /// order 50 N m), viscosities within [0, 1000] N m s/rad, the largest
+    /// current within (0, [`MAX_COIL_CURRENT_A`]], the saturation scale
+    /// within (0, 10] A (a shape parameter: above `i_max` the law is nearly
+    /// linear in the current).
     pub fn validate(&self, fields: &BinghamFields) -> Result<(), ConfigError> {
         within(fields.yield_off, self.yield_torque_off_nm, 0.0, 1000.0)?;
         within(fields.yield_max, self.yield_torque_max_nm, 0.0, 1000.0)?;
@@ -115,7 +128,12 @@ impl BinghamModel {
             1000.0,
         )?;
         positive(fields.max_current, self.max_current_a)?;
-        within(fields.max_current, self.max_current_a, 0.0, 10.0)?;
+        within(
+            fields.max_current,
+            self.max_current_a,
+            0.0,
+            MAX_COIL_CURRENT_A,
+        )?;
         Ok(())
     }
 

@@ -68,6 +68,7 @@ impl RunConfig {
         let daemon = RunTables(file.daemon());
         daemon.check().map_err(|source| ConfigFileError::Daemon {
             path: path.into(),
+            location: rorag_formats::config_file::locate_key(text, source.field),
             source,
         })?;
         Ok(Self {
@@ -164,5 +165,25 @@ mod tests {
         );
         let e = RunConfig::from_toml(&GAIT.replace("0.62", "2.0")).unwrap_err();
         assert!(e.to_string().contains("stance_time_s"), "{e}");
+    }
+
+    /// Currents beyond the physical bound of an MR knee damper's coil
+    /// (`rorag_core::mr_damper::MAX_COIL_CURRENT_A`, 5 A) are refused at
+    /// load with the file, line and column and the valid range.
+    #[test]
+    fn currents_beyond_the_coil_bound_are_refused_with_the_place_and_range() {
+        let text = format!("{GAIT}[damper]\ni_max_a = 1e9\ni_safe_a = 1e9\n");
+        let e = RunConfig::parse(&text, Path::new("rorag.toml")).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.starts_with("rorag.toml:10:"), "{msg}");
+        assert!(msg.contains("damper.i_max_a"), "{msg}");
+        assert!(msg.contains("[0, 5]"), "{msg}");
+        let ok = format!("{GAIT}[damper]\ni_max_a = 5.0\ni_safe_a = 1.0\n");
+        assert!(RunConfig::from_toml(&ok).is_ok());
+        let e = RunConfig::from_toml(&format!("{GAIT}[damper]\ni_min_a = 6.0\n")).unwrap_err();
+        assert!(e.to_string().contains("damper.i_min_a"), "{e}");
+        let e = RunConfig::from_toml(&format!("{GAIT}[loop]\nstatus_interval_ms = 1500.0\n"))
+            .unwrap_err();
+        assert!(e.to_string().contains("WatchdogSec"), "{e}");
     }
 }

@@ -127,6 +127,7 @@ pub fn lock_in(dir: &Path, instance: &str) -> Result<InstanceLock, LockError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::os::unix::fs::PermissionsExt;
 
     fn dir(name: &str) -> PathBuf {
         let d = std::env::temp_dir().join(format!("rorag-lock-unit-{}-{name}", std::process::id()));

@@ -54,18 +54,22 @@ pub enum ConfigFileError {
         message: String,
     },
     /// A core value broke a rule (MODEL.md §1-6).
-    #[error("{}: {source}", path.display())]
+    #[error("{}{}: {source}", path.display(), at(*location))]
     Invalid {
         /// The file.
         path: PathBuf,
+        /// 1-based `(line, column)` of the key, when the file sets it.
+        location: Option<(usize, usize)>,
         /// The rule, naming the field.
         source: rorag_core::ConfigError,
     },
     /// A daemon-table value broke a rule.
-    #[error("{}: {source}", path.display())]
+    #[error("{}{}: {source}", path.display(), at(*location))]
     Daemon {
         /// The file.
         path: PathBuf,
+        /// 1-based `(line, column)` of the key, when the file sets it.
+        location: Option<(usize, usize)>,
         /// The rule, naming the field.
         source: DaemonConfigError,
     },
@@ -85,6 +89,25 @@ fn at(location: Option<(usize, usize)>) -> String {
 }
 
 impl ConfigFileError {
+    /// A value error ([`Self::Invalid`], [`Self::Daemon`]) with the line
+    /// and column of its key in `text`, the file's text, when the file
+    /// sets the key (a default that breaks a rule has no place).
+    pub fn located_in(self, text: &str) -> Self {
+        match self {
+            Self::Invalid { path, source, .. } => Self::Invalid {
+                location: locate_key(text, source.field),
+                path,
+                source,
+            },
+            Self::Daemon { path, source, .. } => Self::Daemon {
+                location: locate_key(text, source.field),
+                path,
+                source,
+            },
+            other => other,
+        }
+    }
+
     /// The file the error is about.
     pub fn path(&self) -> &Path {
         match self {
@@ -215,12 +238,14 @@ impl ConfigFile {
             .validate()
             .map_err(|source| ConfigFileError::Invalid {
                 path: path.into(),
+                location: None,
                 source,
             })?;
         self.daemon()
             .validate()
             .map_err(|source| ConfigFileError::Daemon {
                 path: path.into(),
+                location: None,
                 source,
             })
     }
@@ -254,7 +279,7 @@ impl ConfigFile {
             }
         })?;
         file.retired = retired;
-        file.validate(path)?;
+        file.validate(path).map_err(|e| e.located_in(text))?;
         Ok(file)
     }
 
@@ -278,6 +303,18 @@ impl ConfigFile {
             header,
         )
     }
+}
+
+/// 1-based line and column of the line of `text` that sets the dotted key
+/// `field` (`damper.i_max_a`), if one does.
+pub fn locate_key(text: &str, field: &str) -> Option<(usize, usize)> {
+    let count = text.lines().count();
+    (1..=count).find_map(|line| {
+        (key_at(text, line).as_deref() == Some(field)).then(|| {
+            let l = text.lines().nth(line - 1).unwrap_or("");
+            (line, l.len() - l.trim_start().len() + 1)
+        })
+    })
 }
 
 /// The dotted key (`gait.cycle_time_s`) that line `line` (1-based) of

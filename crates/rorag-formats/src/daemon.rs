@@ -39,6 +39,13 @@ pub const MAX_SENSOR_BUFFER_SAMPLES: usize = 1024;
 /// (1.4 s).
 pub const MAX_LAST_CURRENT_REPEAT_MS: f64 = 100.0;
 
+/// Longest `loop.status_interval_ms`, ms. The status period is also the
+/// systemd watchdog's ping period, and the unit's `WatchdogSec=2s`
+/// restarts a daemon that misses one: a ping at most every half of it
+/// leaves one ping of margin. 1 ms is the shortest (a status is ~200 bytes
+/// of shared memory and a `STATUS=` line).
+pub const MAX_STATUS_INTERVAL_MS: f64 = 1000.0;
+
 /// A daemon table value that breaks a rule; `field` is the dotted key.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("invalid `{field}`: {reason}")]
@@ -260,11 +267,15 @@ impl DaemonTables {
         }
         if !(l.status_interval_ms.is_finite()
             && l.status_interval_ms >= 1.0
-            && l.status_interval_ms <= 60_000.0)
+            && l.status_interval_ms <= MAX_STATUS_INTERVAL_MS)
         {
             return refuse(
                 "loop.status_interval_ms",
-                format!("{} must be within [1, 60000]", l.status_interval_ms),
+                format!(
+                    "{} must be within [1, {MAX_STATUS_INTERVAL_MS}] (the systemd watchdog is \
+                     pinged once per status and gives up after WatchdogSec=2s)",
+                    l.status_interval_ms
+                ),
             );
         }
         let r = &self.recorder;

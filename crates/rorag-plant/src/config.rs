@@ -231,7 +231,12 @@ impl MrDamperConfig {
             0.0,
             1000.0,
         )?;
-        above_within("damper.max_current_a", self.max_current_a, 0.0, 20.0)?;
+        above_within(
+            "damper.max_current_a",
+            self.max_current_a,
+            0.0,
+            rorag_core::mr_damper::MAX_COIL_CURRENT_A,
+        )?;
         within(
             "damper.coil_time_constant_s",
             self.coil_time_constant_s,
