@@ -2,7 +2,8 @@
 //! I/O ([`control`]), its adapter to iceoryx2 and the process ([`run`]),
 //! the recorder thread ([`recorder`]), systemd notification ([`notify`]),
 //! real-time set-up ([`realtime`]), the one-daemon-per-instance lock
-//! ([`instance_lock`]) and its configuration tables ([`daemon_config`]).
+//! ([`instance_lock`]), the rate-limited warnings ([`warnings`]) and its
+//! configuration tables ([`daemon_config`]).
 //! The tools around it (demo, sim, evaluate, offline commands) are in the
 //! `rorag-cli` crate, which builds the `rorag` binary.
 
@@ -17,3 +18,4 @@ pub mod run;
 pub mod signals;
 #[doc(hidden)]
 pub mod testing;
+pub mod warnings;

@@ -27,7 +27,7 @@ use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use rorag_protocol::{ACK_APPLIED, RECORDER_FAILED, RECORDER_OFF, RECORDER_RECORDING};
+use rorag_protocol::{RECORDER_FAILED, RECORDER_OFF, RECORDER_RECORDING};
 use rorag_record::{Naming, SegmentWriter, WriteError, WriterOptions};
 pub use rorag_record::{Record, RecordingInfo};
 
@@ -232,6 +232,7 @@ fn recorder_main(
         last_flush: Instant::now(),
         stale: true,
         seen_sample: false,
+        warnings: crate::warnings::Warnings::default(),
     };
     loop {
         let stopping = stop.load(Ordering::Acquire);
@@ -335,6 +336,8 @@ struct Writing<'a> {
     /// timeouts before the first sample are no news.
     stale: bool,
     seen_sample: bool,
+    /// The rate-limited warnings (`crate::warnings`).
+    warnings: crate::warnings::Warnings,
 }
 
 impl Writing<'_> {
@@ -349,6 +352,7 @@ impl Writing<'_> {
                 &record,
                 &mut self.stale,
                 &mut self.seen_sample,
+                &mut self.warnings,
                 &self.notifier,
                 self.health,
                 &self.summary,
@@ -434,25 +438,29 @@ fn fail(summary: &mut RecorderSummary, health: &Health, w: &SegmentWriter, e: Wr
     summary.files = w.files().to_vec();
 }
 
-/// Logs stale/recovered transitions and sends `STATUS=` lines (off the loop).
+/// Logs stale/recovered transitions and the rate-limited warnings
+/// ([`crate::warnings`]) and sends `STATUS=` lines (off the loop).
 fn observe(
     record: &Record,
     stale: &mut bool,
     seen_sample: &mut bool,
+    warnings: &mut crate::warnings::Warnings,
     notifier: &Notifier,
     health: &Health,
     summary: &RecorderSummary,
 ) {
+    let now_ns = rorag_protocol::clock::monotonic_ns();
     match record {
         Record::Timeout { command, .. } => {
             if !*stale && *seen_sample {
                 *stale = true;
-                tracing::warn!(last_sequence = command.sequence, "sensor stale: safe state");
+                warnings.stale(command.sequence, now_ns);
             }
         }
         Record::Step {
             sample, command, ..
         } => {
+            warnings.step(sample, command, now_ns);
             let accepted = command.status & rorag_core::Status::REJECTED == 0;
             if !*seen_sample {
                 *seen_sample = true;
@@ -468,24 +476,9 @@ fn observe(
             }
         }
         Record::Dropped { .. } => {}
-        Record::Params { request, ack, .. } => {
-            if ack.result == ACK_APPLIED {
-                tracing::info!(
-                    request_id = request.request_id,
-                    revision = ack.params_revision,
-                    step = ack.step,
-                    "parameters applied"
-                );
-            } else {
-                tracing::warn!(
-                    request_id = request.request_id,
-                    result = ack.result,
-                    reason = ack.message_str(),
-                    "parameters refused"
-                );
-            }
-        }
+        Record::Params { request, ack, .. } => warnings.params(request, ack, now_ns),
         Record::Status(s) => {
+            warnings.flush(now_ns);
             if notifier.is_active() {
                 notifier.status(&status_line(s, health, summary));
             }
