@@ -3,7 +3,11 @@ iceoryx2==0.10.0``), written from docs/PROTOCOL.md alone: it plays the
 sensor for a few hundred samples, reads the commands back, changes the gait
 parameters live and reads the acknowledgement and the status.
 
-    python docs/protocol_client.py [INSTANCE] [SAMPLES]
+    python docs/protocol_client.py [INSTANCE] [SAMPLES] [ROOT_DIR]
+
+ROOT_DIR is the daemon's `[ipc] root_dir` (default /run/rorag): the
+client joins the daemon's iceoryx2 domain (PROTOCOL.md, "The iceoryx2
+domain") and must run as that directory's owner.
 
 Prints one line per check and exits 0 when the daemon answered every
 sample with its sequence number, applied the change and counted the
@@ -13,6 +17,8 @@ real `rorag run`.
 
 import ctypes
 import math
+import os
+import stat
 import sys
 import time
 
@@ -24,6 +30,27 @@ STATUS_TIMEOUT_COMMAND = 1 << 16
 PARAMS_SET_GAIT, PARAMS_SET_MODE = 1 << 0, 1 << 1
 MODE_OPEN_LOOP = 2
 ACK_APPLIED = 0
+
+
+def fnv1a64(data: bytes) -> int:
+    """FNV-1a, 64 bit, as PROTOCOL.md gives it."""
+    h = 0xCBF29CE484222325
+    for b in data:
+        h ^= b
+        h = (h * 0x100000001B3) % (1 << 64)
+    return h
+
+
+def domain_config(root_dir: str):
+    """The iceoryx2 config of the domain of `root_dir`, after the checks
+    every party makes: the directory is ours and not group/other-writable."""
+    st = os.lstat(root_dir)
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.geteuid() or st.st_mode & 0o022:
+        raise SystemExit(f"{root_dir}: not a private directory of uid {os.geteuid()}")
+    config = iox2.config.default()
+    config.global_cfg.root_path = iox2.Path.new(root_dir.rstrip("/") + "/iceoryx2/")
+    config.global_cfg.prefix = iox2.FileName.new(f"rorag_{fnv1a64(root_dir.encode()):016x}_")
+    return config
 
 
 class SensorSample(ctypes.Structure):
@@ -164,12 +191,14 @@ def event(node, name):
 def main() -> int:
     instance = sys.argv[1] if len(sys.argv) > 1 else "rorag"
     n = int(sys.argv[2]) if len(sys.argv) > 2 else 300
+    root_dir = sys.argv[3] if len(sys.argv) > 3 else "/run/rorag"
     assert ctypes.sizeof(SensorSample) == 48 and ctypes.sizeof(Command) == 96
     assert ctypes.sizeof(ParamsRequest) == 88 and ctypes.sizeof(ParamsAck) == 128
     assert ctypes.sizeof(DaemonStatus) == 200
 
-    node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
-    sensor = pubsub(node, f"{instance}/sensor", SensorSample, 4, 0).publisher_builder().create()
+    node = iox2.NodeBuilder.new().config(domain_config(root_dir)).create(iox2.ServiceType.Ipc)
+    # One sensor per instance: the sensor service admits one publisher.
+    sensor = pubsub(node, f"{instance}/sensor", SensorSample, 1, 0).publisher_builder().create()
     wake = event(node, f"{instance}/wake").notifier_builder().create()
     commands = pubsub(node, f"{instance}/command", Command, 2, 0).subscriber_builder().buffer_size(1024).create()
     params = pubsub(node, f"{instance}/params", ParamsRequest, 8, 0).publisher_builder().create()

@@ -37,6 +37,7 @@ fn python_client_from_the_protocol_document_works() {
     let mut child = std::process::Command::new(python())
         .arg(&script)
         .args([inst.as_str(), "300"])
+        .arg(rorag_suite::daemon::root_arg())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()

@@ -213,10 +213,23 @@ pub fn start_daemon(
     log: PathBuf,
     instance: &str,
 ) -> Proc {
+    start_daemon_in(config, extra, env, log, instance, &domain())
+}
+
+/// [`start_daemon`] of a daemon in `domain` (its config names that
+/// domain's root directory).
+pub fn start_daemon_in(
+    config: &Path,
+    extra: &[&str],
+    env: &[(&str, &str)],
+    log: PathBuf,
+    instance: &str,
+    domain: &rorag_protocol::Domain,
+) -> Proc {
     let mut args = vec!["run", "--config", config.to_str().expect("utf-8 path")];
     args.extend_from_slice(extra);
     let mut p = Proc::start(&args, env, log);
-    let client = Client::new(instance);
+    let client = Client::new_in(instance, domain);
     let until = Instant::now() + Duration::from_secs(10);
     while client
         .services
@@ -258,7 +271,12 @@ pub struct Client {
 impl Client {
     /// Opens every service of `instance` (creating them if the daemon is not up yet).
     pub fn new(instance: &str) -> Client {
-        let (node, _) = ipc::create_node_in("rorag-test-client", &domain()).expect("node");
+        Self::new_in(instance, &domain())
+    }
+
+    /// [`Client::new`] in `domain`.
+    pub fn new_in(instance: &str, domain: &rorag_protocol::Domain) -> Client {
+        let (node, _) = ipc::create_node_in("rorag-test-client", domain).expect("node");
         let services = Services::open(&node, instance).expect("services");
         let commands = ipc::subscriber(&services.command, 4096).expect("command subscriber");
         let command_event = ipc::listener(&services.command_event).expect("listener");
