@@ -8,8 +8,10 @@
 //! phase's quantiles are its own.
 //!
 //! `cargo bench --bench params_flood` (`RORAG_BENCH_SECONDS`, default 5 s
-//! per phase; `RORAG_BENCH_ROUNDS`, default 2). The machine is named by
-//! `RORAG_MACHINE`; the figures of a shared machine are noisy.
+//! per phase; `RORAG_BENCH_ROUNDS`, default 2; `RORAG_BENCH_FIFO_PRIORITY`
+//! runs the control thread at that `SCHED_FIFO` priority, as the service
+//! may). The machine is named by `RORAG_MACHINE`; the figures of a shared
+//! machine are noisy.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -34,7 +36,17 @@ struct Phase {
 fn phase(seconds: u64, flood: bool, round: usize) -> Phase {
     let dir = rorag_suite::temp_dir(&format!("params-flood-{round}-{flood}"));
     let inst = instance(if flood { "flood" } else { "calm" });
-    let cfg = write_config(&dir, &inst, "[loop]\nstatus_interval_ms = 100.0\n");
+    let fifo = std::env::var("RORAG_BENCH_FIFO_PRIORITY").unwrap_or_default();
+    let realtime = if fifo.is_empty() {
+        String::new()
+    } else {
+        format!("[realtime]\nfifo_priority = {fifo}\n")
+    };
+    let cfg = write_config(
+        &dir,
+        &inst,
+        &format!("[loop]\nstatus_interval_ms = 100.0\n{realtime}"),
+    );
     let log = dir.join("daemon.log");
     let mut daemon = start_daemon(&cfg, &[], &[], log.clone(), &inst);
     let mut client = Client::new(&inst);

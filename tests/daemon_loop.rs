@@ -399,3 +399,74 @@ fn sub_microsecond_waits_do_not_hang_the_loop() {
     }
     daemon.terminate();
 }
+
+/// A client flooding refused parameter requests (as fast as it can) does
+/// not take the samples' turn: every sample of a 1 kHz walk sent meanwhile
+/// is answered, once; and two requests sent back to back (each with its
+/// notification) are both acknowledged, in order.
+#[test]
+fn a_flood_of_refused_requests_leaves_every_sample_answered() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let dir = temp_dir("daemon-params-flood");
+    let inst = instance("pflood");
+    let cfg = write_config(&dir, &inst, "[loop]\ndeadline_ms = 100.0\n");
+    let mut daemon = start_daemon(&cfg, &[], &[], dir.join("daemon.log"), &inst);
+    let mut client = Client::new(&inst);
+    let stop = Arc::new(AtomicBool::new(false));
+    let flooder = {
+        let (stop, inst) = (stop.clone(), inst.clone());
+        std::thread::spawn(move || {
+            use rorag_protocol::services as ipc;
+            let domain = rorag_suite::daemon::domain();
+            let (node, _) = ipc::create_node_in("rorag-flood", &domain).expect("node");
+            let services = rorag_protocol::Services::open(&node, &inst).expect("services");
+            let publisher = ipc::publisher(&services.params).expect("publisher");
+            let wake = ipc::notifier(&services.wake).expect("notifier");
+            let bad = rorag_core::GaitParams {
+                cycle_time_s: -1.0,
+                ..Default::default()
+            };
+            let mut id = 1_000_000;
+            while !stop.load(Ordering::Relaxed) {
+                id += 1;
+                ipc::send(&publisher, ParamsRequest::new(id, Some(&bad), None));
+                ipc::notify(&wake, rorag_protocol::EVENT_PARAMS);
+            }
+        })
+    };
+    send_walk(&mut client, 0, 1000);
+    let commands = client.commands_until(Duration::from_secs(5), |c| {
+        c.iter()
+            .any(|c| c.sequence == 999 && c.status & STATUS_TIMEOUT_COMMAND == 0)
+    });
+    stop.store(true, Ordering::Relaxed);
+    flooder.join().unwrap();
+    let mut answered: Vec<u64> = commands
+        .iter()
+        .filter(|c| c.status & STATUS_TIMEOUT_COMMAND == 0)
+        .map(|c| c.sequence)
+        .collect();
+    let n = answered.len();
+    answered.sort_unstable();
+    answered.dedup();
+    assert_eq!(answered.len(), n, "each sample answered once");
+    assert_eq!(
+        answered,
+        (0..1000).collect::<Vec<_>>(),
+        "every sample answered"
+    );
+
+    let gait = rorag_daemon::daemon_config::RunConfig::from_toml(GAIT_TOML)
+        .unwrap()
+        .core
+        .gait;
+    client.request(ParamsRequest::new(1, Some(&gait), None));
+    client.request(ParamsRequest::new(2, Some(&gait), None));
+    let first = client.ack(1, Duration::from_secs(2)).expect("ack of 1");
+    let second = client.ack(2, Duration::from_secs(2)).expect("ack of 2");
+    assert_eq!((first.result, second.result), (ACK_APPLIED, ACK_APPLIED));
+    assert!(first.step < second.step);
+    daemon.terminate();
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -17,9 +17,11 @@
 //! the core rejects, and `WaitSet::wait_and_process_once` allocates a
 //! vector per wake-up in iceoryx2 0.10.)
 //!
-//! **Parameters** (`P/params`) are applied between two samples, validated
-//! by the core (nothing changes on error), acknowledged on `P/params/ack`
-//! and recorded, each as one step, so replay applies them at the same point.
+//! **Parameters** (`P/params`) are applied between two samples, after the
+//! wake-up's samples and at most one per millisecond (a flood of requests
+//! must not take the samples' turn), validated by the core (nothing
+//! changes on error), acknowledged on `P/params/ack` and recorded, each as
+//! one step, so replay applies them at the same point.
 //!
 //! **Shutdown**: SIGTERM/SIGINT set a flag; the loop ends within one
 //! `status_interval_ms` (waits are bounded by it), the recorder drains and

@@ -21,6 +21,20 @@ use crate::daemon_config::{RunTables, WaitMode};
 use crate::notify::Notifier;
 use crate::recorder::{Record, RecorderHandle};
 
+/// Shortest time between two parameter requests the loop takes, ns (at
+/// most one per wake-up, and 1 kHz at most).
+///
+/// A parameter change is a clinician's or a tuning tool's act, a few per
+/// second at most, and each costs the loop a validation, an ack, a
+/// notification and a record: unbounded, a flood of requests (10^6/s from
+/// one spinning client) kept the loop answering requests instead of
+/// samples. At most one per millisecond (the 1 kHz sensor rate: never more
+/// than one request's work per sample) a flood costs the loop at most that
+/// much; requests beyond it wait in the subscriber's buffer (64, see
+/// `claim_instance`), whose oldest are overwritten when it is full, so a
+/// flood loses requests (they get no ack), never samples.
+pub(crate) const PARAMS_MIN_INTERVAL_NS: u64 = 1_000_000;
+
 /// The ports the loop receives on and sends to.
 pub(super) struct Ports {
     pub(super) sensor: Subscriber<Ipc, SensorSample, ()>,
@@ -59,6 +73,7 @@ pub(super) fn serve(
     let start = monotonic_ns();
     let mut lp = ControlLoop::new(generator, deadline_ns, start);
     let mut next_status = start + status_ns;
+    let mut next_params_ns = start;
     // One wake-up's samples; allocated here, never in the loop.
     let mut batch: Vec<Received> = Vec::with_capacity(d.ipc.sensor_buffer_samples.max(1));
     loop {
@@ -66,13 +81,22 @@ pub(super) fn serve(
             break;
         }
         if !busy {
-            ipc::wait_until(&ports.wake, lp.next_deadline_ns().min(next_status));
+            let mut wake_at = lp.next_deadline_ns().min(next_status);
+            // A request held back by the rate bound is taken when it is due.
+            if ports.params.has_samples().unwrap_or(false) {
+                wake_at = wake_at.min(next_params_ns);
+            }
+            ipc::wait_until(&ports.wake, wake_at);
         }
         answer_deadline(&mut lp, ports, rec);
-        apply_params(&mut lp, ports, rec);
+        // Samples before parameter requests: a request waits at most one
+        // wake-up, a sample never waits for requests.
         let got = take_samples(&mut batch, &ports.sensor);
         answer_samples(&mut lp, ports, rec, &batch);
         let now = monotonic_ns();
+        if now >= next_params_ns && apply_params(&mut lp, ports, rec) {
+            next_params_ns = now + PARAMS_MIN_INTERVAL_NS;
+        }
         if now >= next_status {
             publish_status(&mut lp, ports, rec, notifier, now);
             next_status = now + status_ns;
@@ -102,11 +126,12 @@ fn answer_deadline(lp: &mut ControlLoop, ports: &Ports, rec: &mut RecorderHandle
     }
 }
 
-/// Parameter changes, between two steps: each applied (or refused),
-/// acknowledged and recorded as one step.
+/// One parameter change, between two steps ([`PARAMS_MIN_INTERVAL_NS`]):
+/// applied (or refused), acknowledged and recorded as one step; `true`
+/// when there was one.
 #[inline]
-fn apply_params(lp: &mut ControlLoop, ports: &Ports, rec: &mut RecorderHandle) {
-    while let Ok(Some(sample)) = ports.params.receive() {
+fn apply_params(lp: &mut ControlLoop, ports: &Ports, rec: &mut RecorderHandle) -> bool {
+    if let Ok(Some(sample)) = ports.params.receive() {
         let request = *sample.payload();
         drop(sample);
         let ack = lp.on_params(&request);
@@ -118,6 +143,9 @@ fn apply_params(lp: &mut ControlLoop, ports: &Ports, rec: &mut RecorderHandle) {
             ack,
             at_ns: monotonic_ns(),
         });
+        true
+    } else {
+        false
     }
 }
 
