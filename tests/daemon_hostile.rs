@@ -59,6 +59,25 @@ fn private_root(tag: &str) -> PathBuf {
     p
 }
 
+/// Removes a private domain: its root directory and its shared memory
+/// (every process of it has exited).
+fn remove_domain(root: &Path) {
+    if let Ok(d) = Domain::new(root) {
+        d.remove_leftovers(Path::new("/dev/shm"));
+        // Those of `nobody` too (the test runs as root then).
+        for e in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if e.file_name().to_string_lossy().starts_with(d.shm_prefix()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(root);
+}
+
 /// A config of `instance` in the domain of `root`.
 fn config_in(dir: &Path, instance: &str, root: &Path) -> PathBuf {
     let path = dir.join("rorag.toml");
@@ -155,7 +174,7 @@ fn a_root_dir_open_to_others_or_of_another_user_is_refused_by_name_at_once() {
     } else {
         eprintln!("SKIP (another user's root dir): needs root to chown");
     }
-    let _ = std::fs::remove_dir_all(&root);
+    remove_domain(&root);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -192,7 +211,7 @@ fn planted_shared_memory_is_refused_by_name_at_once() {
         "refused by the check: {log}"
     );
     assert!(took < Duration::from_secs(5), "{took:?}");
-    let _ = std::fs::remove_dir_all(&root);
+    remove_domain(&root);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -213,7 +232,7 @@ fn an_empty_segment_of_our_own_is_removed_and_the_daemon_starts() {
     let len = std::fs::metadata(&empty).map_or(0, |m| m.len());
     assert!(len > 0, "a live segment replaced the empty one");
     daemon.terminate();
-    let _ = std::fs::remove_dir_all(&root);
+    remove_domain(&root);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -316,7 +335,7 @@ fn iceoryx2_programs_run_first_by_another_user_or_root_do_not_stop_the_start() {
     assert!(ready, "the service user's daemon starts: {text}");
     assert!(status.success(), "{text}");
     for d in [&ours, &theirs, &service] {
-        let _ = std::fs::remove_dir_all(d);
+        remove_domain(d);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

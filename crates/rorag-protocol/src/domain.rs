@@ -224,6 +224,31 @@ impl Domain {
     }
 }
 
+impl Domain {
+    /// Removes what the domain leaves behind once no process uses it: its
+    /// shared-memory entries of this user in `shm_dir` (iceoryx2 keeps the
+    /// global management segment after the last node) and the root
+    /// directory's iceoryx2 files. For a domain of one run (`rorag demo`,
+    /// a test): call it only when every process of the domain has exited.
+    pub fn remove_leftovers(&self, shm_dir: &Path) {
+        if let Ok(entries) = std::fs::read_dir(shm_dir) {
+            for entry in entries.filter_map(Result::ok) {
+                let ours = std::fs::symlink_metadata(entry.path())
+                    .is_ok_and(|m| m.file_type().is_file() && m.uid() == euid());
+                if ours
+                    && entry
+                        .file_name()
+                        .to_string_lossy()
+                        .starts_with(&self.prefix)
+                {
+                    let _ = std::fs::remove_file(entry.path());
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(self.iceoryx2_dir());
+    }
+}
+
 /// Checks every entry of `shm_dir` whose name starts with `prefix`: a
 /// regular file of this user (else refused by name: another user planted
 /// it, and `/dev/shm` is sticky, so we cannot remove it). A zero-length one

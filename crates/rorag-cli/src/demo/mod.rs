@@ -177,7 +177,7 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
     // The demo's own iceoryx2 domain, in its private working directory:
     // the daemon and the simulator name it, nothing of the service's is touched.
     let work_dir = std::env::temp_dir().join(format!("rorag-demo-{}", std::process::id()));
-    let root_dir = work_dir.join("ipc");
+    let root_dir = root_dir_of(&work_dir);
     // Real-time scheduling when permitted (root, CAP_SYS_NICE, LimitRTPRIO):
     // the simulator (the "sensor") above the control loop, as on the knee.
     let fifo = rorag_daemon::realtime::fifo_permitted();
@@ -218,6 +218,8 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
     )?;
     watch(&mut sim, &daemon, &interrupted, &played, &profile);
     let sim_text = stop_both(sim, &mut daemon, &work.sim_log, &interrupted)?;
+    // The demo's own node last: then no process of its domain is left.
+    drop(daemon);
 
     let report = read_back(
         options,
@@ -226,6 +228,10 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         &sim_text,
         sim_plant.as_ref(),
     )?;
+    // Both processes are gone: the demo's domain leaves nothing behind.
+    if let Ok(domain) = rorag_protocol::Domain::new(&root_dir_of(&work.dir)) {
+        domain.remove_leftovers(std::path::Path::new(rorag_protocol::domain::SHM_DIR));
+    }
     let _ = std::fs::remove_dir_all(&work.dir);
     print_report(&report);
     if report.deadline_misses > 0 {
@@ -236,6 +242,11 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         );
     }
     Ok(report)
+}
+
+/// The demo's iceoryx2 domain inside its working directory.
+fn root_dir_of(work_dir: &std::path::Path) -> PathBuf {
+    work_dir.join("ipc")
 }
 
 /// Refuses settings out of range before anything starts; returns the speed
