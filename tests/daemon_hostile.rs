@@ -236,6 +236,36 @@ fn an_empty_segment_of_our_own_is_removed_and_the_daemon_starts() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A management segment of our own that its creator never finished (the
+/// right size, its version still 0) fails the node after iceoryx2's
+/// creation timeout (250 ms): the error names the segment, exit 1.
+#[test]
+fn a_damaged_segment_of_our_own_is_named_after_the_creation_timeout() {
+    let dir = temp_dir("hostile-damaged");
+    let root = private_root("damaged");
+    let domain = Domain::new(&root).unwrap();
+    let damaged = global_segment(&domain);
+    let _ = std::fs::remove_file(&damaged);
+    std::fs::write(&damaged, [0u8; 64]).unwrap();
+    std::fs::set_permissions(&damaged, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let cfg = config_in(&dir, &instance("damaged"), &root);
+    let (code, log, took) = run_expecting_exit(&cfg, dir.join("daemon.log"));
+    eprintln!("damaged segment named after {took:?}");
+    let _ = std::fs::remove_file(&damaged);
+    assert_eq!(code, Some(1), "{log}");
+    assert!(
+        log.contains(&*damaged.to_string_lossy()),
+        "names the file: {log}"
+    );
+    assert!(
+        !log.contains("start-up hangs"),
+        "iceoryx2's timeout, not the bound: {log}"
+    );
+    assert!(took < Duration::from_secs(5), "{took:?}");
+    remove_domain(&root);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// An iceoryx2 program started first by another user, or by root, leaves
 /// nothing in the service's way: a tool refuses a root directory that is
 /// not its user's and creates nothing; in a directory of its own it makes

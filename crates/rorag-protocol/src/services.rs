@@ -111,11 +111,25 @@ pub fn create_node_in(name: &str, domain: &Domain) -> Result<(Node<Ipc>, u64), I
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
         .map_err(|e| {
-            IpcError::new(
+            let mut error = IpcError::new(
                 "cannot create iceoryx2 node",
                 Some(&domain.root_dir().display().to_string()),
                 e,
-            )
+            );
+            // The node counter lives in the domain's management segment: a
+            // damaged one (a creator that died before it finished it)
+            // fails every node after iceoryx2's creation timeout. Name it.
+            let segments = global_segment_files(shm, domain.shm_prefix());
+            if !segments.is_empty() {
+                let names: Vec<String> = segments.iter().map(|p| p.display().to_string()).collect();
+                error.detail = format!(
+                    "{}; the domain's management segment {} may be damaged: remove it while no \
+                     process of the domain runs",
+                    error.detail,
+                    names.join(", ")
+                );
+            }
+            error
         })?;
     secure_global_segment(shm, domain.shm_prefix())?;
     let cleaned = node.try_cleanup_dead_nodes();
