@@ -238,7 +238,7 @@ fn an_empty_segment_of_our_own_is_removed_and_the_daemon_starts() {
 
 /// A management segment of our own that its creator never finished (the
 /// right size, its version still 0) fails the node after iceoryx2's
-/// creation timeout (250 ms): the error names the segment, exit 1.
+/// creation timeout (500 ms): the error names the segment, exit 1.
 #[test]
 fn a_damaged_segment_of_our_own_is_named_after_the_creation_timeout() {
     let dir = temp_dir("hostile-damaged");

@@ -34,10 +34,13 @@ pub const SHM_DIR: &str = "/dev/shm";
 
 /// The longest iceoryx2 waits for a segment or service that another
 /// process is still creating (`global.creation_timeout`). A live creator
-/// initializes one within microseconds; a creator that died half-way
-/// leaves one that never finishes, and waiting longer only delays the
-/// error.
-pub const CREATION_TIMEOUT: Duration = Duration::from_millis(250);
+/// initializes one within microseconds when it runs, but under the
+/// default scheduler on a loaded machine a process can be kept off the
+/// CPU for hundreds of milliseconds (29-386 ms measured, docs/REALTIME.md):
+/// 500 ms does not fail a start beside a preempted creator, and still names
+/// a creator that died half-way (never finishes) within 1 s. iceoryx2's
+/// own default is 1 s.
+pub const CREATION_TIMEOUT: Duration = Duration::from_millis(500);
 
 /// Longest root directory, bytes. iceoryx2 0.10 puts an event's Unix
 /// datagram socket at `<root_dir>/iceoryx2/<prefix><id>.event`, and a
