@@ -109,9 +109,10 @@ fn global_segment(domain: &Domain) -> PathBuf {
     ))
 }
 
-/// The daemon no longer reads `/tmp` or `$RUNTIME_DIRECTORY`: another
-/// user's `/tmp/iceoryx2` and `/tmp/rorag-<uid>` (here under `TMPDIR`), and
-/// a `RUNTIME_DIRECTORY` open to everyone, are not in its way.
+/// Regression: another user's `/tmp/iceoryx2` or `/tmp/rorag-0` made the
+/// daemon exit 1. It reads neither `/tmp` nor `$RUNTIME_DIRECTORY` now:
+/// both (here under `TMPDIR`, where a temp-dir lookup would find them),
+/// and a `RUNTIME_DIRECTORY` open to everyone, are not in its way.
 #[test]
 fn foreign_tmp_directories_and_runtime_directory_do_not_stop_the_start() {
     let dir = temp_dir("hostile-tmp");

@@ -9,9 +9,9 @@
 //! the same services (the same `ipc.root_dir` and so the same iceoryx2
 //! domain, the same instance) always meet at the same lock file, whatever
 //! their `RUNTIME_DIRECTORY`, `TMPDIR` or user; daemons of different
-//! domains cannot exchange a sample, so they do not conflict. (A lock in
-//! `$RUNTIME_DIRECTORY` or `<temp>` let two daemons of one domain run
-//! when those differed.) The directory belongs to this user and is
+//! domains cannot exchange a sample, so they do not conflict (a lock in
+//! `$RUNTIME_DIRECTORY` or `<temp>` would let two daemons of one domain
+//! run whenever those differ). The directory belongs to this user and is
 //! writable by nobody else ([`rorag_protocol::domain::check_private_dir`]),
 //! so nobody else can hold, remove or replace the lock file.
 

@@ -7,10 +7,10 @@
 //! next status period ([`Warnings::flush`]). The counters themselves are
 //! exact in `P/status` and the recording; the log is for people.
 //!
-//! Why: one line per refused request turned a flood of 10^5 requests/s
-//! into 6 MB/s of log; the recorder thread formatting and writing it (and
-//! journald reading it) took the CPU the control loop runs on, and its
-//! queue filled. Nothing here runs on the control thread: the loop only
+//! Why: one line per refused request makes a flood of 10^5 requests/s
+//! tens of MB/s of log; the recorder thread formatting and writing it (and
+//! journald reading it) takes the CPU the control loop runs on, and fills
+//! its queue. Nothing here runs on the control thread: the loop only
 //! pushes fixed-size records ([`crate::recorder::Record`]) into a lock-free
 //! queue, and every log line comes from the recorder thread, so a slow or
 //! blocked log (a full pipe to journald) can delay the recording, never a

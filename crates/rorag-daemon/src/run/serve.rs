@@ -27,7 +27,7 @@ use crate::recorder::{Record, RecorderHandle};
 /// A parameter change is a clinician's or a tuning tool's act, a few per
 /// second at most, and each costs the loop a validation, an ack, a
 /// notification and a record: unbounded, a flood of requests (10^6/s from
-/// one spinning client) kept the loop answering requests instead of
+/// one spinning client) would keep the loop answering requests instead of
 /// samples. At most one per millisecond (the 1 kHz sensor rate: never more
 /// than one request's work per sample) a flood costs the loop at most that
 /// much; requests beyond it wait in the subscriber's buffer (64, see
