@@ -313,8 +313,8 @@ mod tests {
     use super::*;
 
     fn dir(name: &str) -> PathBuf {
-        let d =
-            std::env::temp_dir().join(format!("rorag-domain-unit-{}-{name}", std::process::id()));
+        // Short: a root directory holds at most MAX_ROOT_DIR_BYTES.
+        let d = PathBuf::from(format!("/tmp/rdu{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         d
     }
