@@ -42,7 +42,7 @@ use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use rorag_protocol::{ACK_APPLIED, RECORDER_FAILED, RECORDER_OFF, RECORDER_RECORDING};
+use rorag_protocol::{RECORDER_FAILED, RECORDER_OFF, RECORDER_RECORDING};
 use rorag_record::retention::Budget;
 use rorag_record::{Naming, SegmentWriter, WriteError, WriterOptions};
 pub use rorag_record::{Record, RecordingInfo};
@@ -257,6 +257,7 @@ fn recorder_main(
         last_pass: Instant::now(),
         segments: 0,
         below_minimum: false,
+        warnings: crate::warnings::Warnings::default(),
     };
     if setup.config.enabled {
         writing.start(true);
@@ -374,6 +375,8 @@ struct Writing<'a> {
     segments: usize,
     /// Whether the recording stopped for want of free space (logged once).
     below_minimum: bool,
+    /// The rate-limited warnings (`crate::warnings`).
+    warnings: crate::warnings::Warnings,
 }
 
 impl Writing<'_> {
@@ -521,6 +524,7 @@ impl Writing<'_> {
                 &record,
                 &mut self.stale,
                 &mut self.seen_sample,
+                &mut self.warnings,
                 &self.notifier,
                 self.health,
                 &self.summary,
@@ -607,25 +611,29 @@ fn fail(summary: &mut RecorderSummary, health: &Health, w: &SegmentWriter, e: Wr
     summary.files.extend_from_slice(w.files());
 }
 
-/// Logs stale/recovered transitions and sends `STATUS=` lines (off the loop).
+/// Logs stale/recovered transitions and the rate-limited warnings
+/// ([`crate::warnings`]) and sends `STATUS=` lines (off the loop).
 fn observe(
     record: &Record,
     stale: &mut bool,
     seen_sample: &mut bool,
+    warnings: &mut crate::warnings::Warnings,
     notifier: &Notifier,
     health: &Health,
     summary: &RecorderSummary,
 ) {
+    let now_ns = rorag_protocol::clock::monotonic_ns();
     match record {
         Record::Timeout { command, .. } => {
             if !*stale && *seen_sample {
                 *stale = true;
-                tracing::warn!(last_sequence = command.sequence, "sensor stale: safe state");
+                warnings.stale(command.sequence, now_ns);
             }
         }
         Record::Step {
             sample, command, ..
         } => {
+            warnings.step(sample, command, now_ns);
             let accepted = command.status & rorag_core::Status::REJECTED == 0;
             if !*seen_sample {
                 *seen_sample = true;
@@ -641,24 +649,9 @@ fn observe(
             }
         }
         Record::Dropped { .. } => {}
-        Record::Params { request, ack, .. } => {
-            if ack.result == ACK_APPLIED {
-                tracing::info!(
-                    request_id = request.request_id,
-                    revision = ack.params_revision,
-                    step = ack.step,
-                    "parameters applied"
-                );
-            } else {
-                tracing::warn!(
-                    request_id = request.request_id,
-                    result = ack.result,
-                    reason = ack.message_str(),
-                    "parameters refused"
-                );
-            }
-        }
+        Record::Params { request, ack, .. } => warnings.params(request, ack, now_ns),
         Record::Status(s) => {
+            warnings.flush(now_ns);
             if notifier.is_active() {
                 notifier.status(&status_line(s, health, summary));
             }

@@ -39,6 +39,13 @@ pub const MAX_SENSOR_BUFFER_SAMPLES: usize = 1024;
 /// (1.4 s).
 pub const MAX_LAST_CURRENT_REPEAT_MS: f64 = 100.0;
 
+/// Longest `loop.status_interval_ms`, ms. The status period is also the
+/// systemd watchdog's ping period, and the unit's `WatchdogSec=2s`
+/// restarts a daemon that misses one: a ping at most every half of it
+/// leaves one ping of margin. 1 ms is the shortest (a status is ~200 bytes
+/// of shared memory and a `STATUS=` line).
+pub const MAX_STATUS_INTERVAL_MS: f64 = 1000.0;
+
 /// A daemon table value that breaks a rule; `field` is the dotted key.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("invalid `{field}`: {reason}")]
@@ -65,13 +72,30 @@ pub struct IpcConfig {
     /// only beyond this many the oldest are overwritten (counted as lost
     /// sequence numbers). 256 = a quarter second at 1 kHz.
     pub sensor_buffer_samples: usize,
+    /// The iceoryx2 domain's directory: absolute, owned by the daemon's
+    /// user and writable by nobody else (checked at start): iceoryx2's
+    /// node, service and socket files live under `<root_dir>/iceoryx2`,
+    /// the instance locks in it, and the shared-memory names derive from
+    /// it. The sensor and actuator bridges, `rorag sim` and every tool
+    /// name the same directory (docs/PROTOCOL.md). Default
+    /// [`DEFAULT_ROOT_DIR`], the unit's `RuntimeDirectory=`.
+    pub root_dir: String,
 }
+
+/// Default `ipc.root_dir`: the systemd unit's `RuntimeDirectory=rorag`.
+pub const DEFAULT_ROOT_DIR: &str = "/run/rorag";
+
+/// Longest `ipc.root_dir`, bytes: the IPC layer's limit (iceoryx2's
+/// socket paths below it must fit `sockaddr_un`; pinned by a test in the
+/// daemon crate).
+pub const MAX_ROOT_DIR_BYTES: usize = 29;
 
 impl Default for IpcConfig {
     fn default() -> Self {
         Self {
             instance: DEFAULT_INSTANCE.to_string(),
             sensor_buffer_samples: 256,
+            root_dir: DEFAULT_ROOT_DIR.to_string(),
         }
     }
 }
@@ -242,6 +266,15 @@ impl DaemonTables {
                 ),
             );
         }
+        if !i.root_dir.starts_with('/') || i.root_dir.len() > MAX_ROOT_DIR_BYTES {
+            return refuse(
+                "ipc.root_dir",
+                format!(
+                    "`{}` must be an absolute path of at most {MAX_ROOT_DIR_BYTES} bytes",
+                    i.root_dir
+                ),
+            );
+        }
         let l = &self.control_loop;
         if !(l.deadline_ms.is_finite()
             && l.deadline_ms >= 0.1
@@ -258,11 +291,15 @@ impl DaemonTables {
         }
         if !(l.status_interval_ms.is_finite()
             && l.status_interval_ms >= 1.0
-            && l.status_interval_ms <= 60_000.0)
+            && l.status_interval_ms <= MAX_STATUS_INTERVAL_MS)
         {
             return refuse(
                 "loop.status_interval_ms",
-                format!("{} must be within [1, 60000]", l.status_interval_ms),
+                format!(
+                    "{} must be within [1, {MAX_STATUS_INTERVAL_MS}] (the systemd watchdog is \
+                     pinged once per status and gives up after WatchdogSec=2s)",
+                    l.status_interval_ms
+                ),
             );
         }
         let r = &self.recorder;
