@@ -203,12 +203,15 @@ fn norm(v: [f64; 3]) -> f64 {
     sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 }
 
-/// The first still run of `still_min_s`: `(from, until, samples, sum f, sum w)`.
+/// A run of still samples: `(from, until, samples, sum f, sum w)`.
+type StillRun = (f64, f64, u64, [f64; 3], [f64; 3]);
+
+/// The first still run of `still_min_s`.
 fn still_pose<I: Iterator<Item = ImuSample>>(
     samples: I,
     s: &CalibrationSettings,
-) -> Option<(f64, f64, u64, [f64; 3], [f64; 3])> {
-    let mut run: Option<(f64, f64, u64, [f64; 3], [f64; 3])> = None;
+) -> Option<StillRun> {
+    let mut run: Option<StillRun> = None;
     for x in samples {
         let still = finite(&x)
             && norm(x.gyro_rad_s) < s.still_rate_rad_s

@@ -459,9 +459,11 @@ mod tests {
     #[test]
     fn the_low_pass_keeps_slow_and_drops_fast() {
         let dt = 0.005;
-        let slow: Vec<f64> = (0..2000).map(|k| (k as f64 * dt * 6.28).sin()).collect();
+        let slow: Vec<f64> = (0..2000)
+            .map(|k| (k as f64 * dt * std::f64::consts::TAU).sin())
+            .collect();
         let fast: Vec<f64> = (0..2000)
-            .map(|k| (k as f64 * dt * 6.28 * 40.0).sin())
+            .map(|k| (k as f64 * dt * std::f64::consts::TAU * 40.0).sin())
             .collect();
         let (s, f) = (
             zero_phase_lowpass(&slow, dt, 6.0),
