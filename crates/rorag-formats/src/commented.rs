@@ -42,7 +42,7 @@ pub struct KeyDoc {
     pub absent: Option<&'static str>,
 }
 
-const fn key(name: &'static str, doc: &'static str) -> KeyDoc {
+pub(crate) const fn key(name: &'static str, doc: &'static str) -> KeyDoc {
     KeyDoc {
         name,
         doc,
@@ -373,7 +373,7 @@ pub fn file_to_commented_toml(
 }
 
 /// `value`'s serde form as a TOML table of tables (empty if it has none).
-fn table_of<T: serde::Serialize>(value: &T) -> toml::Table {
+pub(crate) fn table_of<T: serde::Serialize>(value: &T) -> toml::Table {
     match toml::Value::try_from(value) {
         Ok(toml::Value::Table(t)) => t,
         _ => toml::Table::new(),
@@ -393,7 +393,7 @@ pub fn derived_value(cfg: &Config, table: &str, key: &str) -> Option<String> {
 
 /// Writes the tables of `docs` that `values` has, in `docs`' order, then
 /// any table of `values` that `docs` does not name.
-fn write_tables(
+pub(crate) fn write_tables(
     s: &mut String,
     docs: &[TableDoc],
     values: &toml::Table,

@@ -69,6 +69,14 @@ pub enum ConfigFileError {
         /// The rule, naming the field.
         source: DaemonConfigError,
     },
+    /// An IMU config value broke a rule (docs/IMU.md).
+    #[error("{}: {source}", path.display())]
+    Imu {
+        /// The file.
+        path: PathBuf,
+        /// The rule, naming the field.
+        source: rorag_imu::ImuConfigError,
+    },
 }
 
 /// The one-line message, for callers that report errors as text
@@ -92,7 +100,8 @@ impl ConfigFileError {
             | Self::Syntax { path, .. }
             | Self::Refused { path, .. }
             | Self::Invalid { path, .. }
-            | Self::Daemon { path, .. } => path,
+            | Self::Daemon { path, .. }
+            | Self::Imu { path, .. } => path,
         }
     }
 }
@@ -282,7 +291,7 @@ impl ConfigFile {
 
 /// The dotted key (`gait.cycle_time_s`) that line `line` (1-based) of
 /// `text` sets, if it is a plain `key = value` line under a `[table]`.
-fn key_at(text: &str, line: usize) -> Option<String> {
+pub(crate) fn key_at(text: &str, line: usize) -> Option<String> {
     let lines: Vec<&str> = text.lines().collect();
     let this = lines.get(line.checked_sub(1)?)?.trim();
     let (key, _) = this.split_once('=')?;
@@ -300,7 +309,7 @@ fn key_at(text: &str, line: usize) -> Option<String> {
 }
 
 /// 1-based line and column (in characters) of byte `offset` of `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let mut end = offset.min(text.len());
     while !text.is_char_boundary(end) {
         end -= 1;

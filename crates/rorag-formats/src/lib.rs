@@ -10,6 +10,8 @@
 //!   `rorag.save_config` use (on the core's and [`daemon`]'s types; the
 //!   file type [`config_file::ConfigFile`] calls it, not the other way);
 //! - [`deprecated`]: retired keys, read, dropped and reported;
+//! - [`imu`]: the raw IMU log CSV, the IMU config TOML (its commented
+//!   writer and reader) and the thigh CSV `rorag imu` writes;
 //! - [`data`]: where the real walks are, and the data-or-skip rule;
 //! - [`replay`]: the columns of `rorag replay` output and their writer.
 //!
@@ -21,6 +23,7 @@ pub mod daemon;
 pub mod data;
 pub mod deprecated;
 pub mod events;
+pub mod imu;
 pub mod replay;
 pub mod table;
 pub mod walk;

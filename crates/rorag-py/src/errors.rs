@@ -134,6 +134,9 @@ pub fn from_file(py: Python<'_>, e: &ConfigFileError, with_path: bool) -> PyErr 
         ConfigFileError::Daemon { source, .. } => {
             config_error(py, message, Some(source.field), None, "invalid")
         }
+        ConfigFileError::Imu { source, .. } => {
+            config_error(py, message, Some(source.field()), None, "invalid")
+        }
     }
 }
 
