@@ -1,6 +1,6 @@
 //! The `rorag` command line: one clap tree ([`Cli`], [`Command`]) and one
 //! dispatcher ([`dispatch`]). Each subcommand's arguments are a struct of
-//! the module that does the work (`offline`, `sim`, `demo`, `verify`,
+//! the module that does the work (`offline`, `imu`, `sim`, `demo`, `verify`,
 //! `evaluate`); `run` and `recover`, thin wrappers around the daemon and
 //! the recording crates, have theirs here.
 
@@ -30,6 +30,13 @@ pub enum Command {
     Replay(crate::replay::ReplayArgs),
     /// Write a synthetic human-like walk (CSV) from the built-in stride template.
     Synth(crate::offline::SynthArgs),
+    /// Find how a raw 6-axis IMU sits on the thigh from a log that starts still, then walks;
+    /// write the IMU config file (docs/IMU.md).
+    CalibrateImu(crate::imu::CalibrateImuArgs),
+    /// Turn a raw 6-axis IMU log into the thigh angle (a walk CSV the other commands read).
+    Imu(crate::imu::ImuArgs),
+    /// Write a synthetic raw IMU log from a walk's thigh angle (BMI160 noise, bias, any mounting).
+    SynthImu(crate::imu::SynthImuArgs),
     /// The real-time daemon: sensor samples in over iceoryx2, commands out (systemd `Type=notify`).
     Run(RunArgs),
     /// Publish a walk as sensor samples over iceoryx2 in real time.
@@ -55,6 +62,9 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Calibrate(args) => Ok(crate::offline::calibrate_command(args)?),
         Command::Replay(args) => Ok(crate::replay::replay_command(args)?),
         Command::Synth(args) => Ok(crate::offline::synth_command(args)?),
+        Command::CalibrateImu(args) => Ok(crate::imu::calibrate_imu_command(args)?),
+        Command::Imu(args) => Ok(crate::imu::imu_command(args)?),
+        Command::SynthImu(args) => Ok(crate::imu::synth_imu_command(args)?),
         Command::Run(args) => run_command(args),
         Command::Sim(args) => crate::sim::sim_command(args),
         Command::Demo(options) => crate::demo::demo(&options).map(|_| ()),

@@ -25,6 +25,14 @@ pub enum OfflineError {
         /// Why.
         source: rorag_analysis::calibrate::CalibrationError,
     },
+    /// An IMU log could not be calibrated (exit code 1).
+    #[error("{path}: {source}")]
+    ImuCalibration {
+        /// The log.
+        path: String,
+        /// Why.
+        source: rorag_imu::CalibrationError,
+    },
     /// Replaying a recording failed (exit code 1).
     #[error("{0}")]
     Replay(String),

@@ -1,6 +1,7 @@
 //! The `rorag` command as a library: one [`clap`] command tree
 //! ([`commands`]) and the tools behind it: the offline commands on the
-//! file formats of `rorag-formats` ([`offline`]), the synthetic walker
+//! file formats of `rorag-formats` ([`offline`]), the IMU commands
+//! ([`imu`]), the synthetic walker
 //! ([`synth`]), the simulated sensor ([`sim`]), the demo ([`demo`]), the
 //! accuracy benchmark ([`evaluate`]) and recording verification
 //! ([`verify`]). The daemon itself is `rorag-daemon`'s; `main.rs` only
@@ -12,6 +13,7 @@ pub mod commands;
 pub mod demo;
 pub mod error;
 pub mod evaluate;
+pub mod imu;
 pub mod offline;
 pub mod replay;
 pub mod report;

@@ -62,6 +62,9 @@ pub const MAX_AXIS_TILT_DEG: f64 = 30.0;
 /// symmetric rate leaves the direction unknown).
 pub const MIN_SKEWNESS: f64 = 0.1;
 
+/// The end of a still run left out of its averages, s (module docs).
+pub const STILL_TRIM_S: f64 = 0.5;
+
 /// How the calibration reads its log.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CalibrationSettings {
@@ -255,7 +258,20 @@ where
         rate_rad_s: settings.still_rate_rad_s,
         tolerance_m_s2: settings.still_acc_tolerance_m_s2,
     };
-    let (from, until, n, f_sum, w_sum) = still_pose(samples.clone(), settings).ok_or(no_still)?;
+    let (from, until, _, _, _) = still_pose(samples.clone(), settings).ok_or(no_still)?;
+    // The run's last part is the motion's onset, slow enough to pass as
+    // still (a thigh starting to swing turns below `still_rate_rad_s` for a
+    // few tenths of a second): averaged over the run without its last
+    // `STILL_TRIM_S` (at most a quarter of it).
+    let end = until - STILL_TRIM_S.min(0.25 * (until - from));
+    let (mut n, mut f_sum, mut w_sum) = (0u64, [0.0; 3], [0.0; 3]);
+    for x in samples.clone().filter(|x| x.t_s >= from && x.t_s <= end) {
+        n += 1;
+        for i in 0..3 {
+            f_sum[i] += x.acc_m_s2[i];
+            w_sum[i] += x.gyro_rad_s[i];
+        }
+    }
     let inv = 1.0 / n as f64;
     let f_mean = Vector3::new(f_sum[0] * inv, f_sum[1] * inv, f_sum[2] * inv);
     let bias = [w_sum[0] * inv, w_sum[1] * inv, w_sum[2] * inv];
