@@ -18,6 +18,7 @@ mod convert;
 mod errors;
 mod files;
 mod generator;
+mod imu;
 
 /// The native module. Registered as `rorag._rorag`.
 #[pymodule]
@@ -45,6 +46,18 @@ fn _rorag(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(config::save_config, m)?)?;
     m.add_function(wrap_pyfunction!(files::read_walk, m)?)?;
     m.add_function(wrap_pyfunction!(files::read_events, m)?)?;
+    m.add_function(wrap_pyfunction!(imu::calibrate_imu, m)?)?;
+    m.add_function(wrap_pyfunction!(imu::imu_to_thigh, m)?)?;
+    m.add_function(wrap_pyfunction!(imu::load_imu_config, m)?)?;
+    m.add_function(wrap_pyfunction!(imu::save_imu_config, m)?)?;
+    m.add_function(wrap_pyfunction!(imu::synth_imu, m)?)?;
+    m.add(
+        "IMU_FLAG_BITS",
+        rorag_imu::ImuFlags::NAMES
+            .iter()
+            .map(|(n, b)| (*n, *b))
+            .collect::<std::collections::BTreeMap<_, _>>(),
+    )?;
     m.add("MODES", generator::mode_names())?;
     m.add("STATUS_BITS", generator::status_bits(py)?)?;
     m.add("CORE_STATUS_MASK", rorag_core::Status::CORE_MASK)?;

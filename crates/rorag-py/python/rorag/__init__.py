@@ -62,6 +62,7 @@ from ._rorag import (
     CalibrationError,
     Config,
     ConfigError,
+    IMU_FLAG_BITS,
     InputError,
     __version__,
 )
@@ -107,8 +108,12 @@ __all__ = [
     "ColumnWarning",
     "__version__",
     "as_column",
+    "IMU_FLAG_BITS",
     "calibrate",
+    "calibrate_imu",
+    "imu_to_thigh",
     "load_config",
+    "load_imu_config",
     "metrics",
     "plot_walk",
     "read_events",
@@ -116,9 +121,11 @@ __all__ = [
     "read_walk",
     "run_modes",
     "save_config",
+    "save_imu_config",
     "simulate",
     "status_names",
     "study",
+    "synth_imu",
     "warp",
 ]
 
@@ -605,3 +612,110 @@ def run_modes(
     each from a fresh generator."""
     return {m: Generator(config, m).process(t, thigh, knee, on_invalid=on_invalid)
             for m in (modes or _MODE_NAMES)}
+
+
+ImuConfig = _Dict[str, _Any]
+
+
+def _imu_arrays(
+    t: ArrayLike, acc: ArrayLike, gyro: ArrayLike
+) -> _Tuple[_npt.NDArray[_np.float64], _npt.NDArray[_np.float64], _npt.NDArray[_np.float64]]:
+    tt = as_column("t", t)
+    out = []
+    for name, a in (("acc", acc), ("gyro", gyro)):
+        arr = _np.asarray(a)
+        if arr.dtype.kind not in "fiu":
+            raise TypeError(f"{name} must be numeric, got dtype {arr.dtype}")
+        arr = _np.ascontiguousarray(arr, dtype=_np.float64)
+        if arr.ndim != 2 or arr.shape != (tt.shape[0], 3):
+            err = InputError(f"{name} must have shape ({tt.shape[0]}, 3) (one row per time), got {arr.shape}")
+            err.index = None
+            raise err
+        out.append(arr)
+    return tt, out[0], out[1]
+
+
+def _imu_log(log: _Any, acc: _Optional[ArrayLike], gyro: _Optional[ArrayLike]) -> _Tuple[_Any, _Any, _Any]:
+    """``t, acc, gyro`` as given, or from a table with the raw log's columns
+    (``t_s, acc_x_m_s2 .. gyro_z_rad_s``: a DataFrame or dict)."""
+    if acc is not None and gyro is not None:
+        return log, acc, gyro
+    if _is_table(log) or isinstance(log, dict):
+        cols = [log[c] for c in ("acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2")]
+        gcols = [log[c] for c in ("gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s")]
+        return log["t_s"], _np.column_stack(cols), _np.column_stack(gcols)
+    raise TypeError("pass t, acc (n, 3), gyro (n, 3) arrays or one table with the raw IMU log's columns")
+
+
+def calibrate_imu(
+    t: _Any, acc: _Optional[ArrayLike] = None, gyro: _Optional[ArrayLike] = None, *, standing_thigh_deg: float = 0.0
+) -> _Tuple[ImuConfig, _Dict[str, _Any]]:
+    """How a raw 6-axis IMU sits on the thigh (docs/IMU.md §3), from a log
+    that starts with at least 2 s of standing still, then walks: the same
+    code as ``rorag calibrate-imu``. ``t`` (s), ``acc`` (m/s^2) and ``gyro``
+    (rad/s) are arrays of ``n`` and ``(n, 3)`` sensor-axis rows, or ``t`` is
+    one table with the log's columns. Returns ``(config, report)``: the IMU
+    config as a dict of its tables (``save_imu_config`` writes it) and what
+    the calibration saw. Raises :class:`CalibrationError` when there is no
+    still pose, no walking, or the walking has no dominant axis or
+    direction; :class:`InputError` for arrays of the wrong shape."""
+    tt, a, g = _imu_arrays(*_imu_log(t, acc, gyro))
+    return _rorag.calibrate_imu(tt, a, g, float(standing_thigh_deg))
+
+
+def imu_to_thigh(
+    t: _Any, acc: _Optional[ArrayLike] = None, gyro: _Optional[ArrayLike] = None, *, config: _Union[ImuConfig, PathLike]
+) -> _Dict[str, _Any]:
+    """The thigh angle from a raw IMU log (docs/IMU.md §2), the same
+    estimator as ``rorag imu``: ``{"thigh_deg", "thigh_rate_deg_s",
+    "gyro_bias_deg_s", "flags", "counters"}``, one row per sample.
+    ``thigh_deg`` is always finite; ``flags`` holds the
+    :data:`IMU_FLAG_BITS` of each row (``INVALID``: no estimate, the last
+    one held; ``TIME_REFUSED``: the row was ignored ...). ``config`` is a
+    dict (``calibrate_imu``, ``load_imu_config``) or a path to an IMU
+    config file. Raises :class:`ConfigError` for a refused config."""
+    cfg = load_imu_config(config) if isinstance(config, (str, _os.PathLike)) else config
+    tt, a, g = _imu_arrays(*_imu_log(t, acc, gyro))
+    return _rorag.imu_to_thigh(tt, a, g, cfg)
+
+
+def load_imu_config(path: PathLike) -> ImuConfig:
+    """Reads an IMU config file (as ``rorag calibrate-imu`` writes it) with
+    the parser of ``rorag imu``: errors name ``file:line:column``
+    (:class:`ConfigError`), ``OSError`` if it cannot be read."""
+    return _rorag.load_imu_config(_os.fspath(path))
+
+
+def save_imu_config(config: ImuConfig, path: PathLike) -> None:
+    """Writes ``config`` as the commented IMU config file ``rorag
+    calibrate-imu`` writes (validated first: :class:`ConfigError`)."""
+    _rorag.save_imu_config(config, _os.fspath(path))
+
+
+def synth_imu(
+    t: ArrayLike,
+    thigh: ArrayLike,
+    *,
+    seed: int = 1,
+    mounting_deg: _Tuple[float, float, float] = (35.0, -60.0, 140.0),
+    sensor_position_m: _Tuple[float, float] = (0.06, -0.22),
+    gyro_bias_deg_s: float = 0.5,
+    stand_s: float = 5.0,
+) -> _Dict[str, _Any]:
+    """A synthetic raw IMU log of a walk's thigh angle (docs/IMU.md §5; the
+    generator of ``rorag synth-imu`` and the Rust tests): a still pose of
+    ``stand_s``, a ramp, then the walk, with BMI160 noise, a gyro bias and
+    the sensor at ``mounting_deg`` (roll, pitch, yaw) and
+    ``sensor_position_m`` (forward, up from the hip). Returns ``{"t_s",
+    "acc", "gyro", "thigh_deg" (the truth), "walk_from"}``."""
+    tt = as_column("t", t)
+    th = as_column("thigh", thigh)
+    return _rorag.synth_imu(
+        tt,
+        th,
+        int(seed),
+        (float(mounting_deg[0]), float(mounting_deg[1]), float(mounting_deg[2])),
+        (float(sensor_position_m[0]), float(sensor_position_m[1])),
+        float(gyro_bias_deg_s),
+        float(stand_s),
+    )

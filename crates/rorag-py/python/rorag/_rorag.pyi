@@ -5,13 +5,14 @@ from typing import Any, Dict, Final, List, Literal, Optional, Tuple, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "simulate", "time_to_lock_s", "warp"]
+__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "IMU_FLAG_BITS", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "calibrate_imu", "imu_to_thigh", "load_imu_config", "save_imu_config", "synth_imu", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "simulate", "time_to_lock_s", "warp"]
 
 __version__: Final[str]
 MODES: Final[List[str]]
 STATUS_BITS: Final[Dict[str, int]]
 COLUMNS: Final[List[str]]
 CORE_STATUS_MASK: Final[int]
+IMU_FLAG_BITS: Final[Dict[str, int]]
 
 class ConfigError(ValueError):
     field: Optional[str]
@@ -163,3 +164,21 @@ def load_config(path: str) -> Config: ...
 def save_config(config: Config, path: str) -> None: ...
 def read_walk(path: str) -> Dict[str, _F64]: ...
 def read_events(path: str) -> Dict[str, _F64]: ...
+
+def calibrate_imu(
+    t: _F64, acc: npt.NDArray[np.float64], gyro: npt.NDArray[np.float64], standing_thigh_deg: float = 0.0
+) -> Tuple[Dict[str, Any], Dict[str, Any]]: ...
+def imu_to_thigh(
+    t: _F64, acc: npt.NDArray[np.float64], gyro: npt.NDArray[np.float64], config: Dict[str, Any]
+) -> Dict[str, Any]: ...
+def load_imu_config(path: str) -> Dict[str, Any]: ...
+def save_imu_config(config: Dict[str, Any], path: str) -> None: ...
+def synth_imu(
+    t: _F64,
+    thigh: _F64,
+    seed: int = 1,
+    mounting_deg: Tuple[float, float, float] = ...,
+    sensor_position_m: Tuple[float, float] = ...,
+    gyro_bias_deg_s: float = 0.5,
+    stand_s: float = 5.0,
+) -> Dict[str, Any]: ...
