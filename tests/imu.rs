@@ -120,11 +120,10 @@ fn the_thigh_angle_comes_back_from_a_synthetic_imu_on_every_real_walk() {
             "{}: mounting off by {mount_err} deg",
             walk.name
         );
-        // The hip's vertical acceleration (twice a stride, like theta'^2)
-        // leaks into the fit by up to 7 cm forward and 3 cm along the thigh (with a
-        // fixed hip it comes back within 3 mm); the angle above is the claim.
+        // The fit reads the horizontal specific force, where the hip's
+        // vertical bounce does not show: the position comes back within 3 cm.
         assert!(
-            (rx - 0.06).abs() <= 0.08 && (rz + 0.22).abs() <= 0.03,
+            (rx - 0.06).abs() <= 0.03 && (rz + 0.22).abs() <= 0.03,
             "{}: ({rx}, {rz})",
             walk.name
         );

@@ -30,11 +30,15 @@
 //!    as vertical), so `z_T = cos theta_0 u - sin theta_0 w`,
 //!    `x_T = sin theta_0 u + cos theta_0 w`.
 //! 5. **Sensor position**: two passes of the estimator over the log; on the
-//!    walking samples the accelerometer's excess over gravity,
-//!    `f_T - g (sin theta, 0, cos theta)`, is the thigh's acceleration about
-//!    the hip, linear in the position `(r_x, r_z)` (crate::estimator), solved
-//!    by least squares beside a constant per axis (an accelerometer offset,
-//!    the first pass's angle offset).
+//!    walking samples the specific force's horizontal component,
+//!    `h = f_x cos theta - f_z sin theta` (gravity and the hip's vertical
+//!    bounce, the largest acceleration of the hip, have none), is the
+//!    thigh's acceleration about the hip along the horizontal, linear in the
+//!    position `(r_x, r_z)` (crate::estimator):
+//!    `h = r_x (-theta'^2 cos theta - theta'' sin theta)
+//!       + r_z (-theta'' cos theta + theta'^2 sin theta) + c_x cos theta - c_z sin theta`,
+//!    solved by least squares (the constants `c` take an accelerometer
+//!    offset).
 
 use core::f64::consts::PI;
 
@@ -382,8 +386,8 @@ where
 }
 
 /// The least-squares sensor position `(r_x, r_z)` (module docs, step 5),
-/// with a constant per axis beside it: an accelerometer offset and the
-/// first pass's own angle offset read as constants, not as position.
+/// fitted on the horizontal specific force, with a constant per thigh axis
+/// beside it: an accelerometer offset reads as constants, not as position.
 fn sensor_position<I, W>(
     samples: I,
     config: &ImuConfig,
@@ -395,33 +399,48 @@ where
 {
     let mut estimator = Estimator::new(config)?;
     let rows = config.mounting.rotation_rows();
-    let g = config.mounting.gravity_m_s2;
     let mut normal = Matrix4::<f64>::zeros();
     let mut rhs = Vector4::<f64>::zeros();
-    let mut last: Option<(f64, f64)> = None;
+    // The angular acceleration at a sample is the central difference of the
+    // rates around it (a backward difference lags half a sample, which the
+    // fit would read as position): the loop works one sample behind.
+    // `(t, rate, theta, f_x, f_z, walking)` of the last two valid samples.
+    type Row = (f64, f64, f64, f64, f64, bool);
+    let mut window: [Option<Row>; 2] = [None, None];
     for x in samples {
         let out = estimator.step(x);
         if !out.is_valid() || out.flags.any(crate::ImuFlags::TIME_REFUSED) {
-            last = None;
+            window = [None, None];
             continue;
         }
-        let rate = out.thigh_rate_deg_s * PI / 180.0;
-        let prev = last.replace((x.t_s, rate));
-        let Some((t0, r0)) = prev else { continue };
-        if !walking(&x) || !(x.t_s > t0) {
-            continue;
-        }
-        let accel = (rate - r0) / (x.t_s - t0);
-        let theta = out.thigh_deg * PI / 180.0;
         let f = x.acc_m_s2;
-        let fx = rows[0][0] * f[0] + rows[0][1] * f[1] + rows[0][2] * f[2];
-        let fz = rows[2][0] * f[0] + rows[2][1] * f[1] + rows[2][2] * f[2];
+        let row: Row = (
+            x.t_s,
+            out.thigh_rate_deg_s * PI / 180.0,
+            out.thigh_deg * PI / 180.0,
+            rows[0][0] * f[0] + rows[0][1] * f[1] + rows[0][2] * f[2],
+            rows[2][0] * f[0] + rows[2][1] * f[1] + rows[2][2] * f[2],
+            walking(&x),
+        );
+        let [before, middle] = window;
+        window = [middle, Some(row)];
+        let (Some(b), Some(m)) = (before, middle) else {
+            continue;
+        };
+        let (_, rate, theta, fx, fz, is_walking) = m;
+        if !is_walking || !(row.0 > b.0) {
+            continue;
+        }
+        let accel = (row.1 - b.1) / (row.0 - b.0);
         let r2 = rate * rate;
-        // y_x = -r_z theta'' - r_x theta'^2 + c_x; y_z = r_x theta'' - r_z theta'^2 + c_z
-        let ax = Vector4::new(-r2, -accel, 1.0, 0.0);
-        let az = Vector4::new(accel, -r2, 0.0, 1.0);
-        normal += ax * ax.transpose() + az * az.transpose();
-        rhs += ax * (fx - g * sin(theta)) + az * (fz - g * cos(theta));
+        let (c, sn) = (cos(theta), sin(theta));
+        // The horizontal component (along (cos theta, -sin theta) in the
+        // thigh's x-z plane) of the specific force: gravity and any
+        // vertical acceleration of the hip drop out, the thigh's
+        // acceleration about the hip and a constant offset stay.
+        let a = Vector4::new(-r2 * c - accel * sn, -accel * c + r2 * sn, c, -sn);
+        normal += a * a.transpose();
+        rhs += a * (fx * c - fz * sn);
     }
     match normal.cholesky() {
         Some(c) => {

@@ -155,10 +155,11 @@ pub struct EstimatorConfig {
     pub max_gap_s: f64,
     /// The accelerometer corrects the angle only while its magnitude (after
     /// removing the thigh's rotation about the hip) is within
-    /// `g (1 +- accel_gate_fraction)`. Default 0.5: the hip's vertical
-    /// motion (5 cm peak to peak at twice the stride frequency, about 0.4 g
-    /// at a 1 s stride; Saunders, Inman & Eberhart 1953) passes, heel-strike
-    /// impacts (2-5 g for some 20 ms) do not.
+    /// `g (1 +- accel_gate_fraction)`. Default 0.75: the hip's vertical
+    /// motion (5 cm peak to peak at twice the stride frequency; Saunders,
+    /// Inman & Eberhart 1953) accelerates it by `0.025 (4 pi / T)^2`, 0.63 g
+    /// at a fast 0.8 s stride, and passes; heel-strike impacts at the socket
+    /// (2-5 g for some 20 ms) do not.
     pub accel_gate_fraction: f64,
     /// Largest correction of the stored gyro bias the online estimate may
     /// make, rad/s (per the flexion axis). Default 0.1 rad/s (5.7 deg/s):
@@ -176,7 +177,7 @@ impl Default for EstimatorConfig {
             init_crossover_hz: 0.5,
             init_s: 10.0,
             max_gap_s: 0.025,
-            accel_gate_fraction: 0.5,
+            accel_gate_fraction: 0.75,
             bias_limit_rad_s: 0.1,
         }
     }
