@@ -34,11 +34,14 @@
 //!    `h = f_x cos theta - f_z sin theta` (gravity and the hip's vertical
 //!    bounce, the largest acceleration of the hip, have none), is the
 //!    thigh's acceleration about the hip along the horizontal, linear in the
-//!    position `(r_x, r_z)` (crate::estimator):
-//!    `h = r_x (-theta'^2 cos theta - theta'' sin theta)
-//!       + r_z (-theta'' cos theta + theta'^2 sin theta) + c_x cos theta - c_z sin theta`,
-//!    solved by least squares (the constants `c` take an accelerometer
-//!    offset).
+//!    position `(r_x, r_z)` (crate::estimator), solved by least squares
+//!    with the angular acceleration from central differences (the
+//!    constants `c` take an accelerometer offset):
+//!
+//! ```text
+//! h = r_x (-theta'^2 cos theta - theta'' sin theta)
+//!   + r_z (-theta'' cos theta + theta'^2 sin theta) + c_x cos theta - c_z sin theta
+//! ```
 
 use core::f64::consts::PI;
 
