@@ -1,5 +1,5 @@
 //! The estimator's configuration: the mounting (what
-//! [`crate::calibrate`] finds), the filter and the sensor's limits. Built
+//! [`crate::calibrate()`] finds), the filter and the sensor's limits. Built
 //! once and validated ([`ImuConfig::validate`], called by
 //! [`crate::Estimator::new`]); the step never fails.
 //!
@@ -78,7 +78,7 @@ impl ImuConfigError {
     }
 }
 
-/// How the IMU sits on the thigh: found by [`crate::calibrate`] and stored
+/// How the IMU sits on the thigh: found by [`crate::calibrate()`] and stored
 /// in the `[mounting]` table.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
