@@ -58,7 +58,7 @@ fn consumer_imu(mounting: [[f64; 3]; 3], seed: u64) -> SynthImuSettings {
     SynthImuSettings {
         mounting_rows: mounting,
         // On the socket's front, 22 cm below the hip: the middle of a
-        // 0.43 m thigh (0.245 of a 1.75 m height, Winter 2009, Table 4.1),
+        // 0.43 m thigh (0.245 of a 1.75 m height, Winter 2009, ch. 4),
         // 6 cm in front of its axis.
         sensor_position_m: [0.06, -0.22],
         stand_s: 5.0,

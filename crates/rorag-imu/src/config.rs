@@ -320,8 +320,8 @@ impl MountingConfig {
             // `bias_limit_rad_s`, in case of an older part: 0.1 rad/s.
             within("mounting.gyro_bias_rad_s", v, -0.1, 0.1)?;
         }
-        // +-10 %: an accelerometer's sensitivity tolerance is a few percent
-        // (BMI160 +-1 % typ.); g itself varies 0.5 % over the Earth.
+        // +-10 %: an accelerometer's sensitivity tolerance is a few percent;
+        // g itself varies 0.5 % over the Earth.
         within(
             "mounting.gravity_m_s2",
             self.gravity_m_s2,
@@ -330,7 +330,7 @@ impl MountingConfig {
         )?;
         for v in self.sensor_position_m {
             // A socket sensor sits within a thigh's length of the hip (0.245
-            // of body height, Winter 2009, Table 4.1: 0.54 m at 2.2 m).
+            // of body height, Winter 2009, ch. 4: 0.54 m at 2.2 m).
             within("mounting.sensor_position_m", v, -0.6, 0.6)?;
         }
         within(

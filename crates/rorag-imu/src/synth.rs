@@ -6,7 +6,7 @@
 //! The walk is first low-passed at `smoothing_hz` (6 Hz by default, both
 //! ways: a zero-phase fourth-order Butterworth): the kinematics of walking
 //! lie below 6 Hz (Winter 2009, Biomechanics and Motor Control of Human
-//! Movement, §2.2.4.4), and what a recording carries above is its own
+//! Movement, ch. 2 on smoothing kinematic data), and what a recording carries above is its own
 //! noise, whose second derivative (hundreds of rad/s^2 from a marker's
 //! millimetre) no thigh performs. That smoothed angle is the truth
 //! ([`SynthImu::thigh_deg`]). The thigh angle `theta(t)` is then a natural
