@@ -170,3 +170,54 @@ fn ten_minutes_of_standing_with_an_unknown_gyro_bias_drift_at_most_half_a_degree
     assert!(n == 120_000);
     assert!(max <= 0.5, "max drift {max} deg");
 }
+
+/// The calibration's rules, on synthetic walks: a known standing angle
+/// moves the zero; a thigh that swings symmetrically (a pure sinusoid) has
+/// no direction to read, and a log without a still pose no "up"; both are
+/// refused, not guessed.
+#[test]
+fn the_standing_angle_moves_the_zero_and_ambiguous_logs_are_refused() {
+    let t: Vec<f64> = (0..8000).map(|k| k as f64 * 0.005).collect();
+    let gait = |x: &f64| {
+        let p = 2.0 * std::f64::consts::PI * x / 1.1;
+        8.0 + 20.0 * p.sin() + 4.0 * (2.0 * p).sin()
+    };
+    let walk: Vec<f64> = t.iter().map(gait).collect();
+    let rows = mounting_from_angles_deg(60.0, 10.0, -120.0);
+    let mut s = consumer_imu(rows, 11);
+    s.standing_thigh_deg = 6.0;
+    let log = rorag_imu::synth::synthesize_imu(&t, &walk, &s).unwrap();
+    let settings = CalibrationSettings {
+        standing_thigh_deg: 6.0,
+        ..CalibrationSettings::default()
+    };
+    let (config, _) = calibrate(samples(&log), &settings).unwrap();
+    let (rms, _, _) = errors(&config, &log, log.walk_from);
+    assert!(rms <= 1.0, "with the standing angle given: RMS {rms}");
+    // Taken as vertical instead, the whole walk reads 6 deg low.
+    let (config, _) = calibrate(samples(&log), &CalibrationSettings::default()).unwrap();
+    let (rms, _, _) = errors(&config, &log, log.walk_from);
+    assert!(
+        (rms - 6.0).abs() <= 1.0,
+        "standing taken as vertical: RMS {rms}"
+    );
+
+    let symmetric: Vec<f64> = t
+        .iter()
+        .map(|x| 20.0 * (2.0 * std::f64::consts::PI * x / 1.1).sin())
+        .collect();
+    let log = rorag_imu::synth::synthesize_imu(&t, &symmetric, &consumer_imu(rows, 12)).unwrap();
+    let e = calibrate(samples(&log), &CalibrationSettings::default()).unwrap_err();
+    assert!(
+        matches!(e, rorag_imu::CalibrationError::DirectionAmbiguous { .. }),
+        "{e}"
+    );
+    let mut s = consumer_imu(rows, 13);
+    s.stand_s = 0.0;
+    let log = rorag_imu::synth::synthesize_imu(&t, &walk, &s).unwrap();
+    let e = calibrate(samples(&log), &CalibrationSettings::default()).unwrap_err();
+    assert!(
+        matches!(e, rorag_imu::CalibrationError::NoStillPose { .. }),
+        "{e}"
+    );
+}

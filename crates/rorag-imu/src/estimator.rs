@@ -239,14 +239,11 @@ fn rotate(rows: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     out
 }
 
-/// `x` wrapped to `(-pi, pi]`.
+/// `x` wrapped to `(-pi, pi]`: the IEEE remainder by `2 pi` is exact for
+/// any finite `x` and lies in `[-pi, pi]`.
 fn wrap(x: f64) -> f64 {
-    if x > PI || x <= -PI {
-        let y = x - 2.0 * PI * libm::floor((x + PI) / (2.0 * PI));
-        if y <= -PI { y + 2.0 * PI } else { y }
-    } else {
-        x
-    }
+    let y = libm::remainder(x, 2.0 * PI);
+    if y <= -PI { y + 2.0 * PI } else { y }
 }
 
 /// Whether any axis is at or beyond `SATURATION_FRACTION` of `full_scale`.
@@ -542,11 +539,15 @@ mod tests {
 
     #[test]
     fn wrap_is_within_half_turns() {
-        for x in [-10.0, -PI, -3.0, 0.0, 3.0, PI, 3.2, 7.0, 100.0] {
+        for x in [
+            -10.0, -PI, -3.0, 0.0, 3.0, PI, 3.2, 7.0, 100.0, 1e300, -1e300,
+        ] {
             let w = wrap(x);
             assert!(w > -PI && w <= PI, "{x} -> {w}");
-            let k = (x - w) / (2.0 * PI);
-            assert!((k - libm::round(k)).abs() < 1e-9, "{x} -> {w}");
+            if x.abs() < 1e3 {
+                let k = (x - w) / (2.0 * PI);
+                assert!((k - libm::round(k)).abs() < 1e-9, "{x} -> {w}");
+            }
         }
     }
 
