@@ -1,8 +1,9 @@
 //! The `rorag` command as a library: one [`clap`] command tree
 //! ([`commands`]) and the tools behind it: the offline commands on the
-//! file formats of `rorag-formats` ([`offline`]), the synthetic walker
-//! ([`synth`]), the simulated sensor ([`sim`]), the daemon's one-screen
-//! status ([`status`]), the demo ([`demo`]), the
+//! file formats of `rorag-formats` ([`offline`]), the IMU commands
+//! ([`imu`]), the synthetic walker ([`synth`]), the simulated sensor
+//! ([`sim`]), the daemon's one-screen status ([`status`]), the demo
+//! ([`demo`]), the
 //! accuracy benchmark ([`evaluate`]) and recording verification
 //! ([`verify`]). The daemon itself is `rorag-daemon`'s; `main.rs` only
 //! parses arguments, sets up logging ([`init_logging`]) and maps errors to
@@ -13,6 +14,7 @@ pub mod commands;
 pub mod demo;
 pub mod error;
 pub mod evaluate;
+pub mod imu;
 pub mod offline;
 pub mod recordings;
 pub mod replay;
