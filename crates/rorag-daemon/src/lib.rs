@@ -9,7 +9,9 @@
 pub mod control;
 pub mod daemon_config;
 pub mod instance_lock;
-pub mod latency;
+/// The loop's latency histogram (one implementation, shared with the
+/// bridges' status: [`rorag_protocol::latency`]).
+pub use rorag_protocol::latency;
 pub mod notify;
 pub mod realtime;
 pub mod recorder;

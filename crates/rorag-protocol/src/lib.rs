@@ -2,7 +2,8 @@
 //! ([`payload`]), the service names of an instance ([`names`]), the one
 //! function that opens every service with the documented settings
 //! ([`services::Services::open`]) and the clock samples are stamped with
-//! ([`clock`]). `docs/PROTOCOL.md` is the human-readable form.
+//! ([`clock`]), and the latency histogram behind every status's quantiles
+//! ([`latency`]). `docs/PROTOCOL.md` is the human-readable form.
 //!
 //! This crate is what a sensor or actuator bridge, `rorag sim`, the tests
 //! and the benches depend on: iceoryx2, libc and the core's types, nothing
@@ -10,10 +11,11 @@
 //! `serde` feature, which the recorder uses for the status message).
 
 pub mod clock;
+pub mod latency;
 pub mod names;
 pub mod payload;
 pub mod services;
 
 pub use names::{DEFAULT_INSTANCE, InstanceError, ServiceNames, validate_instance};
 pub use payload::*;
-pub use services::{IpcError, Services};
+pub use services::{DamperBridgeServices, IpcError, Services};

@@ -32,6 +32,8 @@ pub struct ServiceNames {
     pub params_ack: String,
     /// `P/status`.
     pub status: String,
+    /// `P/bridge/damper/status`: the damper bridge's account.
+    pub damper_bridge_status: String,
 }
 
 impl ServiceNames {
@@ -46,6 +48,7 @@ impl ServiceNames {
             params: format!("{p}/params"),
             params_ack: format!("{p}/params/ack"),
             status: format!("{p}/status"),
+            damper_bridge_status: format!("{p}/bridge/damper/status"),
         }
     }
 }
@@ -72,6 +75,7 @@ mod tests {
         let n = ServiceNames::new("knee_left");
         assert_eq!(n.sensor, "knee_left/sensor");
         assert_eq!(n.params_ack, "knee_left/params/ack");
+        assert_eq!(n.damper_bridge_status, "knee_left/bridge/damper/status");
         assert!(validate_instance("rorag").is_ok());
         assert!(validate_instance("test/run-1").is_ok());
         assert!(validate_instance("").is_err());

@@ -18,6 +18,7 @@
 //! | `P/params` | publish-subscribe | [`ParamsRequest`] | a parameter client |
 //! | `P/params/ack` | publish-subscribe | [`ParamsAck`] | the daemon |
 //! | `P/status` | publish-subscribe | [`DaemonStatus`] | the daemon, periodically |
+//! | `P/bridge/damper/status` | publish-subscribe | [`DamperBridgeStatus`] | the damper bridge, periodically |
 
 use iceoryx2::prelude::ZeroCopySend;
 use rorag_core::{GaitParams, Output, SyncMode};
@@ -425,6 +426,92 @@ pub const RECORDER_RECORDING: u32 = 1;
 /// error); the loop runs on unrecorded and the exit code says so.
 pub const RECORDER_FAILED: u32 = 2;
 
+/// [`DamperBridgeStatus::state`]: started, no valid command yet; the
+/// driver holds `i_safe_a`.
+pub const BRIDGE_STARTING: u32 = 0;
+/// [`DamperBridgeStatus::state`]: following the daemon's commands.
+pub const BRIDGE_FOLLOWING: u32 = 1;
+/// [`DamperBridgeStatus::state`]: no valid command for
+/// `command_timeout_ms`; the driver holds `i_safe_a` until one arrives.
+pub const BRIDGE_TIMED_OUT: u32 = 2;
+/// [`DamperBridgeStatus::state`]: stopped (SIGTERM/SIGINT or exit); the
+/// driver was left at `i_safe_a`. The last status a bridge publishes.
+pub const BRIDGE_STOPPED: u32 = 3;
+
+/// The damper bridge's account (`P/bridge/damper/status`, history 1,
+/// published every `status_interval_ms` and on every change of state): what
+/// it was told, what it refused and what the driver holds.
+///
+/// Times are the bridge's `CLOCK_MONOTONIC`, ns (the clock of
+/// [`crate::clock`]). Latency quantiles come from a
+/// [`crate::latency::Histogram`] (at most 3.1 % above the true value; the
+/// maximum is exact), since start.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("rorag::DamperBridgeStatus")]
+#[repr(C)]
+pub struct DamperBridgeStatus {
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// `BRIDGE_*` state.
+    pub state: u32,
+    /// Bridge monotonic time when published, ns.
+    pub t_ns: u64,
+    /// The current the driver was last set to (a successful write), A; NaN
+    /// before the first.
+    pub current_a: f64,
+    /// The driver's output value for it (PWM: duty cycle, ns).
+    pub output: u64,
+    /// Commands received (any content).
+    pub commands: u64,
+    /// Commands written to the driver.
+    pub applied: u64,
+    /// Valid commands not written because a newer one arrived in the same
+    /// wake-up (only the newest is written).
+    pub superseded: u64,
+    /// Commands refused: `step` not above the last valid one of the same
+    /// publisher.
+    pub refused_sequence: u64,
+    /// Commands refused: `layout_version` not [`LAYOUT_VERSION`].
+    pub refused_layout: u64,
+    /// Commands refused: current non-finite or outside `[0, i_max_a]`.
+    pub refused_current: u64,
+    /// Times the command timeout passed (transitions into
+    /// [`BRIDGE_TIMED_OUT`]).
+    pub timeouts: u64,
+    /// Driver writes that failed (each is retried: at the next command, and
+    /// every `command_timeout_ms` while none comes).
+    pub driver_errors: u64,
+    /// `errno` of the last failed write (0: none yet).
+    pub driver_last_errno: i32,
+    /// 1 when the last driver write succeeded.
+    pub driver_ok: u32,
+    /// `step` of the last valid command.
+    pub last_step: u64,
+    /// When the last valid command was taken, ns (0: none yet).
+    pub last_command_ns: u64,
+    /// When the driver last reached `i_safe_a` on the bridge's own decision
+    /// (start, timeout, error, stop), ns (0: never).
+    pub safe_since_ns: u64,
+    /// The last timeout: from taking the last valid command to the driver
+    /// holding `i_safe_a`, ns (0: no timeout yet). `command_timeout_ms` plus
+    /// the bridge's wake-up and write time.
+    pub timeout_after_ns: u64,
+    /// Command taken -> driver written, median, ns.
+    pub apply_p50_ns: u64,
+    /// Command taken -> driver written, 99th percentile, ns.
+    pub apply_p99_ns: u64,
+    /// Command taken -> driver written, maximum, ns.
+    pub apply_max_ns: u64,
+    /// The command's sample stamp (`Command::t_ns`) -> driver written,
+    /// median, ns: the whole chain, sensor to coil driver (meaningful when
+    /// the sensor stamps with this machine's `CLOCK_MONOTONIC`).
+    pub e2e_p50_ns: u64,
+    /// Sample stamp -> driver written, 99th percentile, ns.
+    pub e2e_p99_ns: u64,
+    /// Sample stamp -> driver written, maximum, ns.
+    pub e2e_max_ns: u64,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -449,6 +536,19 @@ mod tests {
         assert_eq!(core::mem::offset_of!(Command, knee_ref_deg), 32);
         assert_eq!(core::mem::offset_of!(Command, mode), 72);
         assert_eq!(core::mem::offset_of!(Command, params_revision), 80);
+        assert_eq!(core::mem::size_of::<DamperBridgeStatus>(), 184);
+        assert_eq!(core::mem::align_of::<DamperBridgeStatus>(), 8);
+        assert_eq!(core::mem::offset_of!(DamperBridgeStatus, current_a), 16);
+        assert_eq!(
+            core::mem::offset_of!(DamperBridgeStatus, driver_last_errno),
+            96
+        );
+        assert_eq!(core::mem::offset_of!(DamperBridgeStatus, last_step), 104);
+        assert_eq!(
+            core::mem::offset_of!(DamperBridgeStatus, timeout_after_ns),
+            128
+        );
+        assert_eq!(core::mem::offset_of!(DamperBridgeStatus, e2e_max_ns), 176);
     }
 
     #[test]

@@ -21,11 +21,23 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
 use crate::names::ServiceNames;
-use crate::payload::{Command, DaemonStatus, ParamsAck, ParamsRequest, SensorSample};
+use crate::payload::{
+    Command, DaemonStatus, DamperBridgeStatus, ParamsAck, ParamsRequest, SensorSample,
+};
 
 /// Publishers a sensor service admits (the sensor, plus one restarting
 /// before the dead one is cleaned up).
 pub const SENSOR_MAX_PUBLISHERS: usize = 4;
+/// Publishers of every other publish-subscribe service but `P/params` (the
+/// one writer, plus one restarting before the dead one is cleaned up).
+pub const MAX_PUBLISHERS: usize = 2;
+/// Publishers of `P/params` (parameter clients).
+pub const PARAMS_MAX_PUBLISHERS: usize = 8;
+/// History of `P/params/ack`: a client that subscribes after sending still
+/// gets its answer.
+pub const ACK_HISTORY: usize = 16;
+/// History of the status services: a late subscriber gets the last one.
+pub const STATUS_HISTORY: usize = 1;
 /// Subscribers of every publish-subscribe service (daemon, recorders, tests, tools).
 pub const MAX_SUBSCRIBERS: usize = 8;
 /// Largest subscriber buffer any party may ask for, samples.
@@ -262,11 +274,53 @@ impl Services {
         Ok(Self {
             sensor: pubsub(node, &names.sensor, SENSOR_MAX_PUBLISHERS, 0)?,
             wake: event(node, &names.wake)?,
-            command: pubsub(node, &names.command, 2, 0)?,
+            command: command_service(node, &names)?,
             command_event: event(node, &names.command_event)?,
-            params: pubsub(node, &names.params, 8, 0)?,
-            params_ack: pubsub(node, &names.params_ack, 2, 16)?,
-            status: pubsub(node, &names.status, 2, 1)?,
+            params: pubsub(node, &names.params, PARAMS_MAX_PUBLISHERS, 0)?,
+            params_ack: pubsub(node, &names.params_ack, MAX_PUBLISHERS, ACK_HISTORY)?,
+            status: pubsub(node, &names.status, MAX_PUBLISHERS, STATUS_HISTORY)?,
+            names,
+        })
+    }
+}
+
+/// Opens or creates `P/command` (the one definition of its settings: the
+/// daemon, the bridges and the tools all open it here).
+pub fn command_service(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSub<Command>, IpcError> {
+    pubsub(node, &names.command, MAX_PUBLISHERS, 0)
+}
+
+/// The services of the damper bridge: the daemon's commands in, its own
+/// status out.
+pub struct DamperBridgeServices {
+    /// The names.
+    pub names: ServiceNames,
+    /// `P/command`.
+    pub command: PubSub<Command>,
+    /// `P/command/event`.
+    pub command_event: Event,
+    /// `P/bridge/damper/status`.
+    pub status: PubSub<DamperBridgeStatus>,
+}
+
+impl DamperBridgeServices {
+    /// Opens or creates the damper bridge's services of `instance` (with
+    /// the settings every party uses: whichever of the daemon, the bridge
+    /// and a monitor comes first creates them).
+    pub fn open(node: &Node<Ipc>, instance: &str) -> Result<Self, IpcError> {
+        let names = ServiceNames::new(instance);
+        Ok(Self {
+            command: command_service(node, &names)?,
+            command_event: event(node, &names.command_event)?,
+            status: pubsub(
+                node,
+                &names.damper_bridge_status,
+                MAX_PUBLISHERS,
+                STATUS_HISTORY,
+            )?,
             names,
         })
     }

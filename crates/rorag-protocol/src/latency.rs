@@ -1,4 +1,5 @@
-//! A fixed-size, allocation-free latency histogram for the control loop.
+//! A fixed-size, allocation-free latency histogram: the quantiles of the
+//! daemon's `DaemonStatus` and of the damper bridge's `DamperBridgeStatus`.
 //!
 //! Log-linear buckets: values below 64 ns are exact; above, each power of
 //! two is split into 32 buckets, so a reported percentile is at most 1/32
