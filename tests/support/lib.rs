@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 pub use rorag_formats::walk::{Walk, load_csv};
 
 pub mod alloc_count;
+pub mod bridge;
 pub mod daemon;
 
 /// The real walks' directory, by the one rule of [`rorag_formats::data`]:

@@ -34,6 +34,8 @@ pub enum Command {
     Run(RunArgs),
     /// Publish a walk as sensor samples over iceoryx2 in real time.
     Sim(crate::sim::SimArgs),
+    /// A bridge between the daemon and the hardware (`rorag bridge damper`: the coil driver).
+    Bridge(crate::bridge::BridgeArgs),
     /// Daemon + simulator over real iceoryx2 for ~20 s of walking with a speed change and a stop
     /// (~4 s of quiet standing, then a restart); records and reports (walking and standing figures).
     Demo(crate::demo::DemoOptions),
@@ -57,6 +59,7 @@ pub fn dispatch(cli: Cli) -> Result<(), CliError> {
         Command::Synth(args) => Ok(crate::offline::synth_command(args)?),
         Command::Run(args) => run_command(args),
         Command::Sim(args) => crate::sim::sim_command(args),
+        Command::Bridge(args) => crate::bridge::bridge_command(args),
         Command::Demo(options) => crate::demo::demo(&options).map(|_| ()),
         Command::Recover(args) => recover_command(args),
         Command::VerifyRecording(args) => crate::verify::verify_recording_command(args),

@@ -1,12 +1,14 @@
 //! The `rorag` command as a library: one [`clap`] command tree
 //! ([`commands`]) and the tools behind it: the offline commands on the
 //! file formats of `rorag-formats` ([`offline`]), the synthetic walker
-//! ([`synth`]), the simulated sensor ([`sim`]), the demo ([`demo`]), the
+//! ([`synth`]), the simulated sensor ([`sim`]), the actuator bridge
+//! ([`bridge`]), the demo ([`demo`]), the
 //! accuracy benchmark ([`evaluate`]) and recording verification
 //! ([`verify`]). The daemon itself is `rorag-daemon`'s; `main.rs` only
 //! parses arguments, sets up logging ([`init_logging`]) and maps errors to
 //! exit codes.
 
+pub mod bridge;
 pub mod closed_loop;
 pub mod commands;
 pub mod demo;

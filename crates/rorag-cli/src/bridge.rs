@@ -1,0 +1,98 @@
+//! `rorag bridge damper`: the thin adapter around [`rorag_bridge`]. It
+//! reads the bridge's file (and the daemon's, when the bridge's names it),
+//! installs the SIGTERM/SIGINT handlers, applies `[realtime]` to the
+//! bridge's thread with the daemon's own set-up code, and runs the loop on
+//! a Linux PWM channel.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use clap::Subcommand;
+use rorag_bridge::config::{self, DaemonSide};
+use rorag_bridge::{BridgeError, SysfsPwm};
+
+use crate::error::{CliError, stop_on_signals};
+
+/// `rorag bridge`'s arguments: which bridge.
+#[derive(clap::Args, Debug)]
+pub struct BridgeArgs {
+    /// The bridge.
+    #[command(subcommand)]
+    pub kind: BridgeKind,
+}
+
+/// The bridges.
+#[derive(Subcommand, Debug)]
+pub enum BridgeKind {
+    /// The actuator bridge: the daemon's commands to the MR damper's coil
+    /// driver (Linux PWM through sysfs); holds i_safe_a by itself at its
+    /// start, when commands stop for command_timeout_ms, on a driver error
+    /// and at SIGTERM/SIGINT.
+    Damper(DamperArgs),
+}
+
+/// `rorag bridge damper`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct DamperArgs {
+    /// The bridge's config TOML ([bridge] [pwm] [realtime]; sample:
+    /// packaging/etc/rorag/bridge-damper.toml).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Service-name prefix (overrides bridge.instance).
+    #[arg(long)]
+    pub instance: Option<String>,
+}
+
+/// Runs one bridge.
+pub fn bridge_command(args: BridgeArgs) -> Result<(), CliError> {
+    match args.kind {
+        BridgeKind::Damper(a) => damper(a),
+    }
+}
+
+/// `rorag bridge damper`: the configuration (exit code 2 when refused),
+/// then the loop until SIGTERM/SIGINT (exit code 0; 1 when iceoryx2 cannot
+/// be set up).
+fn damper(args: DamperArgs) -> Result<(), CliError> {
+    let usage = |e: &dyn std::fmt::Display| CliError::Usage(e.to_string());
+    let (text, file) = config::load(&args.config).map_err(|e| usage(&e))?;
+    let daemon = match file.daemon_config_path(&args.config) {
+        Some(path) => {
+            let d = rorag_formats::ConfigFile::load(&path).map_err(|e| usage(&e))?;
+            Some(DaemonSide {
+                instance: d.ipc.instance.clone(),
+                i_safe_a: d.damper.i_safe_a,
+                i_max_a: d.damper.i_max_a,
+                deadline_ms: d.control_loop.deadline_ms,
+                path,
+            })
+        }
+        None => None,
+    };
+    let mut cfg = file
+        .resolve(daemon.as_ref(), &text, &args.config)
+        .map_err(|e| usage(&e))?;
+    if let Some(instance) = args.instance {
+        rorag_protocol::validate_instance(&instance).map_err(|e| usage(&e))?;
+        cfg.instance = instance;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    stop_on_signals(&stop)?;
+    let rt = &cfg.realtime;
+    rorag_daemon::realtime::apply(&rorag_formats::daemon::RealtimeConfig {
+        lock_memory: rt.lock_memory,
+        fifo_priority: rt.fifo_priority,
+        cpu_affinity: rt.cpu_affinity.clone(),
+    });
+    // The timeout's timer to the nanosecond: no 50 us default slack.
+    if let Err(error) = rorag_daemon::realtime::set_timer_slack_ns(1) {
+        tracing::warn!(%error, "PR_SET_TIMERSLACK refused; the timeout may wake up to 50 us late");
+    }
+    let mut driver = SysfsPwm::new(cfg.pwm.clone());
+    match rorag_bridge::run_damper_bridge(&cfg, &mut driver, &stop) {
+        Ok(_) => Ok(()),
+        Err(e @ BridgeError::Config(_)) => Err(CliError::Usage(e.to_string())),
+        Err(e) => Err(CliError::Failed(e.to_string())),
+    }
+}
