@@ -454,3 +454,152 @@ fn refused_commands_are_counted_not_applied_and_do_not_hold_off_the_timeout() {
     );
     bridge.terminate();
 }
+
+#[test]
+fn a_refused_config_names_file_line_and_key_and_exits_2_before_touching_the_driver() {
+    let w = World::new("badconfig", "");
+    let text = std::fs::read_to_string(&w.bridge_config).unwrap();
+    // `status_interval_ms` is line 4 of the written file.
+    std::fs::write(
+        &w.bridge_config,
+        text.replace("status_interval_ms = 5.0", "status_interval_ms = 0.0"),
+    )
+    .unwrap();
+    let mut p = Proc::start(
+        &[
+            "bridge",
+            "damper",
+            "--config",
+            w.bridge_config.to_str().unwrap(),
+        ],
+        &[],
+        w.dir.join("bad.log"),
+    );
+    let status = p.wait(Duration::from_secs(10));
+    assert_eq!(status.code(), Some(2), "{}", p.log_text());
+    let shown = format!(
+        "{}:4:1: invalid `bridge.status_interval_ms`",
+        w.bridge_config.display()
+    );
+    assert!(p.log_text().contains(&shown), "{}", p.log_text());
+    assert_eq!(w.pwm.duty_ns(), Some(0), "nothing written");
+}
+
+#[test]
+fn prepare_for_hands_the_channel_to_the_user_and_writes_no_value() {
+    use std::os::unix::fs::MetadataExt;
+    // SAFETY: geteuid(2) cannot fail.
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("SKIP: giving files to another user needs root");
+        return;
+    }
+    let w = World::new("prepare", "");
+    let cfg = w.bridge_config.to_str().unwrap();
+    let mut p = Proc::start(
+        &[
+            "bridge",
+            "damper",
+            "--config",
+            cfg,
+            "--prepare-for",
+            "nobody",
+        ],
+        &[],
+        w.dir.join("prepare.log"),
+    );
+    assert!(
+        p.wait(Duration::from_secs(10)).success(),
+        "{}",
+        p.log_text()
+    );
+    for f in ["period", "duty_cycle", "enable"] {
+        let m = std::fs::metadata(w.pwm.attribute(f)).unwrap();
+        assert_eq!(m.uid(), 65534, "{f} belongs to nobody");
+    }
+    assert_eq!(w.pwm.read("enable"), Some(0), "prepared, not driven");
+    let mut p = Proc::start(
+        &[
+            "bridge",
+            "damper",
+            "--config",
+            cfg,
+            "--prepare-for",
+            "no-such-user-x",
+        ],
+        &[],
+        w.dir.join("prepare2.log"),
+    );
+    assert_eq!(
+        p.wait(Duration::from_secs(10)).code(),
+        Some(2),
+        "{}",
+        p.log_text()
+    );
+}
+
+#[test]
+fn the_shipped_unit_runs_as_the_daemons_user_before_it_and_passes_systemd_analyze() {
+    let root = rorag_suite::repo_root();
+    let text = std::fs::read_to_string(root.join("packaging/systemd/rorag-bridge-damper.service"))
+        .unwrap();
+    let daemon = std::fs::read_to_string(root.join("packaging/systemd/rorag.service")).unwrap();
+    for needle in [
+        "User=rorag",
+        "Group=rorag",
+        "RemoveIPC=no",
+        "UMask=0077",
+        "PrivateTmp=no",
+    ] {
+        assert!(text.contains(needle), "bridge unit has {needle}");
+        assert!(
+            daemon.contains(needle),
+            "daemon unit has {needle}: the same user and IPC"
+        );
+    }
+    assert!(
+        text.contains("Before=rorag.service"),
+        "up before the daemon, down after it"
+    );
+    let directive = |d: &str| text.lines().any(|l| l.starts_with(d));
+    for d in ["PartOf=", "BindsTo=", "Requires="] {
+        assert!(
+            !directive(d),
+            "{d}: a daemon restart must leave the bridge running"
+        );
+    }
+    assert!(
+        !directive("ProtectKernelTunables=yes"),
+        "/sys stays writable for the PWM"
+    );
+    let available = std::process::Command::new("systemd-analyze")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !available {
+        eprintln!("SKIP: systemd-analyze not installed; unit not verified");
+        return;
+    }
+    let dir = temp_dir("bridge-unit-verify");
+    let local = dir.join("rorag-bridge-damper.service");
+    std::fs::write(
+        &local,
+        text.replace("/usr/bin/rorag", rorag_suite::rorag_bin().to_str().unwrap()),
+    )
+    .unwrap();
+    let out = std::process::Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(&local)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    // The unit it is ordered before is not installed here.
+    let problems: Vec<&str> = stderr
+        .lines()
+        .filter(|l| !l.contains("rorag.service") && !l.trim().is_empty())
+        .collect();
+    assert!(
+        out.status.success() && problems.is_empty(),
+        "systemd-analyze verify: {stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -455,7 +455,7 @@ impl BridgeFile {
             "command_timeout_ms",
             b.command_timeout_ms.map(|v| format!("{v:?}")),
             "no valid command for this long -> i_safe_a, ms; above the daemon's deadline, <= 110",
-            "the daemon's loop.deadline_ms + 10 (two periods of a 200 Hz sensor): 30 with its default",
+            "the daemon's loop.deadline_ms + 10, two periods of a 200 Hz sensor; 30 with its default",
         );
         let _ = writeln!(
             s,

@@ -88,27 +88,49 @@ impl SysfsPwm {
         &self.channel_dir
     }
 
+    /// Exports the channel unless `pwmM/` exists, and waits for it (at
+    /// most [`EXPORT_WAIT_MS`]).
+    fn export_if_missing(&self) -> Result<(), DriverError> {
+        if self.channel_dir.is_dir() {
+            return Ok(());
+        }
+        // EBUSY: exported meanwhile (by another process); the wait below
+        // decides.
+        if let Err(e) = write_value(&self.export, u64::from(self.settings.channel))
+            && e.raw_os_error() != Some(libc::EBUSY)
+        {
+            return Err(DriverError::io(DriverOp::Export, &e));
+        }
+        let until = rorag_protocol::clock::monotonic_ns() + EXPORT_WAIT_MS * 1_000_000;
+        while !self.duty_cycle.exists() {
+            if rorag_protocol::clock::monotonic_ns() > until {
+                return Err(DriverError {
+                    op: DriverOp::Export,
+                    errno: libc::ETIMEDOUT,
+                });
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        Ok(())
+    }
+
+    /// Exports the channel (if needed) and gives its `period`,
+    /// `duty_cycle` and `enable` to `uid`:`gid`, so that the bridge can run
+    /// as the daemon's unprivileged user: `export` and the attributes the
+    /// kernel creates belong to root. Run as root before the bridge starts
+    /// (the unit's `ExecStartPre=+`); writes no value.
+    pub fn prepare(&self, uid: u32, gid: u32) -> Result<(), DriverError> {
+        self.export_if_missing()?;
+        for path in [&self.period, &self.duty_cycle, &self.enable] {
+            std::os::unix::fs::chown(path, Some(uid), Some(gid))
+                .map_err(|e| DriverError::io(DriverOp::Configure, &e))?;
+        }
+        Ok(())
+    }
+
     /// Export (if needed), period, `duty_ns`, enable (module docs).
     fn setup(&mut self, duty_ns: u64) -> Result<(), DriverError> {
-        if !self.channel_dir.is_dir() {
-            // EBUSY: exported meanwhile (by another process); the wait
-            // below decides.
-            if let Err(e) = write_value(&self.export, u64::from(self.settings.channel))
-                && e.raw_os_error() != Some(libc::EBUSY)
-            {
-                return Err(DriverError::io(DriverOp::Export, &e));
-            }
-            let until = rorag_protocol::clock::monotonic_ns() + EXPORT_WAIT_MS * 1_000_000;
-            while !self.duty_cycle.exists() {
-                if rorag_protocol::clock::monotonic_ns() > until {
-                    return Err(DriverError {
-                        op: DriverOp::Export,
-                        errno: libc::ETIMEDOUT,
-                    });
-                }
-                std::thread::sleep(std::time::Duration::from_millis(5));
-            }
-        }
+        self.export_if_missing()?;
         // The period in force (0 when unreadable: then the period first).
         let period_now = std::fs::read_to_string(&self.period)
             .ok()
@@ -319,6 +341,31 @@ mod tests {
             first_line(&ch.join("enable")),
             "1",
             "set up again after the failure"
+        );
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn prepare_exports_and_hands_the_attributes_to_the_user() {
+        use std::os::unix::fs::MetadataExt;
+        let root = fake("prepare", true);
+        let pwm = SysfsPwm::new(settings(&root));
+        // To the owner it has (a non-root test cannot give files away).
+        let meta = std::fs::metadata(root.join("pwmchip0/pwm1/duty_cycle")).unwrap();
+        let (uid, gid) = if meta.uid() == 0 {
+            (65534, 65534)
+        } else {
+            (meta.uid(), meta.gid())
+        };
+        assert_eq!(pwm.prepare(uid, gid), Ok(()));
+        for f in ["period", "duty_cycle", "enable"] {
+            let m = std::fs::metadata(root.join("pwmchip0/pwm1").join(f)).unwrap();
+            assert_eq!((m.uid(), m.gid()), (uid, gid), "{f}");
+        }
+        assert_eq!(
+            first_line(&root.join("pwmchip0/pwm1/duty_cycle")),
+            "0",
+            "no value written"
         );
         let _ = std::fs::remove_dir_all(&root);
     }

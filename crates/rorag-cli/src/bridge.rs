@@ -42,6 +42,11 @@ pub struct DamperArgs {
     /// Service-name prefix (overrides bridge.instance).
     #[arg(long)]
     pub instance: Option<String>,
+    /// Only prepare the PWM channel for USER and exit: export it if needed
+    /// and give its period, duty_cycle and enable to USER (run as root,
+    /// before the bridge runs as USER: the unit's ExecStartPre=+).
+    #[arg(long, value_name = "USER")]
+    pub prepare_for: Option<String>,
 }
 
 /// Runs one bridge.
@@ -77,6 +82,16 @@ fn damper(args: DamperArgs) -> Result<(), CliError> {
         rorag_protocol::validate_instance(&instance).map_err(|e| usage(&e))?;
         cfg.instance = instance;
     }
+    if let Some(user) = &args.prepare_for {
+        let (uid, gid) =
+            user_ids(user).ok_or_else(|| CliError::Usage(format!("no user `{user}`")))?;
+        let driver = SysfsPwm::new(cfg.pwm.clone());
+        driver
+            .prepare(uid, gid)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", driver.channel_dir().display())))?;
+        tracing::info!(channel = %driver.channel_dir().display(), user, uid, gid, "PWM channel prepared");
+        return Ok(());
+    }
     let stop = Arc::new(AtomicBool::new(false));
     stop_on_signals(&stop)?;
     let rt = &cfg.realtime;
@@ -95,4 +110,18 @@ fn damper(args: DamperArgs) -> Result<(), CliError> {
         Err(e @ BridgeError::Config(_)) => Err(CliError::Usage(e.to_string())),
         Err(e) => Err(CliError::Failed(e.to_string())),
     }
+}
+
+/// The uid and gid of `user` (`getpwnam(3)`), if there is one.
+fn user_ids(user: &str) -> Option<(u32, u32)> {
+    let name = std::ffi::CString::new(user).ok()?;
+    // SAFETY: a valid C string; the result is read at once, before any
+    // other call could reuse getpwnam's static buffer (one thread here).
+    let pw = unsafe { libc::getpwnam(name.as_ptr()) };
+    if pw.is_null() {
+        return None;
+    }
+    // SAFETY: non-null, points to getpwnam's passwd record.
+    let pw = unsafe { &*pw };
+    Some((pw.pw_uid, pw.pw_gid))
 }
