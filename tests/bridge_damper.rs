@@ -200,7 +200,9 @@ fn the_daemons_commands_flow_to_the_duty_cycle() {
     }
     assert!(distinct.len() > 5, "the current varied: {distinct:?}");
     let last = w.client.status(Duration::from_secs(1)).expect("status");
-    assert!(last.applied >= 2900 - last.superseded, "{last:?}");
+    // Most were written (a bridge held up skips to the newest, and beyond
+    // its buffer of 16 the oldest are overwritten).
+    assert!(last.applied + last.superseded >= 2000, "{last:?}");
     assert_eq!(
         last.refused_sequence + last.refused_layout + last.refused_current,
         0,
@@ -236,7 +238,6 @@ fn a_stopped_or_killed_daemon_leaves_the_knee_at_i_safe_a_after_the_timeout() {
         w.dir.join("sim.log"),
     );
     let timeout_ns = (TIMEOUT_MS * 1e6) as u64;
-    let mut timeouts = 0;
     for (round, signal) in [libc::SIGSTOP, libc::SIGKILL].into_iter().enumerate() {
         // Walking: the daemon's current moves away from i_safe_a.
         let walking = w.client.status_until(Duration::from_secs(10), |s| {
@@ -248,11 +249,15 @@ fn a_stopped_or_killed_daemon_leaves_the_knee_at_i_safe_a_after_the_timeout() {
             bridge.log_text(),
             daemon.log_text()
         );
+        let before = w.client.status(Duration::from_secs(1)).expect("status");
         daemon.signal(signal);
-        let held = w
-            .client
-            .status_until(Duration::from_secs(2), |s| s.timeouts > timeouts)
-            .expect("status");
+        // A loaded machine can delay even a healthy daemon past the timeout
+        // (the bridge then holds i_safe_a until its next command); the last
+        // timeout of a daemon that cannot send is the one after its last
+        // command, and it lasts.
+        std::thread::sleep(Duration::from_millis(300));
+        let held = w.client.status(Duration::from_secs(1)).expect("status");
+        assert!(held.timeouts > before.timeouts, "round {round}: {held:?}");
         assert_eq!(held.state, BRIDGE_TIMED_OUT, "round {round}: {held:?}");
         assert_eq!(held.current_a, I_SAFE_A, "round {round}");
         assert_eq!(w.pwm.duty_ns(), Some(safe_duty()), "round {round}");
@@ -274,13 +279,12 @@ fn a_stopped_or_killed_daemon_leaves_the_knee_at_i_safe_a_after_the_timeout() {
         // timeout, not at some later tick.
         assert!(after_ns <= timeout_ns + 25_000_000, "{after_ns} ns");
         assert_eq!(held.safe_since_ns, held.last_command_ns + after_ns);
-        timeouts = held.timeouts;
         if signal == libc::SIGSTOP {
             // Held while stopped (re-asserted every timeout), followed again after SIGCONT.
             std::thread::sleep(Duration::from_millis(300));
             assert_eq!(w.pwm.duty_ns(), Some(safe_duty()));
             let st = w.client.status(Duration::from_secs(1)).expect("status");
-            assert_eq!((st.state, st.timeouts), (BRIDGE_TIMED_OUT, timeouts));
+            assert_eq!((st.state, st.timeouts), (BRIDGE_TIMED_OUT, held.timeouts));
             daemon.signal(libc::SIGCONT);
         } else {
             daemon.kill9();
@@ -411,7 +415,11 @@ fn refused_commands_are_counted_not_applied_and_do_not_hold_off_the_timeout() {
         (command(step + 1, -0.1), "current"),
         (command(step + 1, f64::NAN), "current"),
     ];
-    // Refused commands only, every 5 ms for 100 ms (over three timeouts).
+    // Refused commands only, for 100 ms (over three timeouts), a round at a
+    // time (each taken before the next, so none is lost to a full buffer).
+    let refused = |s: &rorag_protocol::DamperBridgeStatus| {
+        s.refused_sequence + s.refused_layout + s.refused_current
+    };
     let t0 = Instant::now();
     let mut rounds = 0u64;
     while t0.elapsed() < Duration::from_millis(100) {
@@ -419,14 +427,19 @@ fn refused_commands_are_counted_not_applied_and_do_not_hold_off_the_timeout() {
             w.client.publish(*c);
         }
         rounds += 1;
+        let want = refused(&before) + 6 * rounds;
+        let st = w
+            .client
+            .status_until(Duration::from_secs(2), |s| refused(s) >= want)
+            .expect("status");
+        assert_eq!(refused(&st), want, "round {rounds}: {st:?}");
         assert_ne!(w.pwm.duty_ns(), Some(PERIOD_NS), "2 A never applied");
         std::thread::sleep(Duration::from_millis(5));
     }
+    // The timeout ran from the last valid command through the refusals.
     let st = w
         .client
-        .status_until(Duration::from_secs(1), |s| {
-            s.refused_current - before.refused_current >= 3 * rounds
-        })
+        .status_until(Duration::from_secs(1), |s| s.state == BRIDGE_TIMED_OUT)
         .expect("status");
     assert_eq!(
         st.refused_sequence - before.refused_sequence,
@@ -443,8 +456,9 @@ fn refused_commands_are_counted_not_applied_and_do_not_hold_off_the_timeout() {
         st.last_step, step,
         "the last valid command is still the last"
     );
-    // The timeout ran from the last valid command through the refusals.
     assert_eq!(st.state, BRIDGE_TIMED_OUT, "{st:?}");
+    assert_eq!(st.timeouts, before.timeouts + 1, "{st:?}");
+    assert!(st.timeout_after_ns >= (TIMEOUT_MS * 1e6) as u64, "{st:?}");
     assert_eq!(st.current_a, I_SAFE_A);
     assert_eq!(w.pwm.duty_ns(), Some(safe_duty()));
     assert!(

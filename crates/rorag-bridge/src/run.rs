@@ -31,7 +31,7 @@ use rorag_protocol::latency::Histogram;
 use rorag_protocol::services::{self as ipc, Ipc, IpcError};
 use rorag_protocol::{
     BRIDGE_FOLLOWING, BRIDGE_STARTING, BRIDGE_STOPPED, BRIDGE_TIMED_OUT, Command,
-    DamperBridgeServices, DamperBridgeStatus, LAYOUT_VERSION,
+    DamperBridgeServices, DamperBridgeStatus, LAYOUT_VERSION, STATUS_TIMEOUT_COMMAND,
 };
 
 use crate::config::BridgeConfig;
@@ -302,7 +302,8 @@ fn answer_commands(
     driver: &mut dyn Driver,
     commands: &iceoryx2::port::subscriber::Subscriber<Ipc, Command, ()>,
 ) {
-    let mut newest: Option<(f64, u64, u64, u64)> = None;
+    // (current, step, sample stamp when it answers a sample, taken at)
+    let mut newest: Option<(f64, u64, Option<u64>, u64)> = None;
     while let Ok(Some(sample)) = commands.receive() {
         let taken_ns = monotonic_ns();
         let command = *sample.payload();
@@ -314,7 +315,11 @@ fn answer_commands(
                 if newest.is_some() {
                     acct.status.superseded += 1;
                 }
-                newest = Some((current_a, command.step, command.t_ns, taken_ns));
+                // A deadline command repeats the last sample's stamp: no
+                // sample-to-coil time to measure.
+                let answers_sample = command.status & STATUS_TIMEOUT_COMMAND == 0;
+                let stamp = answers_sample.then_some(command.t_ns);
+                newest = Some((current_a, command.step, stamp, taken_ns));
             }
             Err(reason) => {
                 if let Some(left_out) = acct.log_refusal.allow(taken_ns) {
@@ -344,7 +349,9 @@ fn answer_commands(
         Ok(written_ns) => {
             acct.status.applied += 1;
             acct.apply.record(written_ns.saturating_sub(taken_ns));
-            if t_ns <= written_ns {
+            if let Some(t_ns) = t_ns
+                && t_ns <= written_ns
+            {
                 acct.e2e.record(written_ns - t_ns);
             }
         }

@@ -504,7 +504,8 @@ pub struct DamperBridgeStatus {
     pub apply_max_ns: u64,
     /// The command's sample stamp (`Command::t_ns`) -> driver written,
     /// median, ns: the whole chain, sensor to coil driver (meaningful when
-    /// the sensor stamps with this machine's `CLOCK_MONOTONIC`).
+    /// the sensor stamps with this machine's `CLOCK_MONOTONIC`; commands
+    /// answering a sample only, not the daemon's deadline commands).
     pub e2e_p50_ns: u64,
     /// Sample stamp -> driver written, 99th percentile, ns.
     pub e2e_p99_ns: u64,
