@@ -11,7 +11,7 @@
 //!    stamps) of a `rorag run` daemon (event mode) whose commands the
 //!    bridge writes. Side by side: the daemon's `e2e` (sample stamp ->
 //!    command sent, `P/status`) and the bridge's (sample stamp -> PWM
-//!    written); their difference per quantile is what the bridge adds.
+//!    written, the commands it wrote).
 //! 3. **Timeout**: commands at 1 kHz for 50 ms, then silence; the bridge's
 //!    `timeout_after_ns` (last valid command taken -> `i_safe_a` written)
 //!    minus `command_timeout_ms` is the lateness, per round. Goal: within
@@ -95,9 +95,11 @@ fn main() -> ExitCode {
         us(chain.e2e_max_ns)
     );
     println!(
-        "| added by the bridge (chain - daemon, per quantile) | {} | {} | — |",
-        us(chain.e2e_p50_ns.saturating_sub(daemon.e2e_p50_ns)),
-        us(chain.e2e_p99_ns.saturating_sub(daemon.e2e_p99_ns)),
+        "\nThe bridge's addition is the first row (publish -> write per command). The \
+         chain's quantiles are not the daemon's plus it: the bridge counts only the commands \
+         it wrote ({} written, {} superseded by a newer one in the same wake-up), the daemon \
+         every command it sent.",
+        chain.applied, chain.superseded
     );
     let mut sorted = lateness.clone();
     sorted.sort_unstable();
