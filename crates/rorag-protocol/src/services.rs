@@ -28,14 +28,10 @@ use crate::payload::{
 /// Publishers a sensor service admits (the sensor, plus one restarting
 /// before the dead one is cleaned up).
 pub const SENSOR_MAX_PUBLISHERS: usize = 4;
-/// Publishers of every other publish-subscribe service but `P/params` (the
-/// one writer, plus one restarting before the dead one is cleaned up).
+/// Publishers of `P/command` and of the status services (the one writer,
+/// plus one restarting before the dead one is cleaned up), as
+/// [`Services::open`] opens them.
 pub const MAX_PUBLISHERS: usize = 2;
-/// Publishers of `P/params` (parameter clients).
-pub const PARAMS_MAX_PUBLISHERS: usize = 8;
-/// History of `P/params/ack`: a client that subscribes after sending still
-/// gets its answer.
-pub const ACK_HISTORY: usize = 16;
 /// History of the status services: a late subscriber gets the last one.
 pub const STATUS_HISTORY: usize = 1;
 /// Subscribers of every publish-subscribe service (daemon, recorders, tests, tools).
@@ -274,18 +270,18 @@ impl Services {
         Ok(Self {
             sensor: pubsub(node, &names.sensor, SENSOR_MAX_PUBLISHERS, 0)?,
             wake: event(node, &names.wake)?,
-            command: command_service(node, &names)?,
+            command: pubsub(node, &names.command, 2, 0)?,
             command_event: event(node, &names.command_event)?,
-            params: pubsub(node, &names.params, PARAMS_MAX_PUBLISHERS, 0)?,
-            params_ack: pubsub(node, &names.params_ack, MAX_PUBLISHERS, ACK_HISTORY)?,
-            status: pubsub(node, &names.status, MAX_PUBLISHERS, STATUS_HISTORY)?,
+            params: pubsub(node, &names.params, 8, 0)?,
+            params_ack: pubsub(node, &names.params_ack, 2, 16)?,
+            status: pubsub(node, &names.status, 2, 1)?,
             names,
         })
     }
 }
 
-/// Opens or creates `P/command` (the one definition of its settings: the
-/// daemon, the bridges and the tools all open it here).
+/// Opens or creates `P/command` with the settings of [`Services::open`]
+/// (for a party that needs it without the other services).
 pub fn command_service(
     node: &Node<Ipc>,
     names: &ServiceNames,
@@ -307,9 +303,10 @@ pub struct DamperBridgeServices {
 }
 
 impl DamperBridgeServices {
-    /// Opens or creates the damper bridge's services of `instance` (with
-    /// the settings every party uses: whichever of the daemon, the bridge
-    /// and a monitor comes first creates them).
+    /// Opens or creates the damper bridge's services of `instance` with
+    /// the settings every party uses (whichever of the daemon, the bridge
+    /// and a monitor comes first creates them; a test pins them to
+    /// [`Services::open`]'s).
     pub fn open(node: &Node<Ipc>, instance: &str) -> Result<Self, IpcError> {
         let names = ServiceNames::new(instance);
         Ok(Self {
@@ -504,6 +501,26 @@ mod tests {
             assert!(err.to_string().contains("belongs to uid 65534"), "{err}");
         }
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_bridge_opens_the_command_services_as_the_daemon_does() {
+        let (node, _) = create_node("rorag-unit-bridge-services").unwrap();
+        let instance = format!("unit-bridge-{}", std::process::id());
+        // Either order: the bridge first, then the daemon's set.
+        let bridge = DamperBridgeServices::open(&node, &instance).unwrap();
+        let all = Services::open(&node, &instance).unwrap();
+        let (a, b) = (bridge.command.static_config(), all.command.static_config());
+        assert_eq!(a.max_publishers(), b.max_publishers());
+        assert_eq!(a.max_subscribers(), b.max_subscribers());
+        assert_eq!(a.history_size(), b.history_size());
+        assert_eq!(
+            a.subscriber_max_buffer_size(),
+            b.subscriber_max_buffer_size()
+        );
+        let status = bridge.status.static_config();
+        assert_eq!(status.history_size(), STATUS_HISTORY);
+        assert_eq!(status.max_publishers(), MAX_PUBLISHERS);
     }
 
     #[test]
