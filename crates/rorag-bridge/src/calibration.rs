@@ -164,14 +164,9 @@ impl CalibrationTable {
         Ok(Self { points })
     }
 
-    /// The points, in order of current.
-    pub fn points(&self) -> &[CalibrationPoint] {
-        &self.points
-    }
-
     /// The output for `current_a` (module docs: linear between the two
     /// points around it, the end's output beyond an end, NaN as 0 A). No
-    /// allocation; at most [`MAX_POINTS`] comparisons.
+    /// allocation; a binary search over at most [`MAX_POINTS`] points.
     pub fn output(&self, current_a: f64) -> u64 {
         let first = self.points[0];
         let last = self.points[self.points.len() - 1];
@@ -183,12 +178,9 @@ impl CalibrationTable {
         if current_a >= last.current_a {
             return last.duty_ns;
         }
-        // The first point above `current_a`; one exists (below `last`).
-        let k = self
-            .points
-            .iter()
-            .position(|p| p.current_a > current_a)
-            .unwrap_or(self.points.len() - 1);
+        // The first point above `current_a`: index 1 at least (the first
+        // point is below it) and at most the last (which is above it).
+        let k = self.points.partition_point(|p| p.current_a <= current_a);
         let (p0, p1) = (self.points[k - 1], self.points[k]);
         let fraction = (current_a - p0.current_a) / (p1.current_a - p0.current_a);
         let duty = p0.duty_ns as f64 + fraction * (p1.duty_ns as f64 - p0.duty_ns as f64);

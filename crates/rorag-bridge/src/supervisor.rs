@@ -270,6 +270,17 @@ mod tests {
     }
 
     #[test]
+    fn the_adapter_reads_the_safe_current_and_timeout_it_was_given() {
+        // What the bridge writes at start, timeout, error and stop, and the
+        // log's timeout: the configured values, not defaults.
+        let s = Supervisor::new(37 * MS, 1.25, 2.0).unwrap();
+        assert_eq!(s.i_safe_a(), 1.25);
+        assert_eq!(s.timeout_ns(), 37 * MS);
+        let mut st = s.start(0);
+        assert_eq!(s.on_deadline(&mut st, 37 * MS), s.i_safe_a());
+    }
+
+    #[test]
     fn from_the_start_the_safe_current_is_reasserted_every_timeout_until_a_command() {
         let s = sup();
         let mut st = s.start(1_000 * MS);
