@@ -114,53 +114,7 @@ impl CalibrationTable {
         max_output: u64,
         i_max_a: f64,
     ) -> Result<Self, CalibrationError> {
-        if !(2..=MAX_POINTS).contains(&points.len()) {
-            return Err(CalibrationError::Points(points.len()));
-        }
-        let mut rising = None;
-        for (index, p) in points.iter().enumerate() {
-            if !(p.current_a.is_finite() && p.current_a >= 0.0) {
-                return Err(CalibrationError::Current {
-                    index,
-                    current_a: p.current_a,
-                });
-            }
-            if p.duty_ns > max_output {
-                return Err(CalibrationError::Output {
-                    index,
-                    duty_ns: p.duty_ns,
-                    max: max_output,
-                });
-            }
-            let Some(prev) = index.checked_sub(1).map(|k| points[k]) else {
-                continue;
-            };
-            if !(p.current_a > prev.current_a) {
-                return Err(CalibrationError::NotIncreasing {
-                    index,
-                    current_a: p.current_a,
-                    previous_a: prev.current_a,
-                });
-            }
-            let step = p.duty_ns.cmp(&prev.duty_ns);
-            if step != core::cmp::Ordering::Equal {
-                let up = step == core::cmp::Ordering::Greater;
-                if *rising.get_or_insert(up) != up {
-                    return Err(CalibrationError::NotMonotone { index });
-                }
-            }
-        }
-        if rising.is_none() {
-            return Err(CalibrationError::NotMonotone { index: 0 });
-        }
-        let (first, last) = (points[0], points[points.len() - 1]);
-        if !(first.current_a == 0.0 && last.current_a >= i_max_a) {
-            return Err(CalibrationError::Coverage {
-                first_a: first.current_a,
-                last_a: last.current_a,
-                i_max_a,
-            });
-        }
+        validate(&points, max_output, i_max_a)?;
         Ok(Self { points })
     }
 
@@ -189,6 +143,62 @@ impl CalibrationTable {
         let (lo, hi) = (p0.duty_ns.min(p1.duty_ns), p0.duty_ns.max(p1.duty_ns));
         (duty.round() as u64).clamp(lo, hi)
     }
+}
+
+/// The rules of [`CalibrationTable::new`].
+fn validate(
+    points: &[CalibrationPoint],
+    max_output: u64,
+    i_max_a: f64,
+) -> Result<(), CalibrationError> {
+    if !(2..=MAX_POINTS).contains(&points.len()) {
+        return Err(CalibrationError::Points(points.len()));
+    }
+    let mut rising = None;
+    for (index, p) in points.iter().enumerate() {
+        if !(p.current_a.is_finite() && p.current_a >= 0.0) {
+            return Err(CalibrationError::Current {
+                index,
+                current_a: p.current_a,
+            });
+        }
+        if p.duty_ns > max_output {
+            return Err(CalibrationError::Output {
+                index,
+                duty_ns: p.duty_ns,
+                max: max_output,
+            });
+        }
+        let Some(prev) = index.checked_sub(1).map(|k| points[k]) else {
+            continue;
+        };
+        if !(p.current_a > prev.current_a) {
+            return Err(CalibrationError::NotIncreasing {
+                index,
+                current_a: p.current_a,
+                previous_a: prev.current_a,
+            });
+        }
+        let step = p.duty_ns.cmp(&prev.duty_ns);
+        if step != core::cmp::Ordering::Equal {
+            let up = step == core::cmp::Ordering::Greater;
+            if *rising.get_or_insert(up) != up {
+                return Err(CalibrationError::NotMonotone { index });
+            }
+        }
+    }
+    if rising.is_none() {
+        return Err(CalibrationError::NotMonotone { index: 0 });
+    }
+    let (first, last) = (points[0], points[points.len() - 1]);
+    if !(first.current_a == 0.0 && last.current_a >= i_max_a) {
+        return Err(CalibrationError::Coverage {
+            first_a: first.current_a,
+            last_a: last.current_a,
+            i_max_a,
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -106,15 +106,7 @@ impl Supervisor {
     /// The rules for a timeout of `timeout_ns`, safe current `i_safe_a` and
     /// largest current `i_max_a`.
     pub fn new(timeout_ns: u64, i_safe_a: f64, i_max_a: f64) -> Result<Self, SupervisorError> {
-        if timeout_ns == 0 {
-            return Err(SupervisorError::Timeout);
-        }
-        if !(i_max_a.is_finite() && i_max_a > 0.0) {
-            return Err(SupervisorError::MaxCurrent(i_max_a));
-        }
-        if !(i_safe_a > 0.0 && i_safe_a <= i_max_a) {
-            return Err(SupervisorError::SafeCurrent { i_safe_a, i_max_a });
-        }
+        check_settings(timeout_ns, i_safe_a, i_max_a)?;
         Ok(Self {
             timeout_ns,
             i_safe_a,
@@ -211,6 +203,20 @@ impl Supervisor {
         state.next_deadline_ns = now_ns.saturating_add(self.timeout_ns);
         self.i_safe_a
     }
+}
+
+/// The rules of [`Supervisor::new`].
+fn check_settings(timeout_ns: u64, i_safe_a: f64, i_max_a: f64) -> Result<(), SupervisorError> {
+    if timeout_ns == 0 {
+        return Err(SupervisorError::Timeout);
+    }
+    if !(i_max_a.is_finite() && i_max_a > 0.0) {
+        return Err(SupervisorError::MaxCurrent(i_max_a));
+    }
+    if !(i_safe_a > 0.0 && i_safe_a <= i_max_a) {
+        return Err(SupervisorError::SafeCurrent { i_safe_a, i_max_a });
+    }
+    Ok(())
 }
 
 #[cfg(test)]
