@@ -268,10 +268,15 @@ mod tests {
             Supervisor::new(MS, f64::NAN, 2.0),
             Err(SupervisorError::SafeCurrent { .. })
         ));
-        assert!(matches!(
-            Supervisor::new(MS, 1.0, f64::NAN),
-            Err(SupervisorError::MaxCurrent(_))
-        ));
+        for bad in [f64::NAN, f64::INFINITY, 0.0, -1.0] {
+            assert!(
+                matches!(
+                    Supervisor::new(MS, 1.0, bad),
+                    Err(SupervisorError::MaxCurrent(_))
+                ),
+                "i_max_a {bad}"
+            );
+        }
         assert!(Supervisor::new(MS, 2.0, 2.0).is_ok());
     }
 
