@@ -2,13 +2,14 @@
 //! ([`commands`]) and the tools behind it: the offline commands on the
 //! file formats of `rorag-formats` ([`offline`]), the IMU commands
 //! ([`imu`]), the synthetic walker ([`synth`]), the simulated sensor
-//! ([`sim`]), the daemon's one-screen status ([`status`]), the demo
-//! ([`demo`]), the
+//! ([`sim`]), the daemon's one-screen status ([`status`]), the actuator
+//! bridge ([`bridge`]), the demo ([`demo`]), the
 //! accuracy benchmark ([`evaluate`]) and recording verification
 //! ([`verify`]). The daemon itself is `rorag-daemon`'s; `main.rs` only
 //! parses arguments, sets up logging ([`init_logging`]) and maps errors to
 //! exit codes.
 
+pub mod bridge;
 pub mod closed_loop;
 pub mod commands;
 pub mod demo;

@@ -2,8 +2,10 @@
 //! ([`payload`]), the service names of an instance ([`names`]), the one
 //! function that opens every service with the documented settings
 //! ([`services::Services::open`]), the iceoryx2 domain they live in
-//! ([`domain`]: a directory of the service user's) and the clock samples are stamped with
-//! ([`clock`]). `docs/PROTOCOL.md` is the human-readable form.
+//! ([`domain`]: a directory of the service user's), the clock samples are
+//! stamped with ([`clock`]), and the latency histogram behind every
+//! status's quantiles ([`latency`]). `docs/PROTOCOL.md` is the
+//! human-readable form.
 //!
 //! This crate is what a sensor or actuator bridge, `rorag sim`, the tests
 //! and the benches depend on: iceoryx2, libc and the core's types, nothing
@@ -12,6 +14,7 @@
 
 pub mod clock;
 pub mod domain;
+pub mod latency;
 pub mod names;
 pub mod payload;
 pub mod services;
@@ -19,4 +22,4 @@ pub mod services;
 pub use domain::{DEFAULT_ROOT_DIR, Domain, DomainError};
 pub use names::{DEFAULT_INSTANCE, InstanceError, ServiceNames, validate_instance};
 pub use payload::*;
-pub use services::{IpcError, Services};
+pub use services::{DamperBridgeServices, IpcError, Services};

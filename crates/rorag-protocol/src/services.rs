@@ -22,7 +22,9 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 
 pub use crate::domain::{Domain, SHM_DIR};
 use crate::names::ServiceNames;
-use crate::payload::{Command, DaemonStatus, ParamsAck, ParamsRequest, SensorSample};
+use crate::payload::{
+    Command, DaemonStatus, DamperBridgeStatus, ParamsAck, ParamsRequest, SensorSample,
+};
 
 /// Publishers a sensor service admits: one. A second sensor's samples
 /// would interleave with the first's (two walks in one stream, only the
@@ -331,6 +333,49 @@ impl Services {
     }
 }
 
+/// Opens or creates `P/command` with the settings of [`Services::open`]
+/// (for a party that needs it without the other services).
+pub fn command_service(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSub<Command>, IpcError> {
+    pubsub(node, &names.command, DAEMON_MAX_PUBLISHERS, 0)
+}
+
+/// The services of the damper bridge: the daemon's commands in, its own
+/// status out.
+pub struct DamperBridgeServices {
+    /// The names.
+    pub names: ServiceNames,
+    /// `P/command`.
+    pub command: PubSub<Command>,
+    /// `P/command/event`.
+    pub command_event: Event,
+    /// `P/bridge/damper/status`.
+    pub status: PubSub<DamperBridgeStatus>,
+}
+
+impl DamperBridgeServices {
+    /// Opens or creates the damper bridge's services of `instance` with
+    /// the settings every party uses (whichever of the daemon, the bridge
+    /// and a monitor comes first creates them; a test pins them to
+    /// [`Services::open`]'s).
+    pub fn open(node: &Node<Ipc>, instance: &str) -> Result<Self, IpcError> {
+        let names = ServiceNames::new(instance);
+        Ok(Self {
+            command: command_service(node, &names)?,
+            command_event: event(node, &names.command_event)?,
+            status: pubsub(
+                node,
+                &names.damper_bridge_status,
+                DAEMON_MAX_PUBLISHERS,
+                STATUS_HISTORY,
+            )?,
+            names,
+        })
+    }
+}
+
 /// Creates a subscriber with a buffer of `buffer` samples.
 pub fn subscriber<T: core::fmt::Debug + ZeroCopySend + 'static>(
     service: &PubSub<T>,
@@ -546,6 +591,26 @@ mod tests {
             assert!(err.to_string().contains("belongs to uid 65534"), "{err}");
         }
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_bridge_opens_the_command_services_as_the_daemon_does() {
+        let (node, _) = create_node("rorag-unit-bridge-services").unwrap();
+        let instance = format!("unit-bridge-{}", std::process::id());
+        // Either order: the bridge first, then the daemon's set.
+        let bridge = DamperBridgeServices::open(&node, &instance).unwrap();
+        let all = Services::open(&node, &instance).unwrap();
+        let (a, b) = (bridge.command.static_config(), all.command.static_config());
+        assert_eq!(a.max_publishers(), b.max_publishers());
+        assert_eq!(a.max_subscribers(), b.max_subscribers());
+        assert_eq!(a.history_size(), b.history_size());
+        assert_eq!(
+            a.subscriber_max_buffer_size(),
+            b.subscriber_max_buffer_size()
+        );
+        let status = bridge.status.static_config();
+        assert_eq!(status.history_size(), STATUS_HISTORY);
+        assert_eq!(status.max_publishers(), DAEMON_MAX_PUBLISHERS);
     }
 
     #[test]
