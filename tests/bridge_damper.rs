@@ -14,7 +14,9 @@ use rorag_protocol::{
 use rorag_suite::bridge::{
     BridgeClient, FakePwm, PERIOD_NS, command, expected_duty_ns, start_bridge, write_bridge_config,
 };
-use rorag_suite::daemon::{Client, Proc, instance, send_walk, start_daemon, write_config};
+use rorag_suite::daemon::{
+    Client, Proc, instance, root_arg, send_walk, start_daemon, write_config,
+};
 use rorag_suite::temp_dir;
 
 /// The daemon's default `damper.i_safe_a`, A.
@@ -233,7 +235,15 @@ fn a_stopped_or_killed_daemon_leaves_the_knee_at_i_safe_a_after_the_timeout() {
     );
     let mut bridge = w.bridge();
     let mut sim = Proc::start(
-        &["sim", "--instance", &w.inst, "--duration-s", "60"],
+        &[
+            "sim",
+            "--root-dir",
+            &root_arg(),
+            "--instance",
+            &w.inst,
+            "--duration-s",
+            "60",
+        ],
         &[],
         w.dir.join("sim.log"),
     );
@@ -562,7 +572,10 @@ fn the_shipped_unit_runs_as_the_daemons_user_before_it_and_passes_systemd_analyz
         "Group=rorag",
         "RemoveIPC=no",
         "UMask=0077",
-        "PrivateTmp=no",
+        "PrivateTmp=yes",
+        "RuntimeDirectory=rorag",
+        "RuntimeDirectoryMode=0700",
+        "RuntimeDirectoryPreserve=yes",
     ] {
         assert!(text.contains(needle), "bridge unit has {needle}");
         assert!(

@@ -172,8 +172,8 @@ pub struct BridgeClient {
 impl BridgeClient {
     /// Opens the bridge's services of `instance`.
     pub fn new(instance: &str) -> BridgeClient {
-        let (node, _) =
-            ipc::create_node_in("rorag-test-bridge-client", &super::daemon::domain()).expect("node");
+        let (node, _) = ipc::create_node_in("rorag-test-bridge-client", &super::daemon::domain())
+            .expect("node");
         let services = DamperBridgeServices::open(&node, instance).expect("services");
         let status = ipc::subscriber(&services.status, 1024).expect("status subscriber");
         BridgeClient {

@@ -57,7 +57,11 @@ fn the_sample_is_the_writers_output_and_resolves_against_the_daemon_sample() {
         .resolve(Some(&side), &committed, path)
         .expect("the sample resolves against the daemon sample");
     assert_eq!(cfg.i_safe_a, d.damper.i_safe_a);
-    assert_eq!(cfg.root_dir, Path::new(&d.ipc.root_dir), "the daemon's domain");
+    assert_eq!(
+        cfg.root_dir,
+        Path::new(&d.ipc.root_dir),
+        "the daemon's domain"
+    );
     assert_eq!(cfg.command_timeout_ms, d.control_loop.deadline_ms + 10.0);
     if std::env::var_os("RORAG_REGENERATE").is_some() {
         std::fs::write(path, &written).expect("write the sample");
