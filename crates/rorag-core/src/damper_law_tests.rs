@@ -497,6 +497,12 @@ fn tracking_brakes_a_knee_swinging_back_into_flexion_in_terminal_swing() {
     x.knee_rate_deg_s = 80.0;
     let braking = tracking_current_a(&m, 0.236, &g, &x);
     assert!(braking > 0.0, "{braking}");
+    // At exactly half the peak: not yet the top of the swing, braked.
+    let at_half = LawInput {
+        knee_ref_deg: 32.5,
+        ..x
+    };
+    assert!(tracking_current_a(&m, 0.236, &g, &at_half) > 0.0);
     x.knee_ref_deg = 0.0;
     x.knee_deg = 14.0;
     assert!(tracking_current_a(&m, 0.236, &g, &x) >= braking);
