@@ -152,7 +152,7 @@ class DaemonStatus(ctypes.Structure):
         ).split()
     ] + [
         ("recorder_state", ctypes.c_uint32),
-        ("reserved", ctypes.c_uint32),
+        ("live_state", ctypes.c_uint32),
         ("recorder_bytes", ctypes.c_uint64),
         ("recorder_lost", ctypes.c_uint64),
         ("recorder_deleted_files", ctypes.c_uint64),

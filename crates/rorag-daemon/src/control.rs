@@ -58,6 +58,8 @@ pub struct RecorderReport {
     pub lost: u64,
     /// Recording files the retention budget deleted.
     pub deleted_files: u64,
+    /// `LIVE_*` state of the live view ([`crate::live`]).
+    pub live_state: u32,
 }
 
 /// The control loop's state and logic (see the module doc).
@@ -293,6 +295,7 @@ impl ControlLoop {
             recorder_bytes: recorder.bytes,
             recorder_lost: recorder.lost,
             recorder_deleted_files: recorder.deleted_files,
+            live_state: recorder.live_state,
             ..self.counters
         }
     }

@@ -413,6 +413,7 @@ fn the_status_reports_the_latencies_the_time_and_the_recorder() {
         bytes: 3,
         lost: 4,
         deleted_files: 5,
+        live_state: 2,
     };
     let st = lp.status(77, report);
     assert_eq!(st.t_ns, 77);
@@ -422,9 +423,10 @@ fn the_status_reports_the_latencies_the_time_and_the_recorder() {
             st.recorder_state,
             st.recorder_bytes,
             st.recorder_lost,
-            st.recorder_deleted_files
+            st.recorder_deleted_files,
+            st.live_state
         ),
-        (1, 2, 3, 4, 5)
+        (1, 2, 3, 4, 5, 2)
     );
     let e2e = 4 * MS + 40_000;
     assert_eq!(

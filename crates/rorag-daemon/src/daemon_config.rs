@@ -9,8 +9,8 @@ use std::path::Path;
 
 use rorag_formats::config_file::{ConfigFile, ConfigFileError};
 pub use rorag_formats::daemon::{
-    DAEMON_TABLES, DaemonConfigError, IpcConfig, LoopConfig, RealtimeConfig, RecorderConfig,
-    RecorderNaming, WaitMode,
+    DAEMON_TABLES, DaemonConfigError, IpcConfig, LiveConfig, LoopConfig, RealtimeConfig,
+    RecorderConfig, RecorderNaming, WaitMode,
 };
 
 /// The daemon tables as `rorag run` takes them

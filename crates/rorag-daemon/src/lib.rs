@@ -1,6 +1,6 @@
 //! The RORAG daemon behind `rorag run`: the control loop as a value with no
 //! I/O ([`control`]), its adapter to iceoryx2 and the process ([`run`]),
-//! the recorder thread ([`recorder`]), systemd notification ([`notify`]),
+//! the recorder thread ([`recorder`]), the live view it feeds ([`live`]), systemd notification ([`notify`]),
 //! real-time set-up ([`realtime`]), the one-daemon-per-instance lock
 //! ([`instance_lock`]), the rate-limited warnings ([`warnings`]) and its
 //! configuration tables ([`daemon_config`]).
@@ -11,6 +11,7 @@ pub mod control;
 pub mod daemon_config;
 pub mod instance_lock;
 pub mod latency;
+pub mod live;
 pub mod notify;
 pub mod realtime;
 pub mod recorder;

@@ -49,6 +49,7 @@ pub use rorag_record::{Record, RecordingInfo};
 
 use crate::control::RecorderReport;
 use crate::daemon_config::{RecorderConfig, RecorderNaming};
+use crate::live::{LiveFeed, LiveHealth};
 use crate::notify::Notifier;
 
 /// The recorder's health, shared with the control loop (atomics only: the
@@ -59,6 +60,8 @@ pub struct Health {
     bytes: AtomicU64,
     lost: AtomicU64,
     deleted_files: AtomicU64,
+    /// The live view's, when it is on.
+    live: Option<Arc<LiveHealth>>,
 }
 
 impl Health {
@@ -69,6 +72,7 @@ impl Health {
             bytes: self.bytes.load(Ordering::Relaxed),
             lost: self.lost.load(Ordering::Relaxed),
             deleted_files: self.deleted_files.load(Ordering::Relaxed),
+            live_state: self.live.as_ref().map_or(0, |l| l.state()),
         }
     }
 }
@@ -189,8 +193,22 @@ pub struct RecorderSetup {
 /// here can fail the daemon. Returns the loop's handle and the thread (a
 /// thread the system refuses is logged, and the daemon runs unrecorded).
 pub fn spawn(setup: RecorderSetup, notifier: Notifier) -> (RecorderHandle, RecorderThread) {
+    spawn_with_live(setup, notifier, None)
+}
+
+/// [`spawn`], the thread also feeding the live view ([`crate::live`]):
+/// every record it takes is offered to `live`, after the log and before
+/// the file.
+pub fn spawn_with_live(
+    setup: RecorderSetup,
+    notifier: Notifier,
+    live: Option<LiveFeed>,
+) -> (RecorderHandle, RecorderThread) {
     let (producer, consumer) = rtrb::RingBuffer::new(setup.config.queue_capacity_records);
-    let health = Arc::new(Health::default());
+    let health = Arc::new(Health {
+        live: live.as_ref().map(|l| l.health().clone()),
+        ..Health::default()
+    });
     health.state.store(
         if setup.config.enabled {
             RECORDER_RECORDING
@@ -204,7 +222,7 @@ pub fn spawn(setup: RecorderSetup, notifier: Notifier) -> (RecorderHandle, Recor
     let stop2 = stop.clone();
     let join = std::thread::Builder::new()
         .name("rorag-recorder".into())
-        .spawn(move || recorder_main(consumer, setup, notifier, stop2, &health2));
+        .spawn(move || recorder_main(consumer, setup, notifier, live, stop2, &health2));
     let join = match join {
         Ok(j) => Some(j),
         Err(e) => {
@@ -235,6 +253,7 @@ fn recorder_main(
     mut consumer: rtrb::Consumer<Record>,
     setup: RecorderSetup,
     notifier: Notifier,
+    live: Option<LiveFeed>,
     stop: Arc<AtomicBool>,
     health: &Health,
 ) -> RecorderSummary {
@@ -258,6 +277,7 @@ fn recorder_main(
         segments: 0,
         below_minimum: false,
         warnings: crate::warnings::Warnings::default(),
+        live,
     };
     if setup.config.enabled {
         writing.start(true);
@@ -377,6 +397,8 @@ struct Writing<'a> {
     below_minimum: bool,
     /// The rate-limited warnings (`crate::warnings`).
     warnings: crate::warnings::Warnings,
+    /// The live view's end of its hand-off, when it is on.
+    live: Option<LiveFeed>,
 }
 
 impl Writing<'_> {
@@ -529,6 +551,9 @@ impl Writing<'_> {
                 self.health,
                 &self.summary,
             );
+            if let Some(live) = self.live.as_mut() {
+                live.offer(&record);
+            }
             self.write(&record);
             if n >= 4096 {
                 break;
@@ -677,6 +702,13 @@ fn status_line(
             health.lost.load(Ordering::Relaxed) + s.recorder_drops
         ),
         _ => "not recording".to_string(),
+    };
+    let recorder = match &health.live {
+        Some(l) if l.state() == rorag_protocol::LIVE_FAILED => {
+            format!("{recorder}, LIVE VIEW FAILED")
+        }
+        Some(l) if l.drops() > 0 => format!("{recorder}, live view {} dropped", l.drops()),
+        _ => recorder,
     };
     let deleted = health.deleted_files.load(Ordering::Relaxed);
     let recorder = if deleted > 0 {

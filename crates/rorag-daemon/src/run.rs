@@ -311,18 +311,22 @@ fn claim_instance(d: &RunTables) -> Result<Claim, RunError> {
     })
 }
 
-/// The loop's company off the hot path: systemd notification, and the
-/// recorder thread with the loop's end of its queue.
+/// The loop's company off the hot path: systemd notification, the
+/// recorder thread with the loop's end of its queue, and the live view the
+/// recorder feeds.
 struct Reporting {
     notifier: Notifier,
     recorder: RecorderHandle,
     recorder_thread: RecorderThread,
+    live: Option<crate::live::LiveServer>,
+    live_health: Option<Arc<crate::live::LiveHealth>>,
 }
 
-/// Starts the recorder / status thread. It is started before the real-time
-/// set-up ([`go_realtime`]) so that it inherits neither the FIFO priority
-/// nor the pinning. It cannot fail the start: a recording that cannot be
-/// written is the recorder's failed state, not the daemon's.
+/// Starts the recorder / status thread and the live view's server thread.
+/// They are started before the real-time set-up ([`go_realtime`]) so that
+/// they inherit neither the FIFO priority nor the pinning. Neither can fail
+/// the start: a recording that cannot be written is the recorder's failed
+/// state, a port in use the live view's, not the daemon's.
 fn start_recorder(config: &RunConfig, file_text: String) -> Reporting {
     let notifier = Notifier::from_env();
     let core_toml = toml::to_string(&config.core).unwrap_or_default();
@@ -334,11 +338,15 @@ fn start_recorder(config: &RunConfig, file_text: String) -> Reporting {
             instance: config.daemon.ipc.instance.clone(),
         },
     };
-    let (recorder, recorder_thread) = recorder::spawn(setup, notifier.try_clone());
+    let (feed, live) = crate::live::spawn(&config.daemon.live);
+    let live_health = feed.as_ref().map(|f| f.health().clone());
+    let (recorder, recorder_thread) = recorder::spawn_with_live(setup, notifier.try_clone(), feed);
     Reporting {
         notifier,
         recorder,
         recorder_thread,
+        live,
+        live_health,
     }
 }
 
@@ -403,12 +411,17 @@ fn shutdown(lp: &ControlLoop, claim: Claim, reporting: Reporting) -> RunSummary 
         notifier,
         recorder: mut rec,
         recorder_thread,
+        live,
+        live_health,
     } = reporting;
     notifier.stopping();
     let status = lp.status(monotonic_ns(), rec.report());
     ipc::send(&claim.ports.status, status);
     rec.push(Record::Status(status));
     let recorder = recorder_thread.finish();
+    if let Some(live) = live {
+        live.finish();
+    }
     tracing::info!(
         samples = status.samples,
         rejected = status.rejected,
@@ -418,6 +431,7 @@ fn shutdown(lp: &ControlLoop, claim: Claim, reporting: Reporting) -> RunSummary 
         loop_p99_us = status.loop_p99_ns as f64 / 1e3,
         loop_max_us = status.loop_max_ns as f64 / 1e3,
         files = ?recorder.files,
+        live_drops = live_health.as_ref().map_or(0, |l| l.drops()),
         "rorag daemon stopped"
     );
     let Claim {

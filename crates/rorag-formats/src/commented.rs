@@ -331,6 +331,25 @@ pub const DAEMON_TABLES: &[TableDoc] = &[
             key("cpu_affinity", "CPUs for the control thread ([]: any)"),
         ],
     },
+    TableDoc {
+        name: "live",
+        doc: "Daemon: the live view, a Foxglove WebSocket server fed by the recorder thread\n\
+              (never the control thread); open ws://<bind> in Foxglove, docs/foxglove/rorag-layout.json.",
+        keys: &[
+            key(
+                "enabled",
+                "serve the live view (`rorag demo --live` switches it on)",
+            ),
+            key(
+                "bind",
+                "IP:port to listen on (Foxglove's default 127.0.0.1:8765)",
+            ),
+            key(
+                "allow_remote",
+                "allow a non-loopback bind: the stream reveals the wearer's gait to anyone who connects",
+            ),
+        ],
+    },
 ];
 
 /// Which daemon tables [`file_to_commented_toml`] writes.

@@ -18,7 +18,8 @@ use std::path::{Path, PathBuf};
 use rorag_core::Config;
 
 use crate::daemon::{
-    DaemonConfigError, DaemonTables, IpcConfig, LoopConfig, RealtimeConfig, RecorderConfig,
+    DaemonConfigError, DaemonTables, IpcConfig, LiveConfig, LoopConfig, RealtimeConfig,
+    RecorderConfig,
 };
 
 /// Why a config file was refused; displayed as one line naming the file.
@@ -165,6 +166,9 @@ pub struct ConfigFile {
     /// Daemon: real-time set-up.
     #[serde(default)]
     pub realtime: RealtimeConfig,
+    /// Daemon: the live view.
+    #[serde(default)]
+    pub live: LiveConfig,
     /// Retired keys the file still carried (dropped; the caller reports
     /// them, [`crate::deprecated`]).
     #[serde(skip)]
@@ -192,6 +196,7 @@ impl ConfigFile {
             control_loop: self.control_loop.clone(),
             recorder: self.recorder.clone(),
             realtime: self.realtime.clone(),
+            live: self.live.clone(),
         }
     }
 
@@ -226,6 +231,7 @@ impl ConfigFile {
             control_loop: daemon.control_loop.clone(),
             recorder: daemon.recorder.clone(),
             realtime: daemon.realtime.clone(),
+            live: daemon.live.clone(),
             retired: Vec::new(),
         }
     }

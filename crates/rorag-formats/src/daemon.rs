@@ -1,5 +1,5 @@
 //! Daemon-only tables of the RORAG TOML file: `[ipc]`, `[loop]`,
-//! `[recorder]`, `[realtime]`, typed so that the one parser of
+//! `[recorder]`, `[realtime]`, `[live]`, typed so that the one parser of
 //! [`crate::config_file`] reads the whole file and refuses unknown keys.
 //! The core tables (`[gait]` ...) are [`rorag_core::Config`]. Every key
 //! carries its unit. What the written file says of each key is in the
@@ -234,8 +234,57 @@ pub struct RealtimeConfig {
     pub cpu_affinity: Vec<usize>,
 }
 
-/// The four daemon-only tables of the file, `[ipc] [loop] [recorder]
-/// [realtime]`, with the file's range rules ([`DaemonTables::validate`]).
+/// `[live]`: the live view, a Foxglove WebSocket server fed by the
+/// recorder thread (docs/PROTOCOL.md "Live view"). Off by default: the
+/// stream shows the wearer's gait to whoever connects.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LiveConfig {
+    /// Serve the live view.
+    pub enabled: bool,
+    /// `IP:port` the server listens on; 8765 is Foxglove's default port.
+    pub bind: String,
+    /// Allow a bind address other than loopback (the stream reveals the
+    /// wearer's gait to anyone on that network).
+    pub allow_remote: bool,
+}
+
+/// Foxglove's default WebSocket address, on loopback only.
+pub const DEFAULT_LIVE_BIND: &str = "127.0.0.1:8765";
+
+impl Default for LiveConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            bind: DEFAULT_LIVE_BIND.to_string(),
+            allow_remote: false,
+        }
+    }
+}
+
+impl LiveConfig {
+    /// The bind address, checked: an IP address and a port, on loopback
+    /// unless `allow_remote`. The error is the reason, for `live.bind`.
+    pub fn address(&self) -> Result<std::net::SocketAddr, String> {
+        let addr: std::net::SocketAddr = self.bind.parse().map_err(|_| {
+            format!(
+                "`{}` is not an IP address and port (e.g. {DEFAULT_LIVE_BIND})",
+                self.bind
+            )
+        })?;
+        if !addr.ip().is_loopback() && !self.allow_remote {
+            return Err(format!(
+                "`{}` is not a loopback address: the live stream reveals the wearer's gait to \
+                 anyone who can connect (set live.allow_remote = true to serve it anyway)",
+                self.bind
+            ));
+        }
+        Ok(addr)
+    }
+}
+
+/// The five daemon-only tables of the file, `[ipc] [loop] [recorder]
+/// [realtime] [live]`, with the file's range rules ([`DaemonTables::validate`]).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DaemonTables {
@@ -248,6 +297,8 @@ pub struct DaemonTables {
     pub recorder: RecorderConfig,
     /// `[realtime]`.
     pub realtime: RealtimeConfig,
+    /// `[live]`.
+    pub live: LiveConfig,
 }
 
 impl DaemonTables {
@@ -349,12 +400,15 @@ impl DaemonTables {
         if let Some(&c) = rt.cpu_affinity.iter().find(|&&c| c >= 1024) {
             return refuse("realtime.cpu_affinity", format!("CPU {c} out of range"));
         }
+        if let Err(reason) = self.live.address() {
+            return refuse("live.bind", reason);
+        }
         Ok(())
     }
 }
 
 /// Names of the daemon-only tables, in file order.
-pub const DAEMON_TABLES: [&str; 4] = ["ipc", "loop", "recorder", "realtime"];
+pub const DAEMON_TABLES: [&str; 5] = ["ipc", "loop", "recorder", "realtime", "live"];
 
 #[cfg(test)]
 mod tests {
@@ -381,6 +435,25 @@ mod tests {
             e.to_string(),
             "invalid `realtime.fifo_priority`: 100 must be within [0, 99]"
         );
+    }
+
+    /// The live view's address: an IP and a port, loopback unless remote
+    /// clients are allowed, with the reason.
+    #[test]
+    fn a_remote_live_bind_needs_allow_remote() {
+        let mut d = DaemonTables::default();
+        assert_eq!(d.live.address().unwrap().port(), 8765);
+        d.live.bind = "0.0.0.0:8765".into();
+        let e = d.validate().unwrap_err();
+        assert_eq!(e.field, "live.bind");
+        assert!(e.to_string().contains("gait"), "{e}");
+        d.live.allow_remote = true;
+        assert_eq!(d.validate(), Ok(()));
+        d.live.bind = "localhost".into();
+        assert_eq!(d.validate().unwrap_err().field, "live.bind");
+        d.live.bind = "[::1]:9000".into();
+        d.live.allow_remote = false;
+        assert_eq!(d.validate(), Ok(()));
     }
 
     /// `deadline_ms` is bounded: at 60000 the last current could repeat

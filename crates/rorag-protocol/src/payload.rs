@@ -400,9 +400,11 @@ pub struct DaemonStatus {
     /// [`RECORDER_FAILED`]).
     #[cfg_attr(feature = "serde", serde(default))]
     pub recorder_state: u32,
-    /// Zero.
-    #[cfg_attr(feature = "serde", serde(skip))]
-    pub reserved: u32,
+    /// Live view state ([`LIVE_OFF`], [`LIVE_SERVING`], [`LIVE_FAILED`]);
+    /// the word was reserved (zero, so off) before the live view existed,
+    /// so the layout is unchanged.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub live_state: u32,
     /// Bytes the recorder has written (all segments).
     #[cfg_attr(feature = "serde", serde(default))]
     pub recorder_bytes: u64,
@@ -428,6 +430,14 @@ pub const RECORDER_RECORDING: u32 = 1;
 /// [`DaemonStatus::recorder_state`]: writing failed (disk full, I/O
 /// error); the loop runs on unrecorded and the exit code says so.
 pub const RECORDER_FAILED: u32 = 2;
+
+/// [`DaemonStatus::live_state`]: no live view (`[live] enabled = false`).
+pub const LIVE_OFF: u32 = 0;
+/// [`DaemonStatus::live_state`]: the Foxglove WebSocket server listens.
+pub const LIVE_SERVING: u32 = 1;
+/// [`DaemonStatus::live_state`]: the server could not start (the port in
+/// use, no thread); the loop runs on without it.
+pub const LIVE_FAILED: u32 = 2;
 
 #[cfg(test)]
 mod tests {

@@ -92,6 +92,10 @@ pub struct DemoOptions {
     /// The simulated knee has no load cell: the samples carry no axial load.
     #[arg(long)]
     pub no_load_cell: bool,
+    /// Serve the live view while the demo runs: open `ws://127.0.0.1:8765`
+    /// in Foxglove (layout: docs/foxglove/rorag-layout.json).
+    #[arg(long)]
+    pub live: bool,
 }
 
 /// `rorag demo --plant`.
@@ -356,6 +360,7 @@ fn run_config(
     if fifo {
         daemon.realtime.fifo_priority = DEMO_LOOP_PRIORITY;
     }
+    daemon.live.enabled = options.live;
     RunConfig {
         core: core.clone(),
         daemon,
@@ -438,6 +443,13 @@ fn print_intro(
         options.rate_hz,
         describe(profile)
     );
+    if options.live {
+        println!(
+            "live view: open ws://{} in Foxglove (Open connection -> Foxglove WebSocket; layout: \
+             docs/foxglove/rorag-layout.json)",
+            rorag_formats::daemon::DEFAULT_LIVE_BIND
+        );
+    }
     for iv in &played.standing {
         println!(
             "stop: quiet standing from {:.2} s to {:.2} s of the walk, then walking again",
