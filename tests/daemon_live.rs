@@ -322,3 +322,59 @@ fn a_port_in_use_leaves_the_daemon_controlling_and_reports_it() {
     drop(taken);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The layout in the repository (`docs/foxglove/rorag-layout.json`) plots
+/// only fields the live view's channels carry, by the paths of the
+/// recording's channels: every `/topic.field` names a field of that
+/// topic's schema (the CDR command's `ros2msg`, the JSON messages' keys).
+#[test]
+fn the_foxglove_layout_plots_fields_the_live_channels_carry() {
+    let path = rorag_suite::repo_root().join("docs/foxglove/rorag-layout.json");
+    let layout: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("layout")).expect("json");
+    let command: Vec<&str> = rorag_record::messages::COMMAND_CDR_SCHEMA
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .filter_map(|l| l.split_whitespace().nth(1))
+        .collect();
+    let keys = |v: serde_json::Value| -> Vec<String> {
+        v.as_object().expect("object").keys().cloned().collect()
+    };
+    let sensor = keys(serde_json::to_value(rorag_record::messages::SensorMsg::default()).unwrap());
+    let status = keys(serde_json::to_value(rorag_protocol::DaemonStatus::default()).unwrap());
+    let mut plotted = 0;
+    for (id, panel) in layout["configById"].as_object().expect("panels") {
+        for p in panel["paths"].as_array().expect("paths") {
+            let value = p["value"].as_str().expect("path");
+            let (topic, field) = value.rsplit_once('.').expect("topic.field");
+            let known = match topic {
+                "/rorag/command" => command.contains(&field),
+                "/rorag/sensor" => sensor.iter().any(|k| k == field),
+                "/rorag/status" => status.iter().any(|k| k == field),
+                _ => false,
+            };
+            assert!(known, "{id}: `{value}` is no field of a live channel");
+            plotted += 1;
+        }
+    }
+    for needed in [
+        "/rorag/sensor.thigh_deg",
+        "/rorag/command.thigh_ref_deg",
+        "/rorag/sensor.knee_deg",
+        "/rorag/command.knee_ref_deg",
+        "/rorag/command.damper_current_a",
+        "/rorag/command.gait_phase",
+        "/rorag/command.gait_state",
+    ] {
+        assert!(
+            layout["configById"]
+                .as_object()
+                .unwrap()
+                .values()
+                .flat_map(|p| p["paths"].as_array().unwrap())
+                .any(|p| p["value"] == needed),
+            "the layout plots {needed}"
+        );
+    }
+    assert!(plotted >= 7);
+}

@@ -13,7 +13,9 @@ use std::time::{Duration, Instant};
 
 use rorag_protocol::clock::monotonic_ns;
 use rorag_protocol::services::{self as ipc};
-use rorag_protocol::{DaemonStatus, RECORDER_FAILED, RECORDER_RECORDING, ServiceNames};
+use rorag_protocol::{
+    DaemonStatus, LIVE_FAILED, LIVE_SERVING, RECORDER_FAILED, RECORDER_RECORDING, ServiceNames,
+};
 
 use crate::error::{CliError, stop_on_signals};
 
@@ -259,6 +261,12 @@ fn render(
         "recorder    {recorder}  queue drops {}",
         now.recorder_drops
     );
+    let live = match now.live_state {
+        LIVE_SERVING => "serving (Foxglove WebSocket, [live] bind)",
+        LIVE_FAILED => "FAILED (see the daemon's log: live_failed)",
+        _ => "off",
+    };
+    let _ = writeln!(s, "live view   {live}");
     let _ = writeln!(
         s,
         "latency us  loop p50 {}  p99 {}  max {}",
