@@ -14,7 +14,8 @@
 //! handled, every deadline of the run, the repeats every 20 ms of silence
 //! included) and `deadline_misses`.
 //!
-//! Trials: [`TRIALS`] per mode, [`QUICK_TRIALS`] with `RORAG_BENCH_QUICK=1`.
+//! Trials: [`TRIALS`] per mode, [`QUICK_TRIALS`] with `RORAG_BENCH_QUICK=1`,
+//! or `RORAG_BENCH_DEADLINE_TRIALS=N` (a p99.9 needs 1000 or more).
 
 use std::time::Duration;
 
@@ -42,6 +43,7 @@ pub(crate) struct DeadlineStats {
     pub p50_ns: u64,
     pub p90_ns: u64,
     pub p99_ns: u64,
+    pub p999_ns: u64,
     pub max_ns: u64,
     /// Trials measured.
     pub trials: usize,
@@ -59,6 +61,7 @@ impl DeadlineStats {
             p50_ns: q(0.5),
             p90_ns: q(0.9),
             p99_ns: q(0.99),
+            p999_ns: q(0.999),
             max_ns: late.last().copied().unwrap_or(0),
             trials: late.len() + lost,
             lost,
@@ -108,7 +111,10 @@ pub(crate) fn run_deadline(
     )?;
     let mut link = IceoryxLink::open(&instance, busy)?;
     let mut daemon = start_daemon(&link, &config, &tmp)?;
-    let trials = if settings.quick { QUICK_TRIALS } else { TRIALS };
+    let trials = std::env::var("RORAG_BENCH_DEADLINE_TRIALS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(if settings.quick { QUICK_TRIALS } else { TRIALS });
     let mut late = Vec::with_capacity(trials);
     let mut lost = 0;
     let mut k = 0usize;

@@ -171,10 +171,11 @@ pub(crate) fn deadline_json(results: &[(&str, DeadlineStats)]) -> String {
         .iter()
         .map(|(key, s)| {
             format!(
-                "  \"{key}\": {{\"late_p50_us\": {:.3}, \"late_p90_us\": {:.3}, \"late_p99_us\": {:.3}, \"late_max_us\": {:.3}, \"trials\": {}, \"lost\": {}, \"daemon_late_max_us\": {:.3}}}",
+                "  \"{key}\": {{\"late_p50_us\": {:.3}, \"late_p90_us\": {:.3}, \"late_p99_us\": {:.3}, \"late_p999_us\": {:.3}, \"late_max_us\": {:.3}, \"trials\": {}, \"lost\": {}, \"daemon_late_max_us\": {:.3}}}",
                 us(s.p50_ns),
                 us(s.p90_ns),
                 us(s.p99_ns),
+                us(s.p999_ns),
                 us(s.max_ns),
                 s.trials,
                 s.lost,
@@ -201,8 +202,8 @@ pub(crate) fn deadline_markdown(results: &[(&str, DeadlineStats)], settings: &Se
             ""
         }
     ));
-    s.push_str("| wait | late p50 µs | p90 µs | p99 µs | max µs | trials | lost | daemon `deadline_late_max` µs | daemon deadline misses |\n");
-    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    s.push_str("| wait | late p50 µs | p90 µs | p99 µs | p99.9 µs | max µs | trials | lost | daemon `deadline_late_max` µs | daemon deadline misses |\n");
+    s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (key, st) in results {
         let (dl, dm) = st.daemon.map_or(("?".to_string(), "?".to_string()), |d| {
             (
@@ -211,10 +212,11 @@ pub(crate) fn deadline_markdown(results: &[(&str, DeadlineStats)], settings: &Se
             )
         });
         s.push_str(&format!(
-            "| `{key}` | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {dl} | {dm} |\n",
+            "| `{key}` | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {dl} | {dm} |\n",
             us(st.p50_ns),
             us(st.p90_ns),
             us(st.p99_ns),
+            us(st.p999_ns),
             us(st.max_ns),
             st.trials,
             st.lost

@@ -565,6 +565,7 @@ mod tests {
             "backlog_dropped",
             "deadline_late_max_ns",
             "recorder_state",
+            "live_state",
             "recorder_bytes",
             "recorder_lost",
             "recorder_deleted_files",
