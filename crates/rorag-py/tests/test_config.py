@@ -62,7 +62,8 @@ def test_load_config_accepts_daemon_file_and_keeps_daemon_tables(tmp_path: Path)
     assert cfg.cycle_time_s == 1.05 and cfg["T2"] == 0.61 and cfg.get("sync.kp_per_deg") == 0.02
     # The daemon tables are typed (the daemon's defaults for keys not given).
     extra = cfg.extra
-    assert set(extra) == {"ipc", "loop", "recorder", "realtime"}
+    assert set(extra) == {"ipc", "loop", "recorder", "realtime", "live"}
+    assert extra["live"]["enabled"] is False  # default: no live view
     assert extra["ipc"]["instance"] == "left-knee"
     assert extra["loop"]["deadline_ms"] == 25.0 and extra["loop"]["wait"] == "busy"
     assert extra["recorder"]["path"] == "/var/lib/rorag/run.mcap"
