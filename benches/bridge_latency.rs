@@ -39,10 +39,7 @@ fn main() -> ExitCode {
         return ExitCode::SUCCESS;
     }
     let quick = std::env::var_os("RORAG_BENCH_QUICK").is_some();
-    let fifo: i32 = std::env::var("RORAG_BENCH_FIFO_PRIORITY")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
+    let fifo: i32 = rorag_suite::env_setting("RORAG_BENCH_FIFO_PRIORITY", 0);
     let (n, rounds) = if quick { (5_000, 10) } else { (30_000, 40) };
     let root = Path::new("/dev/shm").join(format!("rorag-bench-bridge-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);

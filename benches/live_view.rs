@@ -141,14 +141,8 @@ fn phase(seconds: u64, live: Live, round: usize) -> Phase {
 }
 
 fn main() {
-    let seconds: u64 = std::env::var("RORAG_BENCH_SECONDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(10);
-    let rounds: usize = std::env::var("RORAG_BENCH_ROUNDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(3);
+    let seconds: u64 = rorag_suite::env_setting("RORAG_BENCH_SECONDS", 10);
+    let rounds: usize = rorag_suite::env_setting("RORAG_BENCH_ROUNDS", 3);
     println!(
         "live_view: {seconds} s at 1 kHz per phase, {rounds} rounds; {}; rorag = {}",
         rorag_suite::machine(),

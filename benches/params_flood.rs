@@ -97,14 +97,8 @@ fn phase(seconds: u64, flood: bool, round: usize) -> Phase {
 }
 
 fn main() {
-    let seconds: u64 = std::env::var("RORAG_BENCH_SECONDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(5);
-    let rounds: usize = std::env::var("RORAG_BENCH_ROUNDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(2);
+    let seconds: u64 = rorag_suite::env_setting("RORAG_BENCH_SECONDS", 5);
+    let rounds: usize = rorag_suite::env_setting("RORAG_BENCH_ROUNDS", 2);
     println!(
         "params_flood: {seconds} s at 1 kHz per phase, {rounds} rounds; {}; rorag = {}",
         rorag_suite::machine(),

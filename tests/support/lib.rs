@@ -104,3 +104,12 @@ pub fn machine() -> String {
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     format!("{name}: {cpu}, {cores} cores")
 }
+
+/// A benchmark's numeric setting from the environment (`RORAG_BENCH_...`),
+/// or `default` when it is unset or does not parse.
+pub fn env_setting<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
