@@ -278,6 +278,7 @@ fn recorder_main(
         below_minimum: false,
         warnings: crate::warnings::Warnings::default(),
         live,
+        recovery: None,
     };
     if setup.config.enabled {
         writing.start(true);
@@ -298,19 +299,22 @@ fn recorder_main(
 }
 
 /// Starts [`recover_unfinished`] in a thread of its own, so that the queue
-/// keeps draining while a large file is copied (a detached thread: a stop
-/// does not wait for it; an interrupted recovery leaves only its `.part`
-/// file, which the next start replaces).
-fn spawn_recovery(options: &WriterOptions, own_run: &str) {
+/// keeps draining while a large file is copied. A clean stop joins it (the
+/// work is bounded: one pass over files no larger than a segment), so a
+/// daemon stopped soon after a crash-restart still leaves the crash's run
+/// completed; a process killed meanwhile leaves only the `.part` file,
+/// which the next start replaces.
+fn spawn_recovery(options: &WriterOptions, own_run: &str) -> Option<JoinHandle<Vec<PathBuf>>> {
     let dir = rorag_record::naming::dir_of(&options.path);
     let stem = rorag_record::naming::stem_of(&options.path);
     let own = own_run.to_string();
-    let spawned = std::thread::Builder::new()
+    std::thread::Builder::new()
         .name("rorag-recover".into())
-        .spawn(move || recover_unfinished(&dir, &stem, &own));
-    if let Err(e) = spawned {
-        tracing::warn!(error = %e, "cannot start the recovery of unfinished recordings");
-    }
+        .spawn(move || recover_unfinished(&dir, &stem, &own))
+        .map_err(
+            |e| tracing::warn!(error = %e, "cannot start the recovery of unfinished recordings"),
+        )
+        .ok()
 }
 
 /// Completes every segment of an earlier run of `stem` in `dir` that has no
@@ -399,6 +403,8 @@ struct Writing<'a> {
     warnings: crate::warnings::Warnings,
     /// The live view's end of its hand-off, when it is on.
     live: Option<LiveFeed>,
+    /// The recovery of an earlier run's unfinished files, while it runs.
+    recovery: Option<JoinHandle<Vec<PathBuf>>>,
 }
 
 impl Writing<'_> {
@@ -416,7 +422,7 @@ impl Writing<'_> {
         match SegmentWriter::open(&self.options, &self.info) {
             Ok(w) => {
                 if first && self.options.naming == Naming::Run {
-                    spawn_recovery(&self.options, w.run_id());
+                    self.recovery = spawn_recovery(&self.options, w.run_id());
                 }
                 if !first {
                     tracing::info!(
@@ -610,6 +616,11 @@ impl Writing<'_> {
 
     /// Finishes the file (summary and index) and returns the account.
     fn finish(self) -> RecorderSummary {
+        if let Some(recovery) = self.recovery
+            && recovery.join().is_err()
+        {
+            tracing::warn!("the recovery of unfinished recordings panicked");
+        }
         let mut summary = self.summary;
         if let Some(w) = self.writer {
             summary.files.extend_from_slice(w.files());
