@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "4c63b5d1c73123fb4649e733d7116f6dbf2938e5613afc454d55f4c70899f903",
+        "c225ad0afc7e263633b5cd35d6bc5e25f644ec5a6f0fc242dc356321e62af99a",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "ece7536f4bce9e840a573bc8129c1963576e4a08f2e8f54484e79ea6b78a7d1c",
+        "ff7590cb8a5d2efa8d3a7b54735d0c00c15cd994127cade8a64670228214d3c7",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "0295be6ba41cf8279de27b914814961d77213626d69fc51c86134e6b7cdbc4f2",
+        "d4df706fa88a578ab144bfcfd6149a730a3445ea2fe62111a3b2ff5cce0da5de",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "7f4b89771d5fda44260ed9376826d7b6525426531de33c613e8361cba5b171eb",
+        "964d385a2fbb8c04ffe32bfe93e0cb2e6f2ad40dc6953a253290c26530136257",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "6cf29e0290a0c2eed27a7a54e0254292d21673519c72a5f9942dec41f96f1b39",
+        "d9b6af3f72c5ace413917e7c312fdd6e4c46aee89b83d08e378638a8b0f8527e",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "58c7ed7a45601051bb4727e5ae083546ab5f26eb994c2eb147b431dd1e050d30",
+        "5344a023c4648ddb4c92da1a04a971a1c18ef0115a38a591153d2ae2c1d14f11",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "c72f43251ef3dcc099fb29be60e8e4800b367b24a6419178d417ef608278afe8",
+        "5789abe0e931ca78be8a2ae27bd718e1aaa06a317f645309b3d011ed064eb418",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "15d9cf5f142af781f96682b3bbef8e9ad00ac7ea49573b49ff9bfe8ade5c9e96",
+        "aa112f3b9d11e837bf9fc2b4104b697358baa8fd2884f33c53f4b80a7f833228",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "32ec9928dc797c77cc2681985ed43ffa705fb6007bf6eac724135bc43ec69410",
+        "5ce4efe2d4290b9f0566e89ae2678d8dc03be3d0878a7716a2e6d72584bfb5f6",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "b5cf5102446f851683ff974ea8631e8080e7f718cfee88314490e8a48d40f9c1",
+        "a53aa2e5d6724ff57c77df16d0461af4058d100fca8332d661132360f4704e1d",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "56d236542dc3bd050a96d6009f10c5ce2955c30cc5f892afea93491b721213c7",
+        "9d90f2a44aa6ddfd02e2f02d3ff65b9808d9296e14398a7bef00b9c489e047d4",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "448fe4e002605fcc09f4748053e55e1499241c9b350e16223f0c5de4e7204236",
+        "dcf7ec04b0bc14030b10acdb7bcba77f0281673aadbe58e3f14f95d2fe50d6a4",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "0d8b3de99fce65c571664cf384dbc39b205265b093238a7c50ed5eb48da657b2";
+    "e6239d9ba1bc51a4bd11ec4c974582ce53f3fb2648d89cf63242b9e69b5c5878";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

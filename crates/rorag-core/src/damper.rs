@@ -113,6 +113,16 @@ pub struct DamperConfig {
     /// 0.25 m below the knee, 0.080 kg m^2 about it (docs/PLANT.md):
     /// `0.080 + 2.5 * 0.25^2`.
     pub shank_inertia_kg_m2: f64,
+    /// Shank and foot first moment about the knee `m r`, kg m (`rorag`
+    /// law's swing-flexion stop: the gravity and swing it counts). Default
+    /// 0.625: the same 2.5 kg at 0.25 m.
+    pub shank_moment_kg_m: f64,
+    /// Hip joint centre to knee axis, m (`rorag` law's swing-flexion stop:
+    /// the knee's circle about the hip). Default 0.43: the thigh segment,
+    /// 0.245 of body height (Winter 2009, Biomechanics and Motor Control of
+    /// Human Movement, 4th ed., Fig. 4.1, after Drillis & Contini 1966) at
+    /// 1.75 m.
+    pub thigh_length_m: f64,
     /// Current while the leg is loaded (`rorag` law), A; absent: `i_max_a`.
     #[cfg_attr(
         feature = "serde",
@@ -162,6 +172,8 @@ impl Default for DamperConfig {
             viscous_off_nm_s_per_rad: m.viscous_off_nm_s_per_rad,
             viscous_per_amp_nm_s_per_rad_a: m.viscous_per_amp_nm_s_per_rad_a,
             shank_inertia_kg_m2: 0.080 + 2.5 * 0.25 * 0.25,
+            shank_moment_kg_m: 2.5 * 0.25,
+            thigh_length_m: 0.43,
             stance_current_a: None,
             load_on_n: 150.0,
             release_phase: 0.3,
@@ -218,6 +230,15 @@ impl DamperConfig {
             0.0,
             10.0,
         )?;
+        positive("damper.shank_moment_kg_m", self.shank_moment_kg_m)?;
+        within(
+            "damper.shank_moment_kg_m",
+            self.shank_moment_kg_m,
+            0.0,
+            10.0,
+        )?;
+        positive("damper.thigh_length_m", self.thigh_length_m)?;
+        within("damper.thigh_length_m", self.thigh_length_m, 0.0, 1.5)?;
         if let Some(i) = self.stance_current_a {
             within("damper.stance_current_a", i, self.i_safe_a, self.i_max_a)?;
         }

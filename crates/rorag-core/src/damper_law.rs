@@ -63,7 +63,12 @@
 //! With an axial load (`axial_load_n` finite, the pylon's load cell):
 //! loaded above `load_on_n`; unloaded below half of it (hysteresis against
 //! a noisy cell), or on the pre-swing cue while the cell still reads the
-//! weight that is passing to the other leg. A knee released that way is
+//! weight that is passing to the other leg, or earlier, at the thigh's peak
+//! extension (its smooth rate past minus the release rate, inside the
+//! pre-swing window) once the cell reads less than
+//! [`WEIGHT_LEAVING_FRACTION`] of the stance's peak: the weight is leaving
+//! for the other leg, and the knee gets the pre-swing flexion a sound knee
+//! has by toe-off. A knee released that way is
 //! held again on the stopping cue, and on a heel strike or a thigh moving
 //! back if the cell never read the toe-off (a cell stuck high must not
 //! leave the knee released into the next stance); once the cell reads less
@@ -84,15 +89,16 @@
 //! # The `rorag` law
 //!
 //! ```text
-//! loaded or p >= 0.87, the knee not extending:  i = max(i_track, i_stop, i_stance)
-//! otherwise:                       i = max(i_track, i_stop)
+//! loaded, or landing low in the swing, the knee not extending:  i = max(i_track, i_stop, i_stance)
+//! otherwise:                                                   i = max(i_track, i_stop)
+//! landing = p >= 0.87 or p < 0.1 (terminal swing, loading response),  low = knee < knee_peak / 2
 //! e       = knee_ref - knee,  e' = knee_ref' - knee'            [rad, rad/s]
 //! tau_d   = I (K^2/4 (e + T e') + K e')                          I = shank inertia about the knee
 //! i_track = smallest i with tau_y(i) + c(i) |knee'| >= |tau_d|   if tau_d knee' < 0 (the damper can resist)
 //!         = i_min                                                otherwise (it cannot push), or the reference
 //!                                                                already moves the other way
-//! i_stop  = smallest i with tau_y(i) + c(i) knee' >= I knee'^2 / (2 d),  d = knee_peak - knee - T knee'
-//!           while the knee flexes (i_max once d <= 0)
+//! i_stop  = smallest i with tau_y(i) + c(i) knee' >= I knee'^2 / (2 d) + tau_n,   while the knee flexes
+//!           d = max(knee_peak - knee - T knee', T knee'),  tau_n = m r (g sin(thigh - knee) - L_t thigh'^2 sin knee)
 //! T = tau_coil + 1 / (2 pi knee_cutoff_hz),   K = pi / (6 T)
 //! ```
 //!
@@ -144,12 +150,20 @@
 //! `knee_offset + Ak4`, known from calibration): a knee flexing at `w`
 //! stops within `d` under a resistance `I w^2 / (2 d)` (its kinetic energy
 //! over the distance), `d` counted from where the knee will be once the
-//! lags `T` have passed. `i_stop` asks for that much; past the peak, all of
-//! it.
+//! lags `T` have passed. `i_stop` asks for that much, less what gravity and
+//! the thigh's swing already put against the flexion (`tau_n`,
+//! [`natural_torque_nm`]: with it the knee is braked later and harder, and
+//! swings higher). With less room than the lags cover, or past the peak, it
+//! stops the knee within the lags' distance `T knee'` rather than at once:
+//! all of the damper there holds the knee where it stops, at the top of its
+//! swing, while the reference extends.
 //!
-//! From terminal swing on ([`TERMINAL_SWING_PHASE`], `p >= 0.87`) the knee
-//! is treated as loaded before the ground says so: it may extend, but any
-//! flexion meets `i_stance`.
+//! From terminal swing ([`TERMINAL_SWING_PHASE`], `p >= 0.87`) through
+//! loading response ([`LOADING_RESPONSE_END_PHASE`], `p < 0.1`) a knee low
+//! in its swing (under half of `knee_peak`) is treated as loaded before the
+//! ground or the cell says so: it may extend, but any flexion, or rest,
+//! meets `i_stance`. A knee still high in its swing is not held there: the
+//! yield torque would keep it from extending, and it would land flexed.
 //!
 //! `i_stance` (default `i_max`) holds the loaded knee: at 2 A the default
 //! damper's yield torque (50 N m) holds a 75 kg wearer's weight on a knee
@@ -240,6 +254,9 @@ pub struct LawState {
     pub stopped: bool,
     /// Released for pre-swing while the load cell still reads load.
     pub pre_swing_release: bool,
+    /// The largest axial load since the leg was last loaded, N (0 before
+    /// the first loading).
+    pub stance_load_peak_n: f64,
 }
 
 impl Default for LawState {
@@ -254,6 +271,7 @@ impl Default for LawState {
             last_thigh_rate_deg_s: 0.0,
             stopped: false,
             pre_swing_release: false,
+            stance_load_peak_n: 0.0,
         }
     }
 }
@@ -302,6 +320,74 @@ pub const TERMINAL_SWING_PHASE: f64 = 0.87;
 /// any motion the law tracks (swing rates are hundreds of deg/s) and above
 /// the filtered rate's numerical residue at a stop.
 pub const REST_SPEED_DEG_S: f64 = 1.0;
+
+/// Share of its stance peak below which the load cell's reading counts as
+/// the body weight leaving the leg, at the thigh's peak extension: the
+/// trailing leg's load falls from its second peak (about 1.1 body weights at
+/// 50 % of the cycle) to nothing at toe-off over pre-swing (Winter 2009,
+/// Biomechanics and Motor Control of Human Movement, 4th ed., ch. 5; Perry &
+/// Burnfield 2010), so 10 % below the peak is early in that fall; a
+/// standing wearer's sway moves the load on a leg by a few percent.
+pub const WEIGHT_LEAVING_FRACTION: f64 = 0.9;
+
+/// Gait phase at which loading response ends, 10 % of the cycle (Perry &
+/// Burnfield 2010): until then a knee the load cell does not yet report as
+/// loaded is treated as about to be, as in terminal swing.
+pub const LOADING_RESPONSE_END_PHASE: f64 = 0.1;
+
+/// What the swing-flexion stop knows of the shank (module docs, "The
+/// swing-flexion stop"), from the configuration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShankModel {
+    /// Shank and foot inertia about the knee `I`, kg m^2.
+    pub inertia_kg_m2: f64,
+    /// Their first moment about the knee `m r`, kg m.
+    pub moment_kg_m: f64,
+    /// Hip to knee `L_t`, m.
+    pub thigh_length_m: f64,
+}
+
+impl ShankModel {
+    /// The shank of a damper configuration.
+    pub fn of(cfg: &DamperConfig) -> Self {
+        Self {
+            inertia_kg_m2: cfg.shank_inertia_kg_m2,
+            moment_kg_m: cfg.shank_moment_kg_m,
+            thigh_length_m: cfg.thigh_length_m,
+        }
+    }
+}
+
+/// Standard gravity, m/s^2.
+const GRAVITY_M_S2: f64 = 9.806_65;
+
+/// The torque on the knee that is not the damper's, N m (flexion positive):
+/// gravity on the shank and the centripetal acceleration of the knee about
+/// a hip at rest (docs/PLANT.md §3 with the hip still and the thigh not
+/// accelerating):
+///
+/// ```text
+/// tau_n = m r (g sin phi - L_t theta_t'^2 sin theta_k),   phi = theta_t - theta_k
+/// ```
+///
+/// `phi` is the shank's inclination from the vertical (ankle ahead of the
+/// knee positive). Both terms extend a flexed knee whose shank hangs behind
+/// the vertical, as in late swing flexion: gravity turns the shank toward
+/// the vertical, and the knee's circle about the hip flings the shank out
+/// in line with the thigh. What is left out is unknown to a knee that
+/// measures the thigh's angle only: the hip's own acceleration and the
+/// thigh's angular acceleration (near zero at mid-swing, where the thigh's
+/// forward rate peaks and the knee its flexion). 0 for a non-finite input.
+#[inline]
+pub fn natural_torque_nm(shank: &ShankModel, input: &LawInput) -> f64 {
+    const DEG: f64 = core::f64::consts::PI / 180.0;
+    let phi = (input.thigh_deg - input.knee_deg) * DEG;
+    let thigh_rate = input.thigh_rate_deg_s * DEG;
+    let tau = shank.moment_kg_m
+        * (GRAVITY_M_S2 * libm::sin(phi)
+            - shank.thigh_length_m * thigh_rate * thigh_rate * libm::sin(input.knee_deg * DEG));
+    if tau.is_finite() { tau } else { 0.0 }
+}
 
 /// Gains of the `rorag` tracking law (module docs, "Gains"), fixed with
 /// the configuration.
@@ -361,8 +447,16 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
     if input.axial_load_n.is_finite() {
         let load = input.axial_load_n;
         let off = load < 0.5 * cfg.load_on_n;
+        // The weight leaving the leg at the thigh's peak extension: the
+        // knee may start its pre-swing flexion (the smooth rate past
+        // `-margin`, so that the landing cue does not hold it again).
+        let leaving = in_pre_swing_window
+            && !state.stopped
+            && load < WEIGHT_LEAVING_FRACTION * state.stance_load_peak_n
+            && rate > -margin;
         if state.loaded {
-            if off || pre_swing {
+            state.stance_load_peak_n = state.stance_load_peak_n.max(load);
+            if off || pre_swing || leaving {
                 state.loaded = false;
                 state.pre_swing_release = !off;
             }
@@ -380,6 +474,7 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
             }
         } else if load > cfg.load_on_n {
             state.loaded = true;
+            state.stance_load_peak_n = load;
         }
     } else {
         if update_still(state, input) >= input.still_hold_s || landing {
@@ -417,13 +512,18 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
 
 /// The swing-flexion stop's current, A (module docs): what stops a knee
 /// flexing at `w` within the room `d` left below the reference's swing
-/// peak once the loop's lag has passed, `I w^2 / (2 d)` through the
-/// Bingham inverse; the most the damper has once there is no room. 0 for a
-/// knee that does not flex (or a NaN).
+/// peak once the loop's lag has passed, `I w^2 / (2 d)` less the torque
+/// gravity and the thigh's swing already put against the flexion
+/// ([`natural_torque_nm`]), through the Bingham inverse. With less room
+/// than the lag covers (`w T`), or past the peak, it stops the knee within
+/// `w T`: all of the damper at once would hold the knee where it stops, at
+/// the top of its swing, while the reference extends. 0 for a knee that
+/// does not flex (or a NaN), or that the natural torque alone stops in
+/// time.
 #[inline]
 pub fn stop_current_a(
     model: &crate::mr_damper::BinghamModel,
-    inertia_kg_m2: f64,
+    shank: &ShankModel,
     gains: &TrackingGains,
     input: &LawInput,
 ) -> f64 {
@@ -432,13 +532,18 @@ pub fn stop_current_a(
     if !(input.knee_rate_deg_s >= REST_SPEED_DEG_S) {
         return 0.0;
     }
-    let room = (input.knee_peak_deg - input.knee_deg) * DEG - w * gains.lookahead_s;
-    let tau = if room > 1.0e-3 {
-        0.5 * inertia_kg_m2 * w * w / room
+    let lag_rad = w * gains.lookahead_s;
+    let room = ((input.knee_peak_deg - input.knee_deg) * DEG - lag_rad).max(lag_rad);
+    let tau = if room > 0.0 {
+        0.5 * shank.inertia_kg_m2 * w * w / room + natural_torque_nm(shank, input)
     } else {
         f64::INFINITY
     };
-    model.current_for_resistance_a(tau, w)
+    if tau > 0.0 {
+        model.current_for_resistance_a(tau, w)
+    } else {
+        0.0
+    }
 }
 
 /// Advances how long the thigh has been still (slower than the release
@@ -499,15 +604,20 @@ pub fn law_current_a(
     let loaded = update_support(cfg, state, input);
     let i = match cfg.law {
         DamperLaw::Rorag => {
-            let inertia = cfg.shank_inertia_kg_m2;
-            let track = tracking_current_a(model, inertia, gains, input)
-                .max(stop_current_a(model, inertia, gains, input));
+            let shank = ShankModel::of(cfg);
+            let track = tracking_current_a(model, shank.inertia_kg_m2, gains, input)
+                .max(stop_current_a(model, &shank, gains, input));
             // A loaded knee that extends is let extend: extension is the
             // safe direction, and holding a knee that is still extending at
-            // heel strike would land it flexed. So is one in terminal swing,
-            // which is about to be loaded.
-            let terminal_swing = input.gait_phase >= TERMINAL_SWING_PHASE;
-            if (loaded || terminal_swing) && input.knee_rate_deg_s >= -REST_SPEED_DEG_S {
+            // heel strike would land it flexed. Nor is a knee held that is
+            // high in its swing: held there, it lands flexed. Otherwise a
+            // knee about to be loaded, from terminal swing until the load
+            // cell reads the weight (or loading response is over), is held
+            // as a loaded one.
+            let landing = input.gait_phase >= TERMINAL_SWING_PHASE
+                || input.gait_phase < LOADING_RESPONSE_END_PHASE;
+            let due = loaded || (landing && input.knee_deg < 0.5 * input.knee_peak_deg);
+            if due && input.knee_rate_deg_s >= -REST_SPEED_DEG_S {
                 track.max(cfg.loaded_current_a())
             } else {
                 track

@@ -113,46 +113,34 @@ fn a_just_released_thigh_slowing_at_exactly_two_and_a_half_times_the_rate_is_no_
     );
 }
 
-/// Exactly 1e-3 rad of room left is no room: the stop asks for all the
-/// current, though the energy over that room is far below the off-state
+/// With no lag to cover (a lookahead of 0) and no room left, the stop asks
+/// for all the current, though the energy is far below the off-state
 /// resistance for a knee this slow.
 #[test]
-fn the_stop_takes_exactly_a_milliradian_of_room_as_none() {
+fn the_stop_with_no_room_and_no_lag_asks_for_all_the_current() {
     let m = crate::mr_damper::BinghamModel::default();
-    let deg = core::f64::consts::PI / 180.0;
-    // Without lookahead the room is the angle to the peak alone.
     let g = TrackingGains {
         lookahead_s: 0.0,
         ..tracking_gains(0.015, 10.0)
     };
-    let mut peak = 1.0e-3 / deg;
-    for _ in 0..64 {
-        if peak * deg == 1.0e-3 {
-            break;
-        }
-        peak = if peak * deg < 1.0e-3 {
-            peak.next_up()
-        } else {
-            peak.next_down()
-        };
-    }
-    assert_eq!(peak * deg, 1.0e-3, "a peak exactly 1e-3 rad away");
+    let shank = ShankModel {
+        moment_kg_m: 0.0,
+        ..ShankModel::of(&DamperConfig::default())
+    };
     let x = LawInput {
-        knee_deg: 0.0,
-        knee_peak_deg: peak,
+        knee_deg: 30.0,
+        knee_peak_deg: 30.0,
         knee_rate_deg_s: 3.0,
         ..input(0.7, 0.0, f64::NAN)
     };
-    let w = 3.0 * deg;
-    assert!(m.resistance_nm(0.0, w) > 0.5 * 0.236 * w * w / 1.0e-3);
-    assert_eq!(stop_current_a(&m, 0.236, &g, &x), m.max_current_a);
-    // Twice that room: the energy over it, which the off-state damper
+    assert_eq!(stop_current_a(&m, &shank, &g, &x), m.max_current_a);
+    // A hair of room: the energy over it, which the off-state damper
     // already resists.
     let x = LawInput {
-        knee_peak_deg: 2.0 * peak,
+        knee_peak_deg: 31.0,
         ..x
     };
-    assert_eq!(stop_current_a(&m, 0.236, &g, &x), 0.0);
+    assert_eq!(stop_current_a(&m, &shank, &g, &x), 0.0);
 }
 
 /// The release cues read the prompt (first-order) thigh rate, the hold cues
@@ -193,5 +181,103 @@ fn the_release_cues_read_the_prompt_rate_and_the_hold_cues_the_smooth_one() {
     assert!(
         update_support(&cfg, &mut s, &stop),
         "held on the smooth rate"
+    );
+}
+
+/// With a load cell, the weight leaving the leg releases the knee at the
+/// thigh's peak extension, before the thigh swings forward: the knee's
+/// pre-swing flexion. Not while the thigh still moves back (the landing cue
+/// would hold it again at once), nor before the release phase, nor after a
+/// stop.
+#[test]
+fn the_cell_releases_the_knee_once_the_weight_leaves_at_the_thigh_reversal() {
+    let cfg = DamperConfig::default();
+    let weight = 750.0;
+    let mut s = LawState::default();
+    assert_eq!(
+        at_rest_current(&cfg, &mut s, &input(0.2, -60.0, 1.1 * weight)),
+        (cfg.loaded_current_a(), true),
+        "stance"
+    );
+    assert!(
+        at_rest_current(&cfg, &mut s, &input(0.25, -1.0, 0.8 * weight)).1,
+        "mid-stance: before the release phase"
+    );
+    assert!(
+        at_rest_current(&cfg, &mut s, &input(0.45, -30.0, 0.8 * weight)).1,
+        "the thigh still moving back"
+    );
+    assert!(
+        at_rest_current(&cfg, &mut s, &input(0.47, -1.0, 0.995 * weight)).1,
+        "within 10 % of the stance peak: the weight still on"
+    );
+    assert_eq!(
+        at_rest_current(&cfg, &mut s, &input(0.5, -1.0, 0.8 * weight)),
+        (0.0, false),
+        "at the reversal, the weight leaving"
+    );
+    assert!(s.pre_swing_release, "the cell still reads load");
+    // The peak is the stance's own: a lighter next stance is measured
+    // against its own peak.
+    let mut s = LawState::default();
+    at_rest_current(&cfg, &mut s, &input(0.2, -60.0, 0.0));
+    assert!(!s.loaded, "toe-off");
+    at_rest_current(&cfg, &mut s, &input(0.02, -60.0, 400.0));
+    assert!(s.loaded, "the next loading");
+    assert_eq!(s.stance_load_peak_n, 400.0);
+    assert!(
+        !at_rest_current(&cfg, &mut s, &input(0.5, 0.0, 350.0)).1,
+        "under 90 % of 400 N"
+    );
+    // A stop holds the knee until the next heel strike.
+    let mut s = LawState {
+        stopped: true,
+        ..LawState::default()
+    };
+    at_rest_current(&cfg, &mut s, &input(0.2, 0.0, weight));
+    assert!(at_rest_current(&cfg, &mut s, &input(0.5, 0.0, 0.6 * weight)).1);
+}
+
+/// From terminal swing through loading response a knee at rest low in its
+/// swing is held before the cell reads the weight (it lands as straight as
+/// it got); one at rest high in its swing is not (held there, it would land
+/// flexed, and the yield torque would keep it from extending).
+#[test]
+fn a_landing_knee_is_held_only_low_in_its_swing() {
+    let cfg = DamperConfig::default();
+    let released = || LawState {
+        loaded: false,
+        stance_load_peak_n: 750.0,
+        ..LawState::default()
+    };
+    let at = |p: f64, knee: f64| LawInput {
+        knee_deg: knee,
+        ..input(p, 100.0, 0.0)
+    };
+    let held = (cfg.loaded_current_a(), false);
+    assert_eq!(
+        at_rest_current(&cfg, &mut released(), &at(0.8, 10.0)),
+        (0.0, false),
+        "mid-swing"
+    );
+    assert_eq!(
+        at_rest_current(&cfg, &mut released(), &at(0.9, 10.0)),
+        held,
+        "terminal swing"
+    );
+    assert_eq!(
+        at_rest_current(&cfg, &mut released(), &at(0.05, 10.0)),
+        held,
+        "loading response"
+    );
+    assert_eq!(
+        at_rest_current(&cfg, &mut released(), &at(0.15, 10.0)),
+        (0.0, false),
+        "after loading response, the cell decides"
+    );
+    assert_eq!(
+        at_rest_current(&cfg, &mut released(), &at(0.9, 40.0)),
+        (0.0, false),
+        "above half the swing peak (65 deg)"
     );
 }

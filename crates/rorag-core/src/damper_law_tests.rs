@@ -431,23 +431,33 @@ fn a_load_cell_releases_in_pre_swing_until_toe_off_or_a_stop() {
     );
 }
 
+/// The default shank, with no natural torque: a shank without mass off its
+/// axis (only its inertia).
+fn massless_shank() -> ShankModel {
+    ShankModel {
+        moment_kg_m: 0.0,
+        ..ShankModel::of(&DamperConfig::default())
+    }
+}
+
 #[test]
 fn the_swing_flexion_stop_asks_for_the_energy_over_the_room() {
     let m = crate::mr_damper::BinghamModel::default();
     let g = tracking_gains(0.015, 10.0);
-    let inertia = 0.236;
+    let shank = massless_shank();
+    let inertia = shank.inertia_kg_m2;
     let deg = core::f64::consts::PI / 180.0;
     let mut x = input(0.7, 0.0, f64::NAN);
     x.knee_peak_deg = 60.0;
     x.knee_deg = 30.0;
     x.knee_rate_deg_s = -200.0;
-    assert_eq!(stop_current_a(&m, inertia, &g, &x), 0.0, "extending");
+    assert_eq!(stop_current_a(&m, &shank, &g, &x), 0.0, "extending");
     x.knee_rate_deg_s = f64::NAN;
-    assert_eq!(stop_current_a(&m, inertia, &g, &x), 0.0, "NaN");
+    assert_eq!(stop_current_a(&m, &shank, &g, &x), 0.0, "NaN");
     x.knee_rate_deg_s = 300.0;
     let w = 300.0 * deg;
     let room = 30.0 * deg - w * g.lookahead_s;
-    let i = stop_current_a(&m, inertia, &g, &x);
+    let i = stop_current_a(&m, &shank, &g, &x);
     let want = 0.5 * inertia * w * w / room;
     assert!(
         (m.resistance_nm(i, w) - want).abs() < 1e-6,
@@ -455,13 +465,72 @@ fn the_swing_flexion_stop_asks_for_the_energy_over_the_room() {
         m.resistance_nm(i, w)
     );
     x.knee_deg = 50.0;
-    assert!(stop_current_a(&m, inertia, &g, &x) > i, "less room, more");
+    assert!(stop_current_a(&m, &shank, &g, &x) > i, "less room, more");
+    // Past the peak: stopped within the distance the lags cover, not
+    // locked at once.
     x.knee_deg = 61.0;
-    assert_eq!(
-        stop_current_a(&m, inertia, &g, &x),
-        m.max_current_a,
-        "past the peak"
+    let past = stop_current_a(&m, &shank, &g, &x);
+    let want = 0.5 * inertia * w / g.lookahead_s;
+    assert!(
+        (m.resistance_nm(past, w) - want).abs() < 1e-6,
+        "{} vs {want}",
+        m.resistance_nm(past, w)
     );
+    assert!(past < m.max_current_a, "{past}");
+    x.knee_deg = 80.0;
+    assert_eq!(
+        stop_current_a(&m, &shank, &g, &x),
+        past,
+        "the same further on"
+    );
+}
+
+#[test]
+fn gravity_and_the_thigh_swing_extend_a_flexed_hanging_shank() {
+    let shank = ShankModel::of(&DamperConfig::default());
+    let deg = core::f64::consts::PI / 180.0;
+    let mut x = input(0.7, 0.0, f64::NAN);
+    // Thigh vertical and still, knee flexed 30 deg: gravity alone,
+    // -m r g sin 30 deg.
+    x.thigh_deg = 0.0;
+    x.knee_deg = 30.0;
+    let want = -shank.moment_kg_m * 9.806_65 * 0.5;
+    assert!((natural_torque_nm(&shank, &x) - want).abs() < 1e-9);
+    // Shank vertical under a thigh flexed 30 deg and still: no gravity
+    // torque.
+    x.thigh_deg = 30.0;
+    assert!(natural_torque_nm(&shank, &x).abs() < 1e-9);
+    // The thigh swinging at 200 deg/s adds the centripetal term.
+    x.thigh_rate_deg_s = 200.0;
+    let w = 200.0 * deg;
+    let want = -shank.moment_kg_m * shank.thigh_length_m * w * w * 0.5;
+    assert!((natural_torque_nm(&shank, &x) - want).abs() < 1e-9);
+    // Swinging the other way: the same (it goes as the rate squared).
+    x.thigh_rate_deg_s = -200.0;
+    assert!((natural_torque_nm(&shank, &x) - want).abs() < 1e-9);
+    x.thigh_deg = f64::NAN;
+    assert_eq!(natural_torque_nm(&shank, &x), 0.0, "NaN");
+}
+
+#[test]
+fn the_stop_counts_what_gravity_and_the_swing_already_brake() {
+    let m = crate::mr_damper::BinghamModel::default();
+    let g = tracking_gains(0.015, 10.0);
+    let heavy = ShankModel::of(&DamperConfig::default());
+    let light = massless_shank();
+    let mut x = input(0.7, 150.0, f64::NAN);
+    x.knee_peak_deg = 60.0;
+    x.knee_deg = 40.0;
+    x.thigh_deg = 10.0;
+    x.knee_rate_deg_s = 300.0;
+    let with = stop_current_a(&m, &heavy, &g, &x);
+    let without = stop_current_a(&m, &light, &g, &x);
+    assert!(with < without, "{with} vs {without}");
+    // Slow enough that the natural torque stops it alone: no current.
+    x.knee_rate_deg_s = 30.0;
+    assert!(natural_torque_nm(&heavy, &x) < 0.0);
+    assert_eq!(stop_current_a(&m, &heavy, &g, &x), 0.0);
+    assert!(stop_current_a(&m, &light, &g, &x) >= 0.0);
 }
 
 #[test]

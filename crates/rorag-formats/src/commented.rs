@@ -179,6 +179,11 @@ pub const CORE_TABLES: &[TableDoc] = &[
                 "shank_inertia_kg_m2",
                 "rorag law: shank and foot inertia about the knee",
             ),
+            key(
+                "shank_moment_kg_m",
+                "rorag law: shank and foot first moment m r about the knee",
+            ),
+            key("thigh_length_m", "rorag law: hip to knee, m"),
             optional(
                 "stance_current_a",
                 "rorag law: current while loaded, A",
