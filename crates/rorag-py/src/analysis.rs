@@ -9,7 +9,10 @@ use rorag_analysis::calibrate::{
     self as core_calibrate, CalibrationError as CoreCalibrationError, KneeSource, Walk,
 };
 use rorag_analysis::metrics::{self as core_metrics, CycleMetrics, ErrorStats};
+use rorag_analysis::scenario::StandingInterval;
+use rorag_analysis::signal::median;
 use rorag_analysis::warp::{SpeedProfile, warp as core_warp};
+use rorag_core::gait_state::STANDING_SWAY_BAND_DEG;
 
 use crate::config::Config;
 use crate::errors::{CalibrationError, input_error};
@@ -389,4 +392,139 @@ pub fn time_to_lock_s<'py>(
         [("t", &t), ("wearer", &wearer), ("reference", &reference)],
     )?;
     Ok(py.detach(|| core_metrics::time_to_lock_s(t, w, r, restart_s)))
+}
+
+/// The standing periods of a run, from the core's own gait state (one
+/// entry per output row, [`rorag_core::GaitState::code`]: 0 standing): each
+/// maximal run of standing rows is one interval. It starts at the run's
+/// first row (the detector's "stopped", which comes at most the still time
+/// `D` after the last stepping motion, docs/MODEL.md §8: the standing
+/// figures are scored from 1 s after it, so the stop itself is not scored).
+/// It ends at the first motion: the detector recognises a step only once
+/// the thigh has moved `E` from the stand, up to a fraction of a stride
+/// after the step began, so the end is moved back to just after the last
+/// row of the run whose thigh was still within the sway band `B`
+/// ([`STANDING_SWAY_BAND_DEG`]) of the stand's posture (its median thigh):
+/// where the step left the stand. A run that ends standing ends at the
+/// last row.
+fn standing_intervals(t: &[f64], thigh: &[f64], gait_state: &[u8]) -> Vec<StandingInterval> {
+    let standing = rorag_core::GaitState::Standing.code();
+    let n = t.len().min(thigh.len()).min(gait_state.len());
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if gait_state[i] != standing {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && gait_state[i] == standing {
+            i += 1;
+        }
+        let next_motion_s = if i < n {
+            let posture = median(&thigh[start..i]).unwrap_or(thigh[start]);
+            let last_still = (start..i)
+                .rev()
+                .find(|&k| (thigh[k] - posture).abs() <= STANDING_SWAY_BAND_DEG);
+            match last_still {
+                Some(k) => t[k + 1],
+                None => t[i],
+            }
+        } else {
+            t[n - 1]
+        };
+        out.push(StandingInterval {
+            last_motion_s: t[start],
+            next_motion_s,
+        });
+    }
+    out
+}
+
+/// The real-life figures of one run (MODEL.md §8, "Real-life scenarios"),
+/// as `rorag evaluate`'s scenarios and `rorag demo` compute them, with the
+/// standing periods taken from the run's `gait_state` column (the core's
+/// detector, the end moved back to the step's start: [`standing_intervals`])
+/// instead of a scenario's ground truth: `stand_start_s` /
+/// `stand_end_s` arrays (the intervals), `standing`
+/// ([`core_metrics::standing_metrics`], None without a stand),
+/// `time_to_lock_s` from the first motion after the first stand
+/// ([`core_metrics::time_to_lock_s`], None without a stand or a lock),
+/// `restart_s` (that first motion, None without a stand) and `walking` (the
+/// cycle metrics of the walking periods,
+/// [`core_metrics::walking_cycle_metrics`], from `from_s` on).
+#[pyfunction]
+#[pyo3(signature = (t, thigh, knee, thigh_ref, knee_ref, current, gait_state, i_safe_a, from_s = 0.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn real_life_metrics<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    thigh: PyReadonlyArray1<'py, f64>,
+    knee: Option<PyReadonlyArray1<'py, f64>>,
+    thigh_ref: PyReadonlyArray1<'py, f64>,
+    knee_ref: PyReadonlyArray1<'py, f64>,
+    current: PyReadonlyArray1<'py, f64>,
+    gait_state: PyReadonlyArray1<'py, u8>,
+    i_safe_a: f64,
+    from_s: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let [t, thigh, thigh_ref, knee_ref, current] = timed(
+        py,
+        [
+            ("t", &t),
+            ("thigh", &thigh),
+            ("thigh_ref", &thigh_ref),
+            ("knee_ref", &knee_ref),
+            ("current", &current),
+        ],
+    )?;
+    let knee = knee.as_ref().map(|k| slice(py, "knee", k)).transpose()?;
+    let gait_state = gait_state
+        .as_slice()
+        .map_err(|_| input_error(py, "gait_state must be a C-contiguous array".into(), None))?;
+    let mut lengths = vec![("t", t.len()), ("gait_state", gait_state.len())];
+    if let Some(k) = knee {
+        lengths.push(("knee", k.len()));
+    }
+    same_length(py, &lengths)?;
+    let (intervals, standing, lock, walking) = py.detach(|| {
+        let intervals = standing_intervals(t, thigh, gait_state);
+        let standing = (!intervals.is_empty()).then(|| {
+            core_metrics::standing_metrics(
+                t,
+                knee.unwrap_or(&[]),
+                knee_ref,
+                thigh_ref,
+                current,
+                &intervals,
+                i_safe_a,
+            )
+        });
+        let lock = intervals
+            .first()
+            .and_then(|iv| core_metrics::time_to_lock_s(t, thigh, thigh_ref, iv.next_motion_s));
+        let walking = core_metrics::walking_cycle_metrics(t, thigh, thigh_ref, &intervals, from_s);
+        (intervals, standing, lock, walking)
+    });
+    let d = PyDict::new(py);
+    let starts: Vec<f64> = intervals.iter().map(|iv| iv.last_motion_s).collect();
+    let ends: Vec<f64> = intervals.iter().map(|iv| iv.next_motion_s).collect();
+    d.set_item("restart_s", intervals.first().map(|iv| iv.next_motion_s))?;
+    d.set_item("stand_start_s", starts.into_pyarray(py))?;
+    d.set_item("stand_end_s", ends.into_pyarray(py))?;
+    match standing {
+        Some(m) => {
+            let s = PyDict::new(py);
+            s.set_item("periods", m.periods)?;
+            s.set_item("samples", m.samples)?;
+            s.set_item("max_knee_deviation_deg", m.max_knee_deviation_deg)?;
+            s.set_item("max_thigh_ref_range_deg", m.max_thigh_ref_range_deg)?;
+            s.set_item("share_at_safe_current", m.share_at_safe_current)?;
+            d.set_item("standing", s)?;
+        }
+        None => d.set_item("standing", py.None())?,
+    }
+    d.set_item("time_to_lock_s", lock)?;
+    d.set_item("walking", cycle_dict(py, walking)?)?;
+    Ok(d)
 }

@@ -40,6 +40,7 @@ fn _rorag(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::knee_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::gait_phase_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::time_to_lock_s, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::real_life_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::warp, m)?)?;
     m.add_function(wrap_pyfunction!(closed_loop::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(config::load_config, m)?)?;

@@ -5,7 +5,7 @@ from typing import Any, Dict, Final, List, Literal, Optional, Tuple, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "IMU_FLAG_BITS", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "calibrate_imu", "imu_to_thigh", "load_imu_config", "save_imu_config", "synth_imu", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "simulate", "time_to_lock_s", "warp"]
+__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "IMU_FLAG_BITS", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "calibrate_imu", "imu_to_thigh", "load_imu_config", "save_imu_config", "synth_imu", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "simulate", "real_life_metrics", "time_to_lock_s", "warp"]
 
 __version__: Final[str]
 MODES: Final[List[str]]
@@ -147,6 +147,17 @@ def gait_phase_metrics(
     t: _F64, phase: _F64, heel_strikes_s: _F64, from_s: float = 0.0
 ) -> Optional[Dict[str, Any]]: ...
 def time_to_lock_s(t: _F64, wearer: _F64, reference: _F64, restart_s: float) -> Optional[float]: ...
+def real_life_metrics(
+    t: _F64,
+    thigh: _F64,
+    knee: Optional[_F64],
+    thigh_ref: _F64,
+    knee_ref: _F64,
+    current: _F64,
+    gait_state: npt.NDArray[np.uint8],
+    i_safe_a: float,
+    from_s: float = 0.0,
+) -> Dict[str, Any]: ...
 def warp(
     t: _F64, thigh: _F64, knee: Optional[_F64], profile: str, rate_hz: Optional[float]
 ) -> Dict[str, _F64]: ...
