@@ -235,7 +235,10 @@ def test_metrics_equal_rorag_evaluate(rorag_bin: Path, walk_paths: List[Path], t
         if mode not in rorag.MODES:
             continue
         out = rorag.Generator(cfg, mode).process(t, th, kn, on_invalid="flag")
-        e = rorag.metrics.evaluate(t, th, kn, out, from_s=15.0, max_lag_s=0.3)
+        # min_cycles=1: the CLI prints cycle figures over any number of
+        # strides (this 30 s walk scores 4 after 15 s); Python's default
+        # makes fewer than 5 NaN.
+        e = rorag.metrics.evaluate(t, th, kn, out, from_s=15.0, max_lag_s=0.3, min_cycles=1)
         c, k = e["cycle"], e["knee"]
         expected = {
             ("cycle", "rmse"): c["reference"]["rmse"],

@@ -44,8 +44,8 @@ def test_metrics_over_nothing_are_nan_with_a_reason(walk: Dict[str, np.ndarray],
         m = metrics.evaluate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], out, from_s=100.0)
     ref = m["cycle"]["reference"]
     assert ref["count"] == 0 and math.isnan(ref["rmse"]) and math.isnan(ref["max_abs"])
-    assert "from_s=100 s is after the end of the walk" in str(m["cycle"]["reason"])
-    assert m["knee"] is None and "fewer than 10" in str(m["knee_reason"])
+    assert m["cycle"]["reason"] == "from_s_after_end"
+    assert m["knee"] is None and m["knee_reason"] == "from_s_after_end"
     ok = metrics.evaluate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], out, quiet=True)
     assert ok["cycle"]["reason"] is None and ok["cycle"]["reference"]["rmse"] > 0
     assert ok["knee"] is not None and ok["knee"]["lag_at_limit"] is False

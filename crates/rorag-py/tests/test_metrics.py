@@ -32,7 +32,7 @@ def test_cycle_events_need_rearming() -> None:
 def test_cycle_metrics_hand_case() -> None:
     w = [0.0, 1.0, 2.0, 3.1, 4.0, 5.0]
     r = [0.05, 1.02, 2.0, 3.0, 4.1, 5.05]
-    m = metrics.cycle_metrics_from_events(w, r, warmup=1)
+    m = metrics.cycle_metrics_from_events(w, r, warmup=1, min_cycles=1)
     # cycle i (from w[i], length w[i+1]-w[i]) vs the reference cycle starting
     # at the nearest reference event:
     #   i=1: (2.00-1.02) - 1.0 = -0.02   baseline (1.0-0.0) - 1.0 =  0.0
@@ -56,7 +56,7 @@ def test_cycle_metrics_hand_case() -> None:
 def test_cycle_metrics_lost_cycle_and_warmup() -> None:
     # No reference event within half a cycle of w[2] = 2 (nearest are 1 and 3,
     # both 1 s away; the tie goes to the earlier one): that cycle is lost.
-    m = metrics.cycle_metrics_from_events([0, 1, 2, 3, 4], [0, 1, 3, 4], warmup=1)
+    m = metrics.cycle_metrics_from_events([0, 1, 2, 3, 4], [0, 1, 3, 4], warmup=1, min_cycles=1)
     assert m["wearer_cycles"] == 3 and m["lost_cycles"] == 1
     assert m["errors_s"] == pytest.approx([1.0, 0.0])  # i=1: (3-1)-1; i=3: (4-3)-1
     assert m["reference"]["rmse"] == pytest.approx(math.sqrt(0.5))

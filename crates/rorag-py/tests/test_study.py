@@ -32,7 +32,9 @@ def test_tidy_table_of_every_run(threaded: "pd.DataFrame", walk_paths: List[Path
                                  configs: Dict[str, rorag.Config]) -> None:
     n = len(walk_paths) * len(configs) * len(rorag.MODES)
     assert len(threaded) == n
-    assert list(threaded.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS, "error"]
+    assert list(threaded.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS,
+                                      "input_warnings", "error"]
+    assert threaded["input_warnings"].isna().all()
     assert threaded["error"].isna().all() and all(e is None for e in threaded["error"])
     assert set(threaded["mode"]) == set(rorag.MODES) == {"phase-lock", "paper", "previous-cycle", "open-loop"}
     assert set(threaded["walk"]) == {p.stem for p in walk_paths}
@@ -46,6 +48,8 @@ def test_tidy_table_of_every_run(threaded: "pd.DataFrame", walk_paths: List[Path
     own = threaded[(threaded["walk"] == threaded["config"]) & (threaded["mode"] == "phase-lock")]
     assert len(own) == len(configs) and own["time_to_lock_s"].notna().all()
     assert threaded["cycle_reason"].isna().all() and threaded["knee_reason"].isna().all()
+    assert all(r is None for r in threaded["cycle_reason"])  # None, not NaN: one convention
+    assert threaded["phase_reason"].isna().all()
 
 
 def test_a_row_is_the_single_run(threaded: "pd.DataFrame", walk_paths: List[Path],
@@ -101,8 +105,10 @@ def test_nothing_scored_is_nan_with_a_reason(walks: Dict[str, Dict[str, np.ndarr
     table = rorag.study({"short": short}, {name: configs[name]}, modes=["paper"], from_s=100.0, progress=False)
     r = table.iloc[0]
     assert math.isnan(r["cycle_rmse_s"]) and r["cycle_count"] == 0
-    assert "after the end of the walk" in r["cycle_reason"]
-    assert math.isnan(r["knee_rmse_deg"]) and "fewer than 10" in r["knee_reason"]
+    assert r["cycle_reason"] == "from_s_after_end" and r["knee_reason"] == "from_s_after_end"
+    assert math.isnan(r["knee_rmse_deg"]) and r["knee_lag_at_limit"] is pd.NA
+    for reason in table.filter(like="_reason").iloc[0]:
+        assert reason is None or reason in rorag.study.REASONS, reason  # type: ignore[attr-defined]
 
 
 def test_configs_and_generator_state_pickle(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
@@ -133,7 +139,7 @@ def test_a_study_closes_the_loop_with_plant(walk_paths: List[Path], configs: Dic
     name, cfg = next(iter(configs.items()))
     table = rorag.study([path], {name: cfg}, modes=["phase-lock"], progress=False, plant="walk")
     assert list(table.columns) == ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS,
-                                   *CLOSED_LOOP_COLUMNS, "error"]
+                                   *CLOSED_LOOP_COLUMNS, "input_warnings", "error"]
     row = table.iloc[0]
     # The same figures as rorag.simulate on the walk with its own events.
     events = rorag.read_events(path.with_name(path.stem + "_events.csv"))
@@ -185,10 +191,13 @@ def test_rorag_study_is_only_the_function() -> None:
 
 
 def test_each_walk_with_its_own_calibration(walk_paths: List[Path]) -> None:
-    table = rorag.study(walk_paths[:2], "calibrate", modes="phase-lock", progress=False)
+    # The longest walk (50 s) scores 35 strides after its first 15 s; a
+    # 30 s walk would hold too few (too_short, tested apart).
+    path = max(walk_paths, key=lambda p: len(rorag.read_walk(p)["t_s"]))
+    table = rorag.study([path, *[p for p in walk_paths if p != path][:1]], "calibrate", modes="phase-lock",
+                        progress=False)
     assert len(table) == 2 and (table["walk"] == table["config"]).all()
     # The same as calibrating on the first 15 s by hand and scoring the rest.
-    path = walk_paths[0]
     w = rorag.read_walk(path)
     n = int(np.searchsorted(w["t_s"], w["t_s"][0] + 15.0))
     heel = rorag.read_events(path.with_name(path.stem + "_events.csv"))["heel_strike"]
@@ -196,5 +205,6 @@ def test_each_walk_with_its_own_calibration(walk_paths: List[Path]) -> None:
                           heel_strikes_s=heel[heel < w["t_s"][0] + 15.0])
     by_hand = rorag.study([path], {path.stem: cfg}, modes="phase-lock", progress=False, from_s=15.0)
     row, hand = table.iloc[0], by_hand.iloc[0]
+    assert row["cycle_reason"] is None and row["input_warnings"] is None
     for col in ("cycle_rmse_s", "knee_rmse_deg", "cycle_count"):
         assert row[col] == hand[col], col

@@ -5,7 +5,7 @@ only refuses or warns before the core runs."""
 from __future__ import annotations
 
 import warnings
-from typing import Any, Optional
+from typing import Any, Dict, List, NamedTuple, Optional
 
 import numpy as np
 import numpy.typing as npt
@@ -13,7 +13,7 @@ import numpy.typing as npt
 from ._rorag import InputError
 from ._types import FloatArray, PrecisionWarning, UnitWarning
 
-__all__ = ["as_column", "check_units"]
+__all__ = ["INPUT_PROBLEMS", "InputProblem", "as_column", "check_units", "unit_problems"]
 
 #: A median sample interval at or above this many "seconds" means the time
 #: axis is almost surely in milliseconds (gait data are sampled at >= 50 Hz).
@@ -60,30 +60,65 @@ def as_column(name: str, values: npt.ArrayLike, *, strict: bool = False) -> Floa
     return np.require(a, dtype=np.float64, requirements=["C_CONTIGUOUS", "ALIGNED"])
 
 
-def _warn_or_raise(message: str, strict: bool) -> None:
-    if strict:
-        raise input_error(message)
-    warnings.warn(message, UnitWarning, stacklevel=4)
+class InputProblem(NamedTuple):
+    """One finding of the plausibility checks: ``code`` (one of
+    :data:`INPUT_PROBLEMS`), the ``column`` it is about and a ``message``
+    that says what was seen and what to do."""
+
+    code: str
+    column: str
+    message: str
+
+
+#: The plausibility findings, by code, and the metrics each one
+#: invalidates: ``"all"`` every metric (the reference is computed from a
+#: wrong thigh or time), ``"knee"`` the knee and standing metrics (the
+#: standing figures include the knee's deviation), ``"knee_only"`` the knee
+#: metrics (a thigh-only run is scored as such), ``"cycle"`` the cycle-time
+#: metrics of the whole walk and of its walking periods.
+INPUT_PROBLEMS: Dict[str, str] = {
+    "time_units": "all",
+    "thigh_units": "all",
+    "thigh_sign": "all",
+    "knee_units": "knee",
+    "knee_column": "knee_only",
+    "too_short": "cycle",
+}
+
+
+def _raise_or_warn(problems: List[InputProblem], strict: bool, prefix: str = "", category: Any = None) -> None:
+    for p in problems:
+        message = f"{prefix}{p.message}"
+        if strict:
+            raise input_error(message)
+        warnings.warn(message, category or UnitWarning, stacklevel=4)
 
 
 def check_units(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *, strict: bool) -> None:
     """Warns (:class:`UnitWarning`) or, with ``strict``, raises
-    :class:`InputError` for input that looks like the wrong unit: a median
-    time step >= 0.5 s (``t`` in milliseconds?) or angles that stay within
-    +-pi with a span of a few units (radians?). Cheap: one pass over
-    (a subsample of) the columns."""
+    :class:`InputError` for each of :func:`unit_problems`."""
+    _raise_or_warn(unit_problems(t, thigh, knee), strict)
+
+
+def unit_problems(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray]) -> List[InputProblem]:
+    """Input that looks like the wrong unit: a median time step >= 0.5 s
+    (``t`` in milliseconds?), angles that stay within +-pi with a span of a
+    few units (radians?), and a thigh whose sign looks flipped
+    (:func:`sign_problems`). Cheap: one pass over (a subsample of) the
+    columns."""
+    found: List[InputProblem] = []
     n = len(t)
     if n < 3:
-        return
+        return found
     step = max(1, n // 20_000)
     dt = np.diff(t[::step]) / step if step > 1 else np.diff(t)
     finite = dt[np.isfinite(dt)]
     if finite.size and float(np.median(finite)) >= MS_SUSPECT_DT_S:
-        _warn_or_raise(f"the median time step is {float(np.median(finite)):g} s "
-                       f"({1.0 / float(np.median(finite)):.3g} Hz): is t in milliseconds? t must be in seconds",
-                       strict)
+        median = float(np.median(finite))
+        found.append(InputProblem("time_units", "t_s", f"the median time step is {median:g} s "
+                                  f"({1.0 / median:.3g} Hz): is t in milliseconds? t must be in seconds"))
     if n < RAD_CHECK_MIN_SAMPLES:
-        return  # a short chunk (streaming) may well be a quiet stand
+        return found  # a short chunk (streaming) may well be a quiet stand
     for name, x in (("thigh", thigh), ("knee", knee)):
         if x is None:
             continue
@@ -93,9 +128,12 @@ def check_units(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *,
             continue
         lo, hi = np.percentile(v, [1.0, 99.0])
         if float(np.max(np.abs(v))) <= np.pi and 0.0 < hi - lo < RAD_SUSPECT_SPAN:
-            _warn_or_raise(f"{name} spans only {hi - lo:.3g} (1st-99th percentile) and stays within +-pi: "
-                           f"is it in radians? angles must be in degrees", strict)
-    check_sign(t, thigh, knee, strict=strict)
+            found.append(InputProblem(f"{name}_units", f"{name}_deg",
+                                      f"{name} spans only {hi - lo:.3g} (1st-99th percentile) and stays within "
+                                      "+-pi: is it in radians? angles must be in degrees"))
+    if not any(p.code == "thigh_units" for p in found):
+        found.extend(sign_problems(t, thigh, knee))
+    return found
 
 
 #: Shortest walk the sign check judges, s: a few strides.
@@ -103,9 +141,13 @@ SIGN_CHECK_MIN_S = 5.0
 
 
 def check_sign(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *, strict: bool) -> None:
-    """Warns (:class:`UnitWarning`) or, with ``strict``, raises
-    :class:`InputError` for a thigh whose sign looks flipped (flexion must be
-    positive, docs/MODEL.md §1). With a knee: the knee's swing flexion (its
+    """Warns or, with ``strict``, raises for each of :func:`sign_problems`."""
+    _raise_or_warn(sign_problems(t, thigh, knee), strict)
+
+
+def sign_problems(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray]) -> List[InputProblem]:
+    """A thigh whose sign looks flipped (flexion must be positive,
+    docs/MODEL.md §1). With a knee: the knee's swing flexion (its
     top tenth) comes while the thigh swings forward, so the thigh rises
     there (on the bundled walks at every such sample; flipped, at none):
     flagged when it rises at fewer than a quarter of them. Thigh only: the
@@ -114,10 +156,10 @@ def check_sign(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *, 
     flipped): flagged above 55 %, where no walk with the right sign goes."""
     n = len(t)
     if n < RAD_CHECK_MIN_SAMPLES or not (t[-1] - t[0] >= SIGN_CHECK_MIN_S):
-        return
+        return []
     dt = float(np.median(np.diff(t)))
     if not (1e-5 <= dt <= 0.1):
-        return  # no walk's sampling (the unit check speaks for milliseconds)
+        return []  # no walk's sampling (the unit check speaks for milliseconds)
     k = max(1, min(n // 4, int(round(0.05 / dt))))  # 50 ms of smoothing against sensor noise
     with np.errstate(all="ignore"):  # repeated stamps, NaN: judged on what is finite
         smooth = np.convolve(thigh, np.ones(k) / k, mode="same")
@@ -129,14 +171,17 @@ def check_sign(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *, 
             if sel.sum() >= 20:
                 rising = float(np.mean(rate[sel] > 0.0))
                 if rising < 0.25:
-                    _warn_or_raise(f"the thigh falls during the knee's swing flexion ({rising:.0%} rising): "
-                                   "is the thigh's sign flipped? thigh flexion must be positive", strict)
-                return
+                    return [InputProblem("thigh_sign", "thigh_deg",
+                                         f"the thigh falls during the knee's swing flexion ({rising:.0%} rising): "
+                                         "is the thigh's sign flipped? thigh flexion must be positive")]
+                return []
         if moving.sum() >= 100:
             rising = float(np.mean(rate[moving] > 0.0))
             if rising > 0.55:
-                _warn_or_raise(f"the thigh rises {rising:.0%} of its moving time (swing is about 40 % of a "
-                               "stride): is its sign flipped? thigh flexion must be positive", strict)
+                return [InputProblem("thigh_sign", "thigh_deg",
+                                     f"the thigh rises {rising:.0%} of its moving time (swing is about 40 % of a "
+                                     "stride): is its sign flipped? thigh flexion must be positive")]
+    return []
 
 
 def scalar(name: str, value: Any) -> float:

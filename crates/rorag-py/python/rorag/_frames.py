@@ -12,7 +12,7 @@ import numpy.typing as npt
 from ._checks import input_error
 from ._types import ColumnWarning
 
-__all__ = ["WALK_COLUMNS", "import_pandas", "is_table", "split_walk", "to_frame"]
+__all__ = ["WALK_COLUMNS", "import_pandas", "is_table", "knee_lookalike", "split_walk", "table_columns", "to_frame"]
 
 #: The walk columns ``process``/``calibrate`` take from a table (the header
 #: of a walk CSV); ``knee_deg`` is optional.
@@ -36,11 +36,30 @@ def is_table(obj: Any) -> bool:
     return hasattr(obj, "columns") and hasattr(obj, "__getitem__") and not isinstance(obj, np.ndarray)
 
 
+def knee_lookalike(columns: Any) -> Optional[str]:
+    """The warning for a table without ``knee_deg`` but with a column whose
+    name says knee (``knee``, ``Knee angle`` ...), else None."""
+    if "knee_deg" in columns:
+        return None
+    lookalike = [c for c in columns if isinstance(c, str) and "knee" in c.lower()]
+    if not lookalike:
+        return None
+    return (f"the table has no knee_deg column but {', '.join(map(repr, lookalike))}: "
+            "running thigh only (rename the column to knee_deg to use it)")
+
+
+def table_columns(table: Any) -> list:  # type: ignore[type-arg]
+    """The column names of a DataFrame or a mapping."""
+    return list(table.keys()) if isinstance(table, Mapping) else list(table.columns)
+
+
 def split_walk(
-    table: Any, thigh: Any, knee: Any
+    table: Any, thigh: Any, knee: Any, warn: bool = True
 ) -> Tuple[npt.ArrayLike, npt.ArrayLike, Optional[npt.ArrayLike]]:
     """``(t, thigh, knee)`` of a table with the walk columns (``knee_deg``
-    optional); ``thigh``/``knee`` must not be given as well."""
+    optional); ``thigh``/``knee`` must not be given as well. A column that
+    looks like the knee but is not named ``knee_deg`` gives a
+    :class:`rorag.ColumnWarning` (unless ``warn`` is False)."""
     if thigh is not None or knee is not None:
         raise TypeError("pass either a table with t_s, thigh_deg[, knee_deg] columns or arrays t, thigh[, knee]")
     columns = list(table.keys()) if isinstance(table, Mapping) else list(table.columns)
@@ -48,15 +67,9 @@ def split_walk(
     if missing:
         raise input_error(f"the table has no column {', '.join(map(repr, missing))} "
                           f"(expected t_s, thigh_deg[, knee_deg]; it has {columns})")
-    if "knee_deg" not in columns:
-        lookalike = [c for c in columns if isinstance(c, str) and "knee" in c.lower()]
-        if lookalike:
-            warnings.warn(
-                f"the table has no knee_deg column but {', '.join(map(repr, lookalike))}: "
-                "running thigh only (rename the column to knee_deg to use it)",
-                ColumnWarning,
-                stacklevel=3,
-            )
+    message = knee_lookalike(columns)
+    if message is not None and warn:
+        warnings.warn(message, ColumnWarning, stacklevel=3)
     return table["t_s"], table["thigh_deg"], table["knee_deg"] if "knee_deg" in columns else None
 
 

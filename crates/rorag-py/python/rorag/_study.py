@@ -22,11 +22,12 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _rorag
-from ._checks import check_units, input_error
-from ._frames import import_pandas, is_table, split_walk
-from ._types import MODE_NAMES, LockWarning, Mode
+from ._checks import INPUT_PROBLEMS, InputProblem, input_error, unit_problems
+from ._frames import import_pandas, is_table, knee_lookalike, split_walk, table_columns
+from ._reasons import MIN_CYCLES, REASONS
+from ._types import MODE_NAMES, ColumnWarning, LockWarning, Mode, UnitWarning
 
-__all__ = ["CLOSED_LOOP_COLUMNS", "METRIC_COLUMNS", "PARAMETER_COLUMNS", "study"]
+__all__ = ["CLOSED_LOOP_COLUMNS", "METRIC_COLUMNS", "METRIC_GROUPS", "PARAMETER_COLUMNS", "REASONS", "REASON_OF", "study"]
 
 #: Gait parameters copied into every row (MODEL.md §1): the keys of
 #: ``Config.gait_params()``, from the native module's one list of fields.
@@ -54,33 +55,44 @@ CLOSED_LOOP_COLUMNS = tuple(
     )
 )
 
-#: The metric columns of a study row, in order (MODEL.md §8).
-METRIC_COLUMNS = (
-    "cycle_rmse_s",
-    "cycle_max_abs_s",
-    "cycle_cumulative_s",
-    "cycle_count",
-    "baseline_rmse_s",
-    "baseline_max_abs_s",
-    "baseline_cumulative_s",
-    "wearer_cycles",
-    "lost_cycles",
-    "cycle_reason",
-    "knee_rmse_deg",
-    "knee_max_abs_deg",
-    "knee_max_relative_pct",
-    "knee_lag_s",
-    "knee_lag_at_limit",
-    "knee_samples",
-    "knee_reason",
-    "phase_rms_pct",
-    "phase_max_abs_pct",
-    "phase_offset_cycles",
-    "phase_strides",
-    "time_to_lock_s",
-    "samples",
-    "rejected",
-)
+#: The metric columns of a study row, in order (MODEL.md §8), by group:
+#: each group's metrics share its ``*_reason`` column (:data:`REASON_OF`).
+METRIC_GROUPS: Dict[str, Tuple[str, ...]] = {
+    "cycle": ("cycle_rmse_s", "cycle_max_abs_s", "cycle_cumulative_s", "cycle_count", "baseline_rmse_s",
+              "baseline_max_abs_s", "baseline_cumulative_s", "wearer_cycles", "lost_cycles"),
+    "knee": ("knee_rmse_deg", "knee_max_abs_deg", "knee_max_relative_pct", "knee_lag_s", "knee_lag_at_limit",
+             "knee_samples"),
+    "phase": ("phase_rms_pct", "phase_max_abs_pct", "phase_offset_cycles", "phase_strides"),
+    "lock": ("time_to_lock_s",),
+    "restart": ("restart_s", "restart_to_lock_s"),
+    "standing": ("standing_periods", "standing_max_knee_deviation_deg", "standing_max_thigh_ref_range_deg",
+                 "standing_share_at_safe_current"),
+    "walking": ("walking_rmse_s", "walking_max_abs_s", "walking_cumulative_s", "walking_count",
+                "walking_lost_cycles"),
+}
+
+#: The reason column of every metric column.
+REASON_OF: Dict[str, str] = {c: f"{g}_reason" for g, cols in METRIC_GROUPS.items() for c in cols}
+
+#: Columns that hold counts (pandas ``Int64``: NA where not computed) and
+#: flags (pandas ``boolean``: NA where they do not apply).
+COUNT_COLUMNS = ("cycle_count", "wearer_cycles", "lost_cycles", "knee_samples", "phase_strides",
+                 "standing_periods", "walking_count", "walking_lost_cycles")
+FLAG_COLUMNS = ("knee_lag_at_limit",)
+
+#: The metric columns of a study row, in order: each group's metrics, then
+#: its reason; then the run's samples and rejected rows.
+METRIC_COLUMNS = tuple(
+    c for g, cols in METRIC_GROUPS.items() for c in (*cols, f"{g}_reason")
+) + ("samples", "rejected")
+
+#: Groups of metrics each plausibility finding invalidates (by code).
+_INVALIDATES: Dict[str, Tuple[str, ...]] = {
+    "all": tuple(METRIC_GROUPS),
+    "knee": ("knee", "standing"),
+    "knee_only": ("knee",),
+    "cycle": ("cycle", "walking"),
+}
 
 WalkSpec = Union[str, "os.PathLike[str]", Any]
 ConfigSpec = Union[str, "os.PathLike[str]", _rorag.Config]
@@ -150,8 +162,9 @@ def _load_walk(spec: Any) -> Dict[str, Any]:
             toe = attrs.get("toe_offs_s")
     else:
         raise TypeError(f"a walk must be a CSV path or a table with t_s, thigh_deg[, knee_deg], got {type(spec).__name__}")
-    t, thigh, knee = split_walk(table, None, None)
+    t, thigh, knee = split_walk(table, None, None, warn=False)
     return {
+        "columns_warning": knee_lookalike(table_columns(table)),
         "t_s": as_column("t_s", t),
         "thigh_deg": as_column("thigh_deg", thigh),
         "knee_deg": None if knee is None else as_column("knee_deg", knee),
@@ -181,19 +194,30 @@ def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: 
     try:
         return _run_one(walk, config, mode, options)
     except Exception as e:  # a row's failure is that row's: reported, not raised
-        return {"error": f"{type(e).__name__}: {e}"}
+        failed: Dict[str, Any] = {f"{g}_reason": "run_error" for g in METRIC_GROUPS}
+        failed["error"] = f"{type(e).__name__}: {e}"
+        return failed
 
 
 def _run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: Mapping[str, Any]) -> Dict[str, Any]:
-    from . import Generator
+    from . import Generator, as_column
     from .metrics import evaluate
 
     g = Generator(config, mode)  # type: ignore[arg-type]
-    out = g.process(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], on_invalid=options["on_invalid"])
+    # The walk's columns are float64 already and were checked once by
+    # study() (warned naming the walk): the native call, not process(),
+    # which would check and warn again in every run.
+    # as_column: arrays unpickled on a Dask worker may be unaligned (no copy otherwise).
+    knee = walk["knee_deg"]
+    out = g._native.process(as_column("t_s", walk["t_s"]), as_column("thigh_deg", walk["thigh_deg"]),
+                            None if knee is None else as_column("knee_deg", knee), options["on_invalid"] == "raise",
+                            None)
+    i_safe_a = float(config.to_dict()["damper"]["i_safe_a"])
     m = evaluate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], out, from_s=options["from_s"],
                  warmup=options["warmup"], max_lag_s=options["max_lag_s"],
-                 heel_strikes_s=walk["heel_strikes_s"], quiet=True)
-    c, k, p = m["cycle"], m["knee"], m["gait_phase"]
+                 heel_strikes_s=walk["heel_strikes_s"], i_safe_a=i_safe_a, quiet=True)
+    c, k, p, life = m["cycle"], m["knee"], m["gait_phase"], m["real_life"]
+    assert life is not None  # process() returns gait_state and the current
     nan = math.nan
     closed: Dict[str, Any] = {}
     if options.get("plant") is not None:
@@ -205,6 +229,7 @@ def _run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options:
         events = None if hs is None or to is None else {"heel_strike": hs, "toe_off": to}
         sim = simulate(walk, cfg, plant=options["plant"], load_cell=options["load_cell"], events=events)
         closed = {"closed_loop_" + key: value for key, value in sim["metrics"].items()}
+    st, wk = life["standing"], life["walking"]
     return {
         "cycle_rmse_s": c["reference"]["rmse"],
         "cycle_max_abs_s": c["reference"]["max_abs"],
@@ -220,18 +245,89 @@ def _run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options:
         "knee_max_abs_deg": nan if k is None else k["max_abs_deg"],
         "knee_max_relative_pct": nan if k is None else k["max_relative_pct"],
         "knee_lag_s": nan if k is None else k["lag_s"],
-        "knee_lag_at_limit": False if k is None else k["lag_at_limit"],
-        "knee_samples": 0 if k is None else k["samples"],
+        "knee_lag_at_limit": None if k is None else k["lag_at_limit"],
+        "knee_samples": None if k is None else k["samples"],
         "knee_reason": m["knee_reason"],
         "phase_rms_pct": nan if p is None else p["rms_pct"],
         "phase_max_abs_pct": nan if p is None else p["max_abs_pct"],
         "phase_offset_cycles": nan if p is None else p["offset_cycles"],
-        "phase_strides": 0 if p is None else p["strides"],
+        "phase_strides": None if p is None else p["strides"],
+        "phase_reason": m["phase_reason"],
         "time_to_lock_s": _nan_if_none(m["time_to_lock_s"]),
+        "lock_reason": m["lock_reason"],
+        "restart_s": _nan_if_none(life["restart_s"]),
+        "restart_to_lock_s": _nan_if_none(life["time_to_lock_s"]),
+        "restart_reason": life["lock_reason"],
+        "standing_periods": None if st is None else st["periods"],
+        "standing_max_knee_deviation_deg": nan if st is None else st["max_knee_deviation_deg"],
+        "standing_max_thigh_ref_range_deg": nan if st is None else st["max_thigh_ref_range_deg"],
+        "standing_share_at_safe_current": nan if st is None else st["share_at_safe_current"],
+        "standing_reason": life["standing_reason"],
+        "walking_rmse_s": wk["reference"]["rmse"],
+        "walking_max_abs_s": wk["reference"]["max_abs"],
+        "walking_cumulative_s": wk["reference"]["cumulative"],
+        "walking_count": wk["reference"]["count"],
+        "walking_lost_cycles": wk["lost_cycles"],
+        "walking_reason": wk["reason"],
         "samples": len(walk["t_s"]),
         "rejected": g.counters["rejected"],
         **closed,
     }
+
+
+def _invalidate(row: Dict[str, Any], problems: Sequence[InputProblem]) -> None:
+    """Every metric a plausibility finding invalidates NaN (NA for counts
+    and flags), its group's reason the finding's code (the first finding
+    per group wins: the order of :func:`_walk_problems`)."""
+    done = set()
+    for problem in problems:
+        for group in _INVALIDATES[INPUT_PROBLEMS[problem.code]]:
+            if group in done:
+                continue
+            done.add(group)
+            for col in METRIC_GROUPS[group]:
+                row[col] = None if col in COUNT_COLUMNS or col in FLAG_COLUMNS else math.nan
+            row[f"{group}_reason"] = problem.code
+
+
+def _walk_problems(walk: Mapping[str, Any], columns_warning: Optional[str], from_s: float,
+                   warmup: int) -> List[InputProblem]:
+    """The plausibility findings of one walk: the units and sign
+    (:func:`rorag._checks.unit_problems`), a knee column under another name,
+    and too few strides to score (the wearer's cycle events from ``from_s``
+    on leave fewer than :data:`MIN_CYCLES` cycles after the warm-up)."""
+    found = list(unit_problems(walk["t_s"], walk["thigh_deg"], walk["knee_deg"]))
+    if columns_warning is not None:
+        found.append(InputProblem("knee_column", "knee_deg", columns_warning))
+    t = walk["t_s"]
+    # (from_s after the end is the metrics' own reason, from_s_after_end.)
+    if not any(p.code in ("time_units", "thigh_units") for p in found) and len(t) >= 2 and from_s <= t[-1]:
+        lo = int(np.searchsorted(t, from_s))
+        events = _rorag.cycle_events(t[lo:], walk["thigh_deg"][lo:]) if len(t) - lo >= 2 else np.empty(0)
+        cycles = max(0, len(events) - 1 - max(warmup, 1))
+        if cycles < MIN_CYCLES:
+            found.append(InputProblem("too_short", "t_s", (
+                f"{float(t[-1] - t[0]):.3g} s of walk hold {max(0, len(events) - 1)} strides from {from_s:g} s on: "
+                f"{cycles} after the {warmup} warm-up cycles, fewer than the {MIN_CYCLES} a cycle metric needs")))
+    return found
+
+
+def _column(pd: Any, name: str, values: List[Any]) -> Any:
+    """One column of the study table in its documented dtype: reasons,
+    warnings and errors ``object`` (str or None), counts ``Int64`` and
+    flags ``boolean`` (NA where not computed or not applicable), the walk,
+    config and mode names ``object`` str, the rest float64 (NaN)."""
+    if name.endswith("_reason") or name in ("input_warnings", "error", "walk", "config", "mode"):
+        return pd.Series(values, dtype=object)
+    if name in COUNT_COLUMNS or name in ("samples", "rejected"):
+        return pd.array([None if v is None or (isinstance(v, float) and math.isnan(v)) else int(v)
+                         for v in values], dtype="Int64")
+    if name in FLAG_COLUMNS:
+        return pd.array([None if v is None else bool(v) for v in values], dtype="boolean")
+    if name.startswith("closed_loop_") and any(isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+                                               for v in values):
+        return pd.array([None if v is None else int(v) for v in values], dtype="Int64")
+    return pd.Series([math.nan if v is None else float(v) for v in values], dtype="float64")
 
 
 def _named_result(result: Any, job: Tuple[int, int, int], walks: Sequence[Tuple[str, Any]],
@@ -333,29 +429,86 @@ def study(
 
     Columns: ``walk``, ``config``, ``mode``, the gait parameters of the
     config (:data:`PARAMETER_COLUMNS`), then every MODEL.md §8 metric
-    (:data:`METRIC_COLUMNS`: cycle-time RMSE / max / cumulative and count,
-    the previous-cycle baseline, wearer and lost cycles, knee RMSE / max /
-    relative max / lag (with ``knee_lag_at_limit``), gait-phase RMS,
-    ``time_to_lock_s``, samples and rejected rows). With ``plant`` (``"bench"``
+    (:data:`METRIC_COLUMNS`), by group, each group followed by its
+    ``*_reason`` column (:data:`METRIC_GROUPS`, :data:`REASON_OF`):
+
+    * ``cycle_*`` -- cycle-time RMSE / max / cumulative and count, the
+      previous-cycle baseline, wearer and lost cycles (``cycle_reason``);
+    * ``knee_*`` -- knee RMSE / max / relative max / lag, ``knee_lag_at_limit``
+      and the samples (``knee_reason``);
+    * ``phase_*`` -- the gait phase against the walk's heel strikes
+      (``phase_reason``). The gait phase is estimated by the core from the
+      wearer's thigh, not from the reference: it is the same in every mode;
+    * ``time_to_lock_s`` -- from the first sample, as the paper counts
+      (``lock_reason``);
+    * ``restart_s``, ``restart_to_lock_s`` -- the walk's first motion after
+      standing and the time from it to lock, what ``rorag demo`` reports as
+      "first motion -> lock" (``restart_reason``);
+    * ``standing_*`` -- the standing figures (periods, the largest
+      knee-reference deviation and thigh-reference range, the share of
+      samples at ``>= damper.i_safe_a``) (``standing_reason``);
+    * ``walking_*`` -- cycle-time errors of the walking periods only, each
+      from its 3rd stride (``walking_reason``);
+
+    the stands are the core's own ``gait_state`` (see
+    :func:`rorag.metrics.real_life_metrics`); then ``samples`` and
+    ``rejected`` rows, ``input_warnings`` and ``error``.
+
+    Missing values follow one convention. A float metric that was not
+    computed is NaN, a count (``Int64``) or a flag (``boolean``, e.g.
+    ``knee_lag_at_limit`` on a thigh-only walk) is ``pandas.NA``, and the
+    group's ``*_reason`` (str, else None) is one of :data:`REASONS`:
+
+    * ``from_s_after_end``: ``from_s`` is after the end of the walk;
+    * ``too_few_cycles``: fewer than 5 wearer cycles (strides, counted after
+      the ``warmup`` cycles, not cycle events) were scored;
+    * ``all_cycles_lost``: no wearer cycle had a reference cycle within half
+      a cycle;
+    * ``no_knee``: a thigh-only walk;
+    * ``too_few_knee_samples``: fewer than 10 (knee, reference) pairs;
+    * ``no_heel_strikes``: the walk has no heel-strike events;
+    * ``no_phase_strides``: no stride between heel strikes could be scored;
+    * ``never_locked``: no stride locked (after ``restart_s`` for
+      ``restart_reason``);
+    * ``no_standing``: no stand lasted past its first second;
+    * ``time_units``, ``thigh_units``, ``thigh_sign``: the walk's time
+      looks like milliseconds, its thigh like radians or flipped: every
+      metric is invalid;
+    * ``knee_units``: the knee looks like radians: the knee and standing
+      metrics are invalid;
+    * ``knee_column``: a column looks like the knee but is not named
+      ``knee_deg``: the walk ran thigh only, the knee and standing metrics
+      are NA;
+    * ``too_short``: the walk holds fewer than 5 strides after the warm-up:
+      the cycle and walking metrics are NaN;
+    * ``run_error``: the run failed (``error`` says why).
+
+    The plausibility findings (the last six input codes) are also in the
+    row's ``input_warnings`` (``"column: message; ..."``, None when the walk
+    passed) and warned once per walk, naming it and the column
+    (:class:`rorag.UnitWarning`, :class:`rorag.ColumnWarning`); with
+    ``strict=True`` the first one raises :class:`rorag.InputError` instead.
+
+    With ``plant`` (``"bench"``
     or ``"walk"``) every run is also closed on the simulated knee
     (:func:`rorag.simulate`, ``load_cell`` as there, contact from the walk's
     heel strikes and toe-offs when it has both) and its figures follow, as
     :data:`CLOSED_LOOP_COLUMNS`. ``errors``: ``"row"`` (the default) makes a
     run that fails (a NaN in a walk with ``on_invalid="raise"``, a config the
-    generator refuses) that row's ``error`` (``"Type: message"``, the walk
-    and config in the row), its metrics NaN, and the other rows computed;
-    ``"raise"`` raises the first failure, naming its walk, config and mode.
-    ``error`` is None on a row that ran. A metric that scored
-    nothing is NaN, its ``*_reason`` column says why. Metrics score
-    ``t >= from_s`` after ``warmup`` cycles; the knee lag is searched within
-    ``+-max_lag_s``. Rows are sorted by walk, config and mode order.
+    generator refuses, a walk that cannot be calibrated with
+    ``configs="calibrate"``) that row's ``error`` (``"Type: message"``, the
+    walk and config in the row), its metrics NaN with reason ``run_error``,
+    and the other rows computed; ``"raise"`` raises the first failure,
+    naming its walk, config and mode. ``error`` is None on a row that ran.
+    Metrics score ``t >= from_s`` after ``warmup`` cycles; the knee lag is
+    searched within ``+-max_lag_s``. Rows are sorted by walk, config and
+    mode order.
 
     ``client`` None: a thread pool of ``max_workers`` (default: the CPU
     count) threads. A ``dask.distributed.Client``: the walks are scattered
     to its workers once and every run is a task (configs pickle); the
     results equal the threaded ones bit for bit. ``progress``: a tqdm bar
-    (when tqdm is installed). Walks are checked for unit mistakes first
-    (:class:`rorag.UnitWarning`; ``strict`` raises); runs that never lock
+    (when tqdm is installed). Runs that never lock
     are summed up in one :class:`rorag.LockWarning`.
     """
     pd = import_pandas()
@@ -368,27 +521,47 @@ def study(
         raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
     walk_items = [(name, _load_walk(w)) for name, w in _named(walks, "walk", _walk_name)]
     own = isinstance(configs, str) and configs == "calibrate"
-    if own:
-        config_items = [(name, _calibrate_start(name, w, float(calibrate_s))) for name, w in walk_items]
-        if from_s is None:
-            from_s = float(calibrate_s)
-    else:
-        config_items = [(name, _load_config(c)) for name, c in _named(configs, "config", _config_name)]
+    if own and from_s is None:
+        from_s = float(calibrate_s)
     if from_s is None:
         from_s = 0.0
+    problems: List[List[InputProblem]] = []
     for name, w in walk_items:
-        try:
-            check_units(w["t_s"], w["thigh_deg"], w["knee_deg"], strict=strict)
-        except _rorag.InputError as e:
-            raise input_error(f"walk {name!r}: {e}") from e
+        found = _walk_problems(w, w["columns_warning"], float(from_s), int(warmup))
+        for problem in found:
+            message = f"walk {name!r}, column {problem.column}: {problem.message}"
+            if strict:
+                raise input_error(message)
+            category = ColumnWarning if problem.code == "knee_column" else UnitWarning
+            warnings.warn(message, category, stacklevel=2)
+        problems.append(found)
+    # A walk whose own calibration fails is that walk's rows' error (with errors="row").
+    failed_config: Dict[int, str] = {}
+    if own:
+        config_items = []
+        for wi, (name, w) in enumerate(walk_items):
+            try:
+                config_items.append((name, _calibrate_start(name, w, float(calibrate_s))))
+            except Exception as e:
+                if errors == "raise":
+                    raise
+                failed_config[wi] = f"{type(e).__name__}: calibrating on the first {float(calibrate_s):g} s: {e}"
+                config_items.append((name, _rorag.Config()))
+    else:
+        config_items = [(name, _load_config(c)) for name, c in _named(configs, "config", _config_name)]
     if plant is not None and plant not in ("bench", "walk"):
         raise ValueError(f"unknown plant {plant!r}; valid plants: bench, walk")
     options = {"from_s": float(from_s), "warmup": int(warmup), "max_lag_s": float(max_lag_s),
                "on_invalid": on_invalid, "plant": plant, "load_cell": bool(load_cell), "errors": errors}
-    jobs = [(wi, ci, mi) for wi in range(len(walk_items)) for ci in range(len(config_items))
-            for mi in range(len(mode_list)) if not own or ci == wi]
-    bar = _progress(len(jobs), progress)
+    every = [(wi, ci, mi) for wi in range(len(walk_items)) for ci in range(len(config_items))
+             for mi in range(len(mode_list)) if not own or ci == wi]
     results: Dict[Tuple[int, int, int], Dict[str, Any]] = {}
+    for job in every:
+        if job[1] in failed_config:
+            results[job] = {f"{g}_reason": "run_error" for g in METRIC_GROUPS}
+            results[job]["error"] = failed_config[job[1]]
+    jobs = [job for job in every if job not in results]
+    bar = _progress(len(jobs), progress)
     try:
         if client is None:
             with ThreadPoolExecutor(max_workers=max_workers or os.cpu_count() or 1) as pool:
@@ -421,20 +594,23 @@ def study(
         if bar is not None:
             bar.close()
     rows = []
-    for wi, ci, mi in jobs:
+    for wi, ci, mi in every:
         params = config_items[ci][1].gait_params()
         row: Dict[str, Any] = {"walk": walk_items[wi][0], "config": config_items[ci][0], "mode": mode_list[mi]}
-        row.update({p: float(params[p]) for p in PARAMETER_COLUMNS})
+        row.update({p: (math.nan if ci in failed_config else float(params[p])) for p in PARAMETER_COLUMNS})
         result = results[(wi, ci, mi)]
         row.update(result)
+        if result.get("error") is None:
+            _invalidate(row, problems[wi])
+        row["input_warnings"] = ("; ".join(f"{p.column}: {p.message}" for p in problems[wi])
+                                 if problems[wi] else None)
         row.setdefault("error", None)
         rows.append(row)
     closed_columns = CLOSED_LOOP_COLUMNS if plant is not None else ()
-    table = pd.DataFrame(rows, columns=["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS,
-                                        *closed_columns, "error"])
-    # None (not NaN) where a run had no error: pandas turns a missing key into NaN.
-    table["error"] = pd.Series([row["error"] for row in rows], index=table.index, dtype=object)
-    never = table[table["time_to_lock_s"].isna()]
+    columns = ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS, *closed_columns,
+               "input_warnings", "error"]
+    table = pd.DataFrame({c: _column(pd, c, [row.get(c) for row in rows]) for c in columns})
+    never = table[table["lock_reason"] == "never_locked"]
     if len(never):
         shown = ", ".join(f"{r.walk}/{r.config}/{r.mode}" for r in never.head(5).itertuples())
         warnings.warn(f"{len(never)} of {len(table)} runs never locked (time_to_lock_s NaN): {shown}"
@@ -447,3 +623,6 @@ def study(
 study.PARAMETER_COLUMNS = PARAMETER_COLUMNS  # type: ignore[attr-defined]
 study.METRIC_COLUMNS = METRIC_COLUMNS  # type: ignore[attr-defined]
 study.CLOSED_LOOP_COLUMNS = CLOSED_LOOP_COLUMNS  # type: ignore[attr-defined]
+study.METRIC_GROUPS = METRIC_GROUPS  # type: ignore[attr-defined]
+study.REASON_OF = REASON_OF  # type: ignore[attr-defined]
+study.REASONS = REASONS  # type: ignore[attr-defined]

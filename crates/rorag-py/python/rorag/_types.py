@@ -23,7 +23,9 @@ __all__ = [
     "MODE_NAMES",
     "ColumnWarning",
     "PrecisionWarning",
+    "RealLifeMetrics",
     "RoragWarning",
+    "StandingMetrics",
     "UnitWarning",
 ]
 
@@ -122,16 +124,47 @@ class GaitPhaseMetrics(TypedDict):
     samples: int
 
 
+class StandingMetrics(TypedDict):
+    """Standing figures of MODEL.md §8 (``rorag_analysis::metrics::StandingMetrics``)."""
+
+    periods: int
+    samples: int
+    #: NaN on a thigh-only walk.
+    max_knee_deviation_deg: float
+    max_thigh_ref_range_deg: float
+    share_at_safe_current: float
+
+
+class RealLifeMetrics(TypedDict):
+    """:func:`rorag.metrics.real_life_metrics`: the real-life figures of one run."""
+
+    stand_start_s: FloatArray
+    stand_end_s: FloatArray
+    #: The first motion after the first stand (the walk's first motion), s.
+    restart_s: Optional[float]
+    standing: Optional[StandingMetrics]
+    standing_reason: Optional[str]
+    #: Seconds from ``restart_s`` to the first locked stride; None: never.
+    time_to_lock_s: Optional[float]
+    lock_reason: Optional[str]
+    walking: CycleMetrics
+
+
 class Evaluation(TypedDict):
-    """:func:`rorag.metrics.evaluate`: the MODEL.md §8 metrics of one run."""
+    """:func:`rorag.metrics.evaluate`: the MODEL.md §8 metrics of one run.
+    Every ``*_reason`` is None or a code of :data:`rorag.metrics.REASONS`."""
 
     cycle: CycleMetrics
     knee: Optional[KneeMetrics]
-    #: Why ``knee`` is None (no knee column, fewer than 10 pairs), else None.
+    #: Why ``knee`` is None (``no_knee``, ``too_few_knee_samples`` ...), else None.
     knee_reason: Optional[str]
     gait_phase: Optional[GaitPhaseMetrics]
+    phase_reason: Optional[str]
     #: Seconds from the first sample to the first locked stride; None: never.
     time_to_lock_s: Optional[float]
+    lock_reason: Optional[str]
+    #: None when ``output`` lacks ``gait_state``/``damper_current_a``.
+    real_life: Optional[RealLifeMetrics]
 
 
 class Counters(TypedDict):

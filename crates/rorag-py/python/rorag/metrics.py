@@ -23,6 +23,9 @@ at the edge of its search says so (``lag_at_limit``), each with a
   that runs linearly between heel strikes (RMS % of the cycle).
 * :func:`time_to_lock_s` -- time to the first stride whose reference cycle
   is within 10 % of the wearer's.
+* :func:`real_life_metrics` -- the standing figures, the time from the
+  first motion to lock and the walking periods' cycle errors (MODEL.md §8,
+  "Real-life scenarios"), the stands found by the core's gait state.
 * :func:`evaluate` -- all of them for one ``Generator.process`` output.
 
 Arrays go through :func:`rorag.as_column` (1-D float64; NaN samples are
@@ -40,10 +43,14 @@ import numpy.typing as npt
 
 from . import _rorag
 from ._checks import as_column
-from ._types import CycleMetrics, ErrorStats, Evaluation, GaitPhaseMetrics, KneeMetrics, LockWarning, MetricWarning
+from ._reasons import MIN_CYCLES, REASONS
+from ._types import (CycleMetrics, ErrorStats, Evaluation, GaitPhaseMetrics, KneeMetrics, LockWarning, MetricWarning,
+                     RealLifeMetrics, StandingMetrics)
 
 __all__ = [
     "MAX_LAG_S",
+    "MIN_CYCLES",
+    "REASONS",
     "WARMUP_CYCLES",
     "cycle_events",
     "cycle_metrics",
@@ -51,6 +58,7 @@ __all__ = [
     "evaluate",
     "gait_phase_metrics",
     "knee_metrics",
+    "real_life_metrics",
     "time_to_lock_s",
 ]
 
@@ -80,7 +88,8 @@ def _honest_stats(s: Mapping[str, Any]) -> ErrorStats:
     }
 
 
-def _cycle_result(raw: Mapping[str, Any], reason_if_empty: str, quiet: bool) -> CycleMetrics:
+def _cycle_result(raw: Mapping[str, Any], reason_if_empty: str, detail: str, min_cycles: int,
+                  quiet: bool) -> CycleMetrics:
     m: CycleMetrics = {
         "reference": _honest_stats(raw["reference"]),
         "baseline": _honest_stats(raw["baseline"]),
@@ -90,13 +99,22 @@ def _cycle_result(raw: Mapping[str, Any], reason_if_empty: str, quiet: bool) -> 
         "cycle_start_s": raw["cycle_start_s"],
         "reason": None,
     }
-    if m["reference"]["count"] == 0:
-        if m["wearer_cycles"] > 0:
-            reason = f"all {m['wearer_cycles']} wearer cycles were lost (no reference cycle within half a cycle)"
-        else:
+    scored = m["reference"]["count"]
+    if scored < min_cycles:
+        if scored == 0 and m["wearer_cycles"] > 0:
+            reason = "all_cycles_lost"
+            detail = f"all {m['wearer_cycles']} wearer cycles were lost (no reference cycle within half a cycle)"
+        elif scored == 0:
             reason = reason_if_empty
+        else:
+            reason = "too_few_cycles"
+            detail = (f"only {scored} wearer cycle(s) (strides) scored after the warm-up "
+                      f"({m['lost_cycles']} lost); at least {min_cycles} are needed")
+        # The counts stay (they say how little there was); the figures go.
+        for stats in (m["reference"], m["baseline"]):
+            stats["rmse"] = stats["max_abs"] = stats["cumulative"] = math.nan
         m["reason"] = reason
-        _warn(f"cycle metrics: nothing scored: {reason}", quiet)
+        _warn(f"cycle metrics: nothing scored ({reason}): {detail}", quiet)
     return m
 
 
@@ -112,6 +130,7 @@ def cycle_metrics(
     *,
     from_s: float = 0.0,
     warmup: int = WARMUP_CYCLES,
+    min_cycles: int = MIN_CYCLES,
     quiet: bool = False,
 ) -> CycleMetrics:
     """Cycle-time errors of ``reference`` (e.g. ``thigh_ref_deg``) against the
@@ -119,20 +138,23 @@ def cycle_metrics(
 
     Returns ``{"reference": stats, "baseline": stats, "wearer_cycles",
     "lost_cycles", "errors_s", "cycle_start_s", "reason"}`` where ``stats``
-    is ``{"count", "rmse", "max_abs", "cumulative"}`` in seconds. When no
-    cycle was scored the stats are NaN and ``reason`` says why (``from_s``
-    after the end, fewer than ``warmup + 2`` cycles, every cycle lost), with
-    a :class:`rorag.MetricWarning` unless ``quiet``.
+    is ``{"count", "rmse", "max_abs", "cumulative"}`` in seconds. When
+    fewer than ``min_cycles`` (5) wearer cycles -- strides, counted after
+    the ``warmup`` cycles, not cycle events -- were scored, the figures are
+    NaN (the counts stay) and ``reason`` is a code of
+    :data:`rorag.metrics.REASONS` (``from_s_after_end``,
+    ``too_few_cycles``, ``all_cycles_lost``), with a
+    :class:`rorag.MetricWarning` unless ``quiet``.
     """
     tt = _col("t", t)
     raw = _rorag.cycle_metrics(tt, _col("wearer", wearer), _col("reference", reference), float(from_s), int(warmup))
     if len(tt) == 0 or float(from_s) > float(tt[-1]):
         end = f"{float(tt[-1]):g} s" if len(tt) else "no samples"
-        reason = f"from_s={float(from_s):g} s is after the end of the walk ({end})"
+        reason, detail = "from_s_after_end", f"from_s={float(from_s):g} s is after the end of the walk ({end})"
     else:
-        reason = (f"fewer than warmup + 2 = {int(warmup) + 2} wearer cycle events from {float(from_s):g} s on "
-                  "(too short, or no gait)")
-    return _cycle_result(raw, reason, quiet)
+        reason, detail = "too_few_cycles", (f"no wearer cycle after the {int(warmup)} warm-up cycles from "
+                                            f"{float(from_s):g} s on (too short, or no gait)")
+    return _cycle_result(raw, reason, detail, int(min_cycles), quiet)
 
 
 def cycle_metrics_from_events(
@@ -140,13 +162,15 @@ def cycle_metrics_from_events(
     reference_events: npt.ArrayLike,
     *,
     warmup: int = WARMUP_CYCLES,
+    min_cycles: int = MIN_CYCLES,
     quiet: bool = False,
 ) -> CycleMetrics:
     """:func:`cycle_metrics` from event times already detected (seconds, increasing)."""
     raw = _rorag.cycle_metrics_from_events(
         _col("wearer_events", wearer_events), _col("reference_events", reference_events), int(warmup)
     )
-    return _cycle_result(raw, f"fewer than warmup + 2 = {int(warmup) + 2} wearer events", quiet)
+    return _cycle_result(raw, "too_few_cycles", f"no wearer cycle after the {int(warmup)} warm-up cycles",
+                         int(min_cycles), quiet)
 
 
 def _knee(
@@ -155,9 +179,11 @@ def _knee(
     tt = _col("t", t)
     raw = _rorag.knee_metrics(tt, _col("knee", knee), _col("reference", reference), float(from_s), float(max_lag_s))
     if raw is None:
-        reason = (f"fewer than 10 finite (knee, reference) pairs from {float(from_s):g} s on"
-                  + (f" (the walk ends at {float(tt[-1]):g} s)" if len(tt) and float(from_s) > float(tt[-1]) else ""))
-        _warn(f"knee metrics: nothing scored: {reason}", quiet)
+        after_end = len(tt) and float(from_s) > float(tt[-1])
+        reason = "from_s_after_end" if after_end else "too_few_knee_samples"
+        detail = (f"fewer than 10 finite (knee, reference) pairs from {float(from_s):g} s on"
+                  + (f" (the walk ends at {float(tt[-1]):g} s)" if after_end else ""))
+        _warn(f"knee metrics: nothing scored ({reason}): {detail}", quiet)
         return None, reason
     m = cast(KneeMetrics, raw)
     if m["lag_at_limit"]:
@@ -209,6 +235,65 @@ def time_to_lock_s(
     return _rorag.time_to_lock_s(tt, _col("wearer", wearer), _col("reference", reference), start)
 
 
+def real_life_metrics(
+    t: npt.ArrayLike,
+    thigh: npt.ArrayLike,
+    knee: Optional[npt.ArrayLike],
+    output: Mapping[str, Any],
+    *,
+    i_safe_a: float,
+    from_s: float = 0.0,
+    min_cycles: int = MIN_CYCLES,
+    quiet: bool = False,
+) -> RealLifeMetrics:
+    """The real-life figures of MODEL.md §8 for one ``Generator.process``
+    output, computed by ``rorag_analysis::metrics`` as ``rorag evaluate``'s
+    scenarios and ``rorag demo`` compute them: the standing figures
+    (``standing``: periods, samples, the largest knee-reference deviation
+    and thigh-reference range while standing, the share of samples at
+    ``>= i_safe_a``; scored from 1 s after each stop), the time from the
+    first motion to lock (``time_to_lock_s``, from ``restart_s``), and the
+    cycle-time metrics of the walking periods only (``walking``, the stands
+    masked, each period from its 3rd stride).
+
+    The CLI scores its scenarios against their ground-truth stands; a
+    recorded walk has none, so the stands here are the runs of
+    ``gait_state == 0`` (standing) in ``output``: the core's own detector,
+    which recognises a stop within about a second of the last stepping
+    motion and a restart within a fraction of a stride (the generator
+    starts standing, so ``restart_s`` is the walk's first motion).
+    ``standing_reason`` is ``"no_standing"`` when no stand lasted past its
+    first second; ``time_to_lock_s`` None with ``lock_reason``
+    ``"never_locked"`` when no stride locks after ``restart_s``.
+    """
+    tt, th = _col("t", t), _col("thigh", thigh)
+    kn = None if knee is None else _col("knee", knee)
+    gait = np.require(output["gait_state"], dtype=np.uint8, requirements=["C_CONTIGUOUS", "ALIGNED"])
+    raw = _rorag.real_life_metrics(tt, th, kn, _col("thigh_ref", output["thigh_ref_deg"]),
+                                   _col("knee_ref", output["knee_ref_deg"]),
+                                   _col("current", output["damper_current_a"]), gait, float(i_safe_a),
+                                   float(from_s))
+    standing = raw["standing"]
+    standing_reason: Optional[str] = None
+    if standing is None or standing["periods"] == 0:
+        standing, standing_reason = None, "no_standing"
+    elif kn is None or not np.isfinite(kn).any():
+        standing = dict(standing)
+        standing["max_knee_deviation_deg"] = math.nan  # no knee to deviate from
+    lock = raw["time_to_lock_s"]
+    return {
+        "stand_start_s": raw["stand_start_s"],
+        "stand_end_s": raw["stand_end_s"],
+        "restart_s": raw["restart_s"],
+        "standing": cast(Optional[StandingMetrics], standing),
+        "standing_reason": standing_reason,
+        "time_to_lock_s": lock,
+        "lock_reason": None if lock is not None else "never_locked",
+        "walking": _cycle_result(raw["walking"], "too_few_cycles", "no walking-period cycle after the warm-up",
+                                 int(min_cycles), quiet),
+    }
+
+
 def evaluate(
     t: npt.ArrayLike,
     thigh: npt.ArrayLike,
@@ -219,36 +304,57 @@ def evaluate(
     warmup: int = WARMUP_CYCLES,
     max_lag_s: float = MAX_LAG_S,
     heel_strikes_s: Optional[npt.ArrayLike] = None,
+    i_safe_a: Optional[float] = None,
+    min_cycles: int = MIN_CYCLES,
     quiet: bool = False,
 ) -> Evaluation:
     """Every MODEL.md §8 metric of one ``Generator.process`` output: ``{"cycle",
-    "knee", "knee_reason", "gait_phase", "time_to_lock_s"}``.
+    "knee", "knee_reason", "gait_phase", "phase_reason", "time_to_lock_s",
+    "lock_reason", "real_life"}``.
 
-    ``knee`` None (a thigh-only walk) gives ``knee`` None with its
-    ``knee_reason``; ``gait_phase`` needs ``heel_strikes_s`` (else None).
-    A run that never locks gives ``time_to_lock_s`` None and a
+    ``knee`` None (a thigh-only walk) gives ``knee`` None with
+    ``knee_reason`` ``"no_knee"``; ``gait_phase`` needs ``heel_strikes_s``
+    (else None, ``phase_reason`` ``"no_heel_strikes"``). Cycle figures
+    over fewer than ``min_cycles`` strides are NaN (``too_few_cycles``;
+    ``rorag evaluate`` prints them over any count: ``min_cycles=1``
+    reproduces it). ``time_to_lock_s``
+    counts from the first sample (the paper's figure); the time from the
+    first *motion* to lock, the standing figures and the walking periods
+    are in ``real_life`` (:func:`real_life_metrics`, with ``i_safe_a`` the
+    config's ``damper.i_safe_a``, default 1.0 A). A run that never locks
+    gives ``time_to_lock_s`` None, ``lock_reason`` ``"never_locked"`` and a
     :class:`rorag.LockWarning`; metrics over nothing are NaN with a reason
-    (see :func:`cycle_metrics`). ``quiet`` silences the warnings.
+    code of :data:`REASONS` (see :func:`cycle_metrics`). ``quiet``
+    silences the warnings.
     """
     tt, th = _col("t", t), _col("thigh", thigh)
     thigh_ref = output["thigh_ref_deg"]
     knee_m: Optional[KneeMetrics] = None
     if knee is None:
-        knee_reason: Optional[str] = "no knee angle (a thigh-only walk)"
+        knee_reason: Optional[str] = "no_knee"
     else:
         knee_m, knee_reason = _knee(tt, knee, output["knee_ref_deg"], from_s, max_lag_s, quiet)
     phase = None
+    phase_reason: Optional[str] = "no_heel_strikes"
     if heel_strikes_s is not None and "gait_phase" in output:
         phase = gait_phase_metrics(tt, output["gait_phase"], heel_strikes_s, from_s=from_s)
+        phase_reason = None if phase is not None else "no_phase_strides"
     lock = time_to_lock_s(tt, th, thigh_ref)
     if lock is None and not quiet:
         warnings.warn("the run never locked: no wearer stride had a reference cycle within 10 % of its length "
                       "(a wrong config for this walk, a walk without gait, or the wrong units?)",
                       LockWarning, stacklevel=2)
+    real_life = None
+    if "gait_state" in output and "damper_current_a" in output:
+        real_life = real_life_metrics(tt, th, knee, output, i_safe_a=1.0 if i_safe_a is None else float(i_safe_a),
+                                      from_s=from_s, min_cycles=min_cycles, quiet=True)
     return {
-        "cycle": cycle_metrics(tt, th, thigh_ref, from_s=from_s, warmup=warmup, quiet=quiet),
+        "cycle": cycle_metrics(tt, th, thigh_ref, from_s=from_s, warmup=warmup, min_cycles=min_cycles, quiet=quiet),
         "knee": knee_m,
         "knee_reason": knee_reason,
         "gait_phase": phase,
+        "phase_reason": phase_reason,
         "time_to_lock_s": lock,
+        "lock_reason": None if lock is not None else "never_locked",
+        "real_life": real_life,
     }
