@@ -6,6 +6,7 @@
 //! in place and handed to numpy without a copy (no per-row Python object).
 
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rorag_analysis::replay::{process_rows_each, row_sample};
@@ -89,7 +90,8 @@ impl Generator {
     }
 }
 
-/// One output row as a dict of Python scalars.
+/// One output row as a dict of Python scalars. The keys are interned
+/// (created once per interpreter, not per row): `step` is a streaming path.
 fn row_dict<'py>(
     py: Python<'py>,
     t_s: f64,
@@ -97,19 +99,34 @@ fn row_dict<'py>(
     o: &Output,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("t_s", t_s)?;
-    d.set_item("thigh_deg", thigh_deg)?;
-    d.set_item("thigh_ref_deg", o.thigh_ref_deg)?;
-    d.set_item("knee_ref_deg", o.knee_ref_deg)?;
-    d.set_item("damper_current_a", o.damper_current_a)?;
-    d.set_item("omega_rad_s", o.omega_rad_s)?;
-    d.set_item("thigh_filtered_deg", o.thigh_filtered_deg)?;
-    d.set_item("phase_a", o.phase_a)?;
-    d.set_item("phase_b", o.phase_b)?;
-    d.set_item("status", o.status.0)?;
-    d.set_item("gait_state", o.gait_state.code())?;
-    d.set_item("gait_phase", o.gait_phase)?;
+    d.set_item(intern!(py, "t_s"), t_s)?;
+    d.set_item(intern!(py, "thigh_deg"), thigh_deg)?;
+    d.set_item(intern!(py, "thigh_ref_deg"), o.thigh_ref_deg)?;
+    d.set_item(intern!(py, "knee_ref_deg"), o.knee_ref_deg)?;
+    d.set_item(intern!(py, "damper_current_a"), o.damper_current_a)?;
+    d.set_item(intern!(py, "omega_rad_s"), o.omega_rad_s)?;
+    d.set_item(intern!(py, "thigh_filtered_deg"), o.thigh_filtered_deg)?;
+    d.set_item(intern!(py, "phase_a"), o.phase_a)?;
+    d.set_item(intern!(py, "phase_b"), o.phase_b)?;
+    d.set_item(intern!(py, "status"), o.status.0)?;
+    d.set_item(intern!(py, "gait_state"), o.gait_state.code())?;
+    d.set_item(intern!(py, "gait_phase"), o.gait_phase)?;
     Ok(d)
+}
+
+/// Columns up to this many rows are copied into a new numpy array; longer
+/// ones are handed over without a copy. Handing over wraps the vector in a
+/// Python owner object, which costs more than copying a short one (the
+/// streaming case of one row a call).
+const COPY_MAX_ROWS: usize = 256;
+
+/// `v` as a numpy array (see [`COPY_MAX_ROWS`]).
+fn column<T: numpy::Element>(py: Python<'_>, v: Vec<T>) -> Bound<'_, PyArray1<T>> {
+    if v.len() <= COPY_MAX_ROWS {
+        PyArray1::from_slice(py, &v)
+    } else {
+        v.into_pyarray(py)
+    }
 }
 
 /// The output columns of a batch: vectors allocated once at their final
@@ -169,21 +186,24 @@ impl OutColumns {
         thigh_deg: Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("t_s", t_s)?;
-        d.set_item("thigh_deg", thigh_deg)?;
-        d.set_item("thigh_ref_deg", self.thigh_ref_deg.into_pyarray(py))?;
-        d.set_item("knee_ref_deg", self.knee_ref_deg.into_pyarray(py))?;
-        d.set_item("damper_current_a", self.damper_current_a.into_pyarray(py))?;
-        d.set_item("omega_rad_s", self.omega_rad_s.into_pyarray(py))?;
+        d.set_item(intern!(py, "t_s"), t_s)?;
+        d.set_item(intern!(py, "thigh_deg"), thigh_deg)?;
+        d.set_item(intern!(py, "thigh_ref_deg"), column(py, self.thigh_ref_deg))?;
+        d.set_item(intern!(py, "knee_ref_deg"), column(py, self.knee_ref_deg))?;
         d.set_item(
-            "thigh_filtered_deg",
-            self.thigh_filtered_deg.into_pyarray(py),
+            intern!(py, "damper_current_a"),
+            column(py, self.damper_current_a),
         )?;
-        d.set_item("phase_a", self.phase_a.into_pyarray(py))?;
-        d.set_item("phase_b", self.phase_b.into_pyarray(py))?;
-        d.set_item("status", self.status.into_pyarray(py))?;
-        d.set_item("gait_state", self.gait_state.into_pyarray(py))?;
-        d.set_item("gait_phase", self.gait_phase.into_pyarray(py))?;
+        d.set_item(intern!(py, "omega_rad_s"), column(py, self.omega_rad_s))?;
+        d.set_item(
+            intern!(py, "thigh_filtered_deg"),
+            column(py, self.thigh_filtered_deg),
+        )?;
+        d.set_item(intern!(py, "phase_a"), column(py, self.phase_a))?;
+        d.set_item(intern!(py, "phase_b"), column(py, self.phase_b))?;
+        d.set_item(intern!(py, "status"), column(py, self.status))?;
+        d.set_item(intern!(py, "gait_state"), column(py, self.gait_state))?;
+        d.set_item(intern!(py, "gait_phase"), column(py, self.gait_phase))?;
         Ok(d)
     }
 }
@@ -257,8 +277,22 @@ impl Generator {
                 // check) writes the columns in place. With `raise_invalid` the
                 // first refused row (REJECTED, or a knee angle the core cannot
                 // use) puts the generator back as it was and is explained.
-                let before = raise_invalid.then(|| inner.clone());
                 let limit = inner.config().filter.angle_limit_deg;
+                // One row (streaming): the core's check on the state as it
+                // is decides before anything changes, so no copy of the
+                // generator is needed to put it back.
+                if raise_invalid && t.len() == 1 {
+                    let k = knee.map(|k| k[0]);
+                    let sample = row_sample(t[0], thigh[0], k.unwrap_or(f64::NAN));
+                    let rejection = inner.check(&sample).err();
+                    if rejection.is_some()
+                        || k.is_some_and(|k| !knee_usable(k, limit))
+                        || seconds_to_ns(t[0]).is_none()
+                    {
+                        return Err((refusal(0, t[0], thigh[0], k, rejection, limit), 0));
+                    }
+                }
+                let before = (raise_invalid && t.len() > 1).then(|| inner.clone());
                 let mut first_bad = None;
                 let mut i = 0;
                 process_rows_each(inner, t, thigh, knee, load, |o| {

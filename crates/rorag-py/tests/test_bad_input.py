@@ -50,9 +50,22 @@ def test_not_one_dimensional(walk_config: rorag.Config, shape: tuple) -> None:
         rorag.calibrate(bad, bad)
 
 
-def test_scalar_is_not_an_array(walk_config: rorag.Config) -> None:
-    with pytest.raises(rorag.InputError, match="1-D"):
-        process(walk_config, t=1.0, thigh=2.0)
+def test_one_sample_as_numbers_is_a_row(short: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
+    """Numbers are one sample (the streaming path): the row step() gives,
+    and the same numbers as the batch."""
+    batch = rorag.Generator(walk_config).process(short)
+    g = rorag.Generator(walk_config)
+    for i in range(len(short["t_s"])):
+        t, th, kn = short["t_s"][i], short["thigh_deg"][i], short["knee_deg"][i]
+        row = g.process(float(t), float(th), float(kn)) if i % 2 else g.process(t, th, kn)  # numpy scalars too
+        for col in rorag.COLUMNS:
+            assert row[col] == batch[col][i], (i, col)
+    with pytest.raises(rorag.InputError, match="not after the previous sample"):
+        g.process(0.0, 1.0)
+    with pytest.raises(TypeError, match="thigh is missing"):
+        g.process(1.0)
+    with pytest.raises(TypeError, match="as_frame"):
+        g.process(100.0, 1.0, as_frame=True)  # type: ignore[call-overload]
 
 
 @pytest.mark.parametrize(

@@ -3,6 +3,7 @@ GIL released during batch work."""
 
 from __future__ import annotations
 
+import pickle
 import threading
 import time
 from typing import Dict
@@ -66,6 +67,19 @@ def test_deterministic_and_batch_equals_steps_and_chunks(walk: Dict[str, np.ndar
 
     g.reset()
     same_bits(whole, g.process(t, th, kn))
+
+    # The streaming paths: Python floats to step() and to process(), and
+    # one-row float64 chunks, all bit-identical to the batch; a generator
+    # pickled after them continues the same.
+    tl, thl, knl = t.tolist(), th.tolist(), kn.tolist()
+    g = rorag.Generator(walk_config, mode)
+    rows = [g.step(tl[i], thl[i], knl[i]) if i % 3 == 0 else g.process(tl[i], thl[i], knl[i]) if i % 3 == 1
+            else {k: v[0] for k, v in g.process(t[i:i + 1], th[i:i + 1], kn[i:i + 1]).items()}
+            for i in range(n - 100)]
+    copy = pickle.loads(pickle.dumps(g))
+    rows += [copy.step(tl[i], thl[i], knl[i]) for i in range(n - 100, n)]
+    streamed = {k: np.array([r[k] for r in rows], dtype=whole[k].dtype) for k in rorag.COLUMNS}
+    same_bits(whole, streamed)
 
 
 def test_mode_argument_overrides_config(walk_config: rorag.Config) -> None:

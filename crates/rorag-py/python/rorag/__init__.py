@@ -384,6 +384,18 @@ class Generator:
     @_overload
     def process(
         self,
+        t: float,
+        thigh: float,
+        knee: _Optional[float] = ...,
+        *,
+        axial_load: _Optional[float] = ...,
+        on_invalid: OnInvalid = ...,
+        as_frame: _Literal[False] = ...,
+        strict: bool = ...,
+    ) -> _Dict[str, _Any]: ...
+    @_overload
+    def process(
+        self,
         t: WalkLike,
         thigh: _Optional[ArrayLike] = ...,
         knee: _Optional[ArrayLike] = ...,
@@ -438,6 +450,13 @@ class Generator:
         ``as_frame=True`` returns a ``pandas.DataFrame`` of the same columns
         and dtypes (needs pandas).
 
+        Streaming: ``t, thigh[, knee]`` given as numbers (Python or numpy
+        scalars) are one sample, returned as one row of Python scalars
+        exactly as :meth:`step` does, with no array made. Arrays that are
+        float64, 1-D and C-contiguous already (a chunk of a stream) go to
+        the core without a conversion. Both paths give the same numbers as
+        one call over the whole walk (the generator is stateful).
+
         ``on_invalid="raise"`` (default): if any row would be rejected by the
         core's input check (non-finite or out-of-range angle, NaN/negative
         time, time not after the previous accepted sample) or has a NaN knee
@@ -453,7 +472,31 @@ class Generator:
         :class:`PrecisionWarning`. ``strict=True`` raises :class:`InputError`
         for both instead.
         """
+        if _is_number(t):
+            # One sample as Python (or numpy) numbers: the streaming path,
+            # one row of Python scalars, as step() returns.
+            if as_frame:
+                raise TypeError("as_frame needs arrays or a table, not one sample's numbers")
+            if thigh is None:
+                raise TypeError("thigh is missing: pass t, thigh[, knee] numbers, arrays or one table")
+            return self.step(t, thigh, knee, axial_load_n=axial_load, on_invalid=on_invalid)  # type: ignore[arg-type]
         raise_invalid = _on_invalid(on_invalid)
+        if (axial_load is None and not strict and _ready(t) and _ready(thigh)
+                and (knee is None or _ready(knee))):
+            # float64 1-D contiguous arrays (a chunk of a stream, typically):
+            # nothing to convert, the checks as below, the log's copies made
+            # here (the caller may reuse its buffers).
+            # (casts through module-level aliases: subscripting a generic
+            # costs microseconds a call at run time)
+            ft = _cast(_F64Array, t)
+            fth = _cast(_F64Array, thigh)
+            fkn = _cast(_OptF64Array, knee)
+            if len(ft) >= 3:
+                _check_units(ft, fth, fkn, strict=False)
+            fast: Output = self._native.process(ft, fth, fkn, raise_invalid, None)
+            self._log.append(("process", ft.copy(), fth.copy(), None if fkn is None else fkn.copy(),
+                              raise_invalid, None))
+            return _to_frame(fast) if as_frame else fast
         t = _as_walk(t)
         source = _walk_arrays(t, thigh, knee)
         if axial_load is None and _is_table(t):
@@ -478,7 +521,16 @@ class Generator:
         """One sample (``knee_deg`` None = not measured; ``axial_load_n`` the
         load cell's reading, N, None = no load cell); returns the row as a
         dict of Python scalars with the keys of :data:`COLUMNS`. ``on_invalid``
-        as for :meth:`process` (with "raise", a bad sample changes nothing)."""
+        as for :meth:`process` (with "raise", a bad sample changes nothing).
+        Python floats go to the core as they are (the fastest per-sample
+        path); for the highest rate, feed :meth:`process` chunks of samples
+        (float64 arrays): one call per chunk, no Python object per sample."""
+        if (type(t_s) is float and type(thigh_deg) is float and axial_load_n is None and on_invalid == "raise"
+                and (knee_deg is None or type(knee_deg) is float)):
+            # The streaming path: Python floats need no conversion.
+            fast: _Dict[str, _Any] = self._native.step(t_s, thigh_deg, knee_deg, True, None)
+            self._log.append(("step", t_s, thigh_deg, knee_deg, True, None))
+            return fast
         raise_invalid = _on_invalid(on_invalid)
         knee = None if knee_deg is None else _scalar("knee_deg", knee_deg)
         load = None if axial_load_n is None else _scalar("axial_load_n", axial_load_n)
@@ -579,6 +631,25 @@ class Generator:
 
     def __repr__(self) -> str:
         return repr(self._native)
+
+
+_F64 = _np.dtype(_np.float64)
+_F64Array = _npt.NDArray[_np.float64]
+_OptF64Array = _Optional[_F64Array]
+
+
+def _ready(a: _Any) -> bool:
+    """A 1-D, C-contiguous, aligned float64 ndarray: what the native
+    module takes as it is."""
+    if type(a) is not _np.ndarray or a.dtype != _F64 or a.ndim != 1:
+        return False
+    flags = a.flags
+    return bool(flags.c_contiguous and flags.aligned)
+
+
+def _is_number(x: _Any) -> bool:
+    """A real number (Python or numpy scalar), not a bool, str or array."""
+    return (type(x) is float or isinstance(x, (int, _np.integer, _np.floating))) and not isinstance(x, (bool, _np.bool_))
 
 
 def _private(a: _npt.NDArray[_np.float64], source: _Tuple[_Any, ...]) -> _npt.NDArray[_np.float64]:
