@@ -223,3 +223,21 @@ def test_real_life_metrics_are_the_cores(good: Dict[str, np.ndarray], cfg: rorag
     assert life["time_to_lock_s"] == direct and life["lock_reason"] is None
     thigh_only = rorag.metrics.real_life_metrics(walk["t_s"], walk["thigh_deg"], None, out, i_safe_a=1.0)
     assert thigh_only["standing"] is not None and math.isnan(thigh_only["standing"]["max_knee_deviation_deg"])
+
+
+def test_previous_cycle_held_at_nominal_is_flagged(walks: Dict[str, Dict[str, np.ndarray]]) -> None:
+    """A config whose band excludes every gait of the walk: previous-cycle
+    holds the nominal T, T2, bit-identical to open-loop, and says so."""
+    w = next(v for k, v in walks.items() if "middle" in k)
+    cfg = rorag.calibrate(w).replace(T=0.6 * rorag.calibrate(w)["T"], T2=0.6 * rorag.calibrate(w)["T2"])
+    with pytest.warns(rorag.MetricWarning, match="held the nominal T, T2"):
+        table = rorag.study({"w": w}, {"fast": cfg}, modes=["previous-cycle", "open-loop"], progress=False)
+    by = table.set_index("mode")
+    prev = rorag.Generator(cfg, "previous-cycle").process(w)
+    ol = rorag.Generator(cfg, "open-loop").process(w)
+    assert np.array_equal(prev["thigh_ref_deg"], ol["thigh_ref_deg"])  # what the flag says
+    assert by.loc["previous-cycle", "held_at_nominal"] == True  # noqa: E712
+    assert by.loc["previous-cycle", "nominal_share"] == 1.0
+    assert by.loc["open-loop", "held_at_nominal"] is pd.NA and by.loc["open-loop", "nominal_reason"] == "open_loop"
+    own = rorag.study({"w": w}, {"own": rorag.calibrate(w)}, modes=["previous-cycle"], progress=False)
+    assert own.iloc[0]["held_at_nominal"] == False and own.iloc[0]["nominal_share"] < 0.1  # noqa: E712

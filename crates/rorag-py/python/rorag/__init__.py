@@ -38,6 +38,7 @@ scored nothing, or the knee lag hit its search limit).
 from __future__ import annotations
 
 import os as _os
+from typing import TYPE_CHECKING as _TYPE_CHECKING
 from typing import Any as _Any
 from typing import Dict as _Dict
 from typing import List as _List
@@ -51,6 +52,9 @@ from typing import overload as _overload
 
 import numpy as _np
 import numpy.typing as _npt
+
+if _TYPE_CHECKING:  # optional extras, imported only where used
+    import pandas
 
 from . import _rorag
 from ._checks import as_column, check_units as _check_units, scalar as _scalar
@@ -416,7 +420,7 @@ class Generator:
         on_invalid: OnInvalid = ...,
         as_frame: _Literal[True],
         strict: bool = ...,
-    ) -> _Any: ...
+    ) -> "pandas.DataFrame": ...
     def process(
         self,
         t: WalkLike,

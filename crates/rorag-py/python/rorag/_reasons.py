@@ -31,6 +31,8 @@ REASONS: Dict[str, str] = {
     "no_phase_strides": "no stride between two heel strikes could be scored",
     "never_locked": "no wearer stride had a reference cycle within 10 % of its length",
     "no_standing": "the run has no standing period (no stand, so no standing figures and no restart)",
+    "open_loop": "open-loop mode holds the nominal T, T2 by design (nothing to compare)",
+    "no_gait": "no sample came after a complete wearer gait",
     # The input failed a plausibility check (the row's input_warnings say which).
     "time_units": "t looks like milliseconds, not seconds: every metric is invalid",
     "thigh_units": "the thigh looks like radians, not degrees: every metric is invalid",

@@ -1,6 +1,6 @@
 """Type stubs of the native module ``rorag._rorag`` (checked by mypy stubtest)."""
 
-from typing import Any, Dict, Final, List, Literal, Optional, Tuple, final
+from typing import Any, Dict, Final, List, Literal, Optional, Tuple, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -26,6 +26,12 @@ class CalibrationError(ValueError): ...
 
 _F64 = npt.NDArray[np.float64]
 _Mode = Literal["phase-lock", "paper", "previous-cycle", "open-loop"]
+#: The keys of a gait parameter (a float): the field names and the paper's symbols.
+_GaitKey = Literal[
+    "cycle_time_s", "stance_time_s", "thigh_amplitude_deg", "thigh_offset_deg", "knee_stance_flexion_deg",
+    "knee_stance_extension_deg", "knee_swing_flexion_deg", "knee_swing_extension_deg", "knee_offset_deg",
+    "T", "T2", "At", "ht", "Ak1", "Ak2", "Ak3", "Ak4",
+]
 
 @final
 class Config:
@@ -40,6 +46,11 @@ class Config:
     def extra(self) -> Dict[str, Any]: ...
     def gait_params(self) -> Dict[str, float]: ...
     def get(self, name: str) -> Any: ...
+    @overload
+    def __getitem__(self, key: _GaitKey, /) -> float: ...
+    @overload
+    def __getitem__(self, key: Literal["mode"], /) -> _Mode: ...
+    @overload
     def __getitem__(self, key: str, /) -> Any: ...
     def __setitem__(self, key: str, value: Any, /) -> None: ...
     def replace(self, **changes: Any) -> "Config": ...

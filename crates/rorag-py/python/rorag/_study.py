@@ -16,16 +16,19 @@ import os
 import warnings
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _rorag
+
+if TYPE_CHECKING:  # pandas is an optional extra, imported when a study runs
+    import pandas
 from ._checks import INPUT_PROBLEMS, InputProblem, input_error, unit_problems
 from ._frames import import_pandas, is_table, knee_lookalike, split_walk, table_columns
 from ._reasons import MIN_CYCLES, REASONS
-from ._types import MODE_NAMES, ColumnWarning, LockWarning, Mode, UnitWarning
+from ._types import MODE_NAMES, ColumnWarning, LockWarning, MetricWarning, Mode, UnitWarning
 
 __all__ = ["CLOSED_LOOP_COLUMNS", "METRIC_COLUMNS", "METRIC_GROUPS", "PARAMETER_COLUMNS", "REASONS", "REASON_OF", "study"]
 
@@ -69,6 +72,7 @@ METRIC_GROUPS: Dict[str, Tuple[str, ...]] = {
                  "standing_share_at_safe_current"),
     "walking": ("walking_rmse_s", "walking_max_abs_s", "walking_cumulative_s", "walking_count",
                 "walking_lost_cycles"),
+    "nominal": ("nominal_share", "held_at_nominal"),
 }
 
 #: The reason column of every metric column.
@@ -78,7 +82,7 @@ REASON_OF: Dict[str, str] = {c: f"{g}_reason" for g, cols in METRIC_GROUPS.items
 #: flags (pandas ``boolean``: NA where they do not apply).
 COUNT_COLUMNS = ("cycle_count", "wearer_cycles", "lost_cycles", "knee_samples", "phase_strides",
                  "standing_periods", "walking_count", "walking_lost_cycles")
-FLAG_COLUMNS = ("knee_lag_at_limit",)
+FLAG_COLUMNS = ("knee_lag_at_limit", "held_at_nominal")
 
 #: The metric columns of a study row, in order: each group's metrics, then
 #: its reason; then the run's samples and rejected rows.
@@ -230,6 +234,7 @@ def _run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options:
         sim = simulate(walk, cfg, plant=options["plant"], load_cell=options["load_cell"], events=events)
         closed = {"closed_loop_" + key: value for key, value in sim["metrics"].items()}
     st, wk = life["standing"], life["walking"]
+    share, held, nominal_reason = _nominal(out, config, mode)
     return {
         "cycle_rmse_s": c["reference"]["rmse"],
         "cycle_max_abs_s": c["reference"]["max_abs"],
@@ -269,10 +274,42 @@ def _run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options:
         "walking_count": wk["reference"]["count"],
         "walking_lost_cycles": wk["lost_cycles"],
         "walking_reason": wk["reason"],
+        "nominal_share": share,
+        "held_at_nominal": held,
+        "nominal_reason": nominal_reason,
         "samples": len(walk["t_s"]),
         "rejected": g.counters["rejected"],
         **closed,
     }
+
+
+def _nominal(out: Mapping[str, Any], config: _rorag.Config, mode: str) -> Tuple[float, Optional[bool], Optional[str]]:
+    """``(nominal_share, held_at_nominal, reason)`` of one run: the share of
+    the accepted samples after the first complete gait (``BEFORE_FIRST_GAIT``
+    clear) whose oscillator frequency in use (``omega_rad_s``) is exactly
+    one of the nominal half frequencies ``pi / T2`` and ``pi / (T - T2)``
+    (``rorag_core::HalfFrequencies::from_times``: the same division, so
+    the same float), and whether that is every one of them. In
+    previous-cycle mode a share of 1 means every gait was outside the
+    plausibility band (``[w / r, w r]`` of the nominal, docs/MODEL.md §4)
+    and the nominal ``T, T2`` were held: the run is then open-loop's, bit
+    for bit. NA with reason ``open_loop`` in open-loop mode (nominal by
+    design), ``no_gait`` when no sample came after a complete gait."""
+    if mode == "open-loop":
+        return math.nan, None, "open_loop"
+    status = out["status"]
+    synced = (status & (_BEFORE_FIRST_GAIT | _REJECTED)) == 0
+    omega = out["omega_rad_s"][synced]
+    if omega.size == 0:
+        return math.nan, None, "no_gait"
+    t, t2 = config.cycle_time_s, config.stance_time_s
+    on_nominal = (omega == math.pi / t2) | (omega == math.pi / (t - t2))
+    share = float(np.mean(on_nominal))
+    return share, bool(share == 1.0), None
+
+
+_BEFORE_FIRST_GAIT = _rorag.STATUS_BITS["BEFORE_FIRST_GAIT"]
+_REJECTED = _rorag.STATUS_BITS["REJECTED"]
 
 
 def _invalidate(row: Dict[str, Any], problems: Sequence[InputProblem]) -> None:
@@ -407,7 +444,7 @@ def study(
     plant: Optional[str] = None,
     load_cell: bool = True,
     errors: str = "row",
-) -> Any:
+) -> "pandas.DataFrame":
     """Runs every walk x config x mode and returns a tidy ``pandas.DataFrame``,
     one row per run.
 
@@ -449,6 +486,11 @@ def study(
       samples at ``>= damper.i_safe_a``) (``standing_reason``);
     * ``walking_*`` -- cycle-time errors of the walking periods only, each
       from its 3rd stride (``walking_reason``);
+    * ``nominal_share``, ``held_at_nominal`` -- the share of samples after
+      the first gait on the nominal ``T, T2``, and whether that is all of
+      them: in previous-cycle mode every gait was then outside the
+      plausibility band and the run equals open-loop's (warned,
+      :class:`rorag.MetricWarning`) (``nominal_reason``);
 
     the stands are the core's own ``gait_state`` (see
     :func:`rorag.metrics.real_life_metrics`); then ``samples`` and
@@ -471,6 +513,8 @@ def study(
     * ``never_locked``: no stride locked (after ``restart_s`` for
       ``restart_reason``);
     * ``no_standing``: no stand lasted past its first second;
+    * ``open_loop``: open-loop mode holds the nominal ``T, T2`` by design;
+    * ``no_gait``: no sample came after a complete wearer gait;
     * ``time_units``, ``thigh_units``, ``thigh_sign``: the walk's time
       looks like milliseconds, its thigh like radians or flipped: every
       metric is invalid;
@@ -610,12 +654,19 @@ def study(
     columns = ["walk", "config", "mode", *PARAMETER_COLUMNS, *METRIC_COLUMNS, *closed_columns,
                "input_warnings", "error"]
     table = pd.DataFrame({c: _column(pd, c, [row.get(c) for row in rows]) for c in columns})
+    held = table[table["held_at_nominal"].fillna(False).astype(bool)]
+    if len(held):
+        shown = ", ".join(f"{r.walk}/{r.config}/{r.mode}" for r in held.head(5).itertuples())
+        warnings.warn(f"{len(held)} of {len(table)} runs held the nominal T, T2 throughout (held_at_nominal: every "
+                      f"gait outside the plausibility band, as open-loop): {shown}{' ...' if len(held) > 5 else ''}",
+                      MetricWarning, stacklevel=2)
     never = table[table["lock_reason"] == "never_locked"]
     if len(never):
         shown = ", ".join(f"{r.walk}/{r.config}/{r.mode}" for r in never.head(5).itertuples())
         warnings.warn(f"{len(never)} of {len(table)} runs never locked (time_to_lock_s NaN): {shown}"
                       f"{' ...' if len(never) > 5 else ''}", LockWarning, stacklevel=2)
-    return table
+    out: "pandas.DataFrame" = table
+    return out
 
 
 # The column lists travel with the function (``rorag.study.METRIC_COLUMNS``):

@@ -3,10 +3,14 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
+
+if TYPE_CHECKING:  # optional extras, imported only when a plot is made
+    import pandas
+    from matplotlib.figure import Figure as _Figure
 
 __all__ = ["plot_walk", "stance_onsets"]
 
@@ -31,13 +35,13 @@ def stance_onsets(t: npt.ArrayLike, flag: npt.ArrayLike) -> npt.NDArray[np.float
 
 
 def plot_walk(
-    output: Mapping[str, npt.NDArray[Any]],
+    output: Union[Mapping[str, npt.NDArray[Any]], "pandas.DataFrame"],
     knee: Optional[npt.ArrayLike] = None,
     *,
     title: Optional[str] = None,
     events: Optional[Mapping[str, Sequence[float]]] = None,
     t_range: Optional[Sequence[float]] = None,
-) -> Any:
+) -> "_Figure":
     """A ``matplotlib.figure.Figure`` of the wearer's thigh and knee against
     the references of one ``Generator.process`` output, with the stance onsets
     of the wearer (flag A) and of the reference (flag B) marked.
@@ -52,7 +56,7 @@ def plot_walk(
     """
     Figure = _import_figure()
     t = np.asarray(output["t_s"], dtype=np.float64)
-    fig = Figure(figsize=(11, 6.5), layout="constrained")
+    fig: "_Figure" = Figure(figsize=(11, 6.5), layout="constrained")
     ax_thigh, ax_knee = fig.subplots(2, 1, sharex=True)
     ax_thigh.plot(t, output["thigh_deg"], color="0.55", lw=1.0, label="thigh (wearer)")
     ax_thigh.plot(t, output["thigh_ref_deg"], color="C0", lw=1.4, label="thigh reference")
