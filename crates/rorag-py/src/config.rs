@@ -455,7 +455,7 @@ pub fn parse_mode(name: &str) -> PyResult<SyncMode> {
     SyncMode::from_name(&normalized).ok_or_else(|| {
         let valid: Vec<&str> = SyncMode::ALL.iter().map(|m| m.name()).collect();
         pyo3::exceptions::PyValueError::new_err(format!(
-            "unknown mode {name:?}; valid modes: {}",
+            "unknown mode '{name}'; valid modes: {}",
             valid.join(", ")
         ))
     })

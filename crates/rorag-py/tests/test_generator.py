@@ -185,3 +185,22 @@ def test_status_bits_are_the_cores_table_with_the_daemon_bits() -> None:
     assert rorag.status_names((1 << 17) | rorag.STATUS_BITS["REJECTED"]) == ["REJECTED", "SEQUENCE_GAP"]
     bits = list(rorag.STATUS_BITS.values())
     assert all(b & (b - 1) == 0 for b in bits) and bits == sorted(bits)
+
+
+def test_one_set_of_mode_names_with_aliases_everywhere(walk: Dict[str, np.ndarray],
+                                                      walk_config: rorag.Config) -> None:
+    """``previous_cycle`` is ``previous-cycle`` wherever a mode is given:
+    the generator, its mode setter, a config, run_modes and study."""
+    short = {k: v[:1000] for k, v in walk.items()}
+    g = rorag.Generator(walk_config, "previous_cycle")  # type: ignore[arg-type]
+    assert g.mode == "previous-cycle"
+    g.mode = "open_loop"  # type: ignore[assignment]
+    assert g.mode == "open-loop"
+    cfg = walk_config.copy()
+    cfg.mode = "phase_lock"  # type: ignore[assignment]
+    assert cfg.mode == "phase-lock"
+    assert list(rorag.run_modes(walk_config, short, modes="previous_cycle")) == ["previous-cycle"]  # type: ignore[arg-type]
+    assert list(rorag.run_modes(walk_config, short, modes=["paper", "open_loop"])) == ["paper", "open-loop"]  # type: ignore[list-item]
+    for bad in ("p", "fast"):
+        with pytest.raises(ValueError, match=f"unknown mode '{bad}'.*phase-lock"):
+            rorag.Generator(walk_config, bad)  # type: ignore[arg-type]

@@ -679,14 +679,18 @@ def run_modes(
     thigh: _Optional[ArrayLike] = None,
     knee: _Optional[ArrayLike] = None,
     *,
-    modes: _Optional[_Sequence[Mode]] = None,
+    modes: _Union[None, Mode, _Sequence[Mode]] = None,
     on_invalid: OnInvalid = "raise",
 ) -> _Dict[str, Output]:
     """``Generator(config, mode).process(t, thigh, knee)`` for every mode
-    (default :data:`MODES`: phase-lock, paper, previous-cycle, open-loop),
-    each from a fresh generator."""
-    return {m: Generator(config, m).process(t, thigh, knee, on_invalid=on_invalid)
-            for m in (modes or _MODE_NAMES)}
+    (default :data:`MODES`: phase-lock, paper, previous-cycle, open-loop;
+    one name or a list, aliases such as ``previous_cycle`` as everywhere),
+    each from a fresh generator, keyed by the canonical mode name."""
+    out: _Dict[str, Output] = {}
+    for m in ([modes] if isinstance(modes, str) else (modes or _MODE_NAMES)):
+        g = Generator(config, m)
+        out[g.mode] = g.process(t, thigh, knee, on_invalid=on_invalid)  # by the canonical name
+    return out
 
 
 ImuConfig = _Dict[str, _Any]
