@@ -125,16 +125,46 @@ def study_jobs(walk_paths: List[Path]) -> Dict[str, Any]:
     return {"walks": walks, "configs": configs}
 
 
+def gil_free_share(job: Dict[str, Any]) -> float:
+    """The share of a study's run time spent inside the native module's
+    calls, which release the GIL (``py.detach``): a profile of every run
+    on this thread. What the rest costs, Python holding the GIL, is what
+    threads cannot overlap (Amdahl's bound: ``1 / (1 - s + s / n)``)."""
+    import cProfile
+    import pstats
+
+    from rorag import _study
+
+    walks = [_study._load_walk(p) for p in job["walks"]]
+    options = {"from_s": 0.0, "warmup": 3, "max_lag_s": 0.3, "on_invalid": "raise", "plant": None,
+               "load_cell": True, "errors": "row"}
+    prof = cProfile.Profile()
+    prof.enable()
+    for w in walks:
+        for c in job["configs"].values():
+            for m in rorag.MODES:
+                _study.run_one(w, c, m, options)
+    prof.disable()
+    st = pstats.Stats(prof)
+    native = sum(v[2] for k, v in st.stats.items()  # type: ignore[attr-defined]
+                 if k[0] == "~" and "rorag._rorag" in k[2])
+    return float(native / st.total_tt)  # type: ignore[attr-defined]
+
+
 def scale(walk_paths: List[Path], repeats: int, dask: bool) -> List[List[str]]:
     job = study_jobs(walk_paths)
     runs = len(job["walks"]) * len(job["configs"]) * len(rorag.MODES)
     rows = []
     times: Dict[str, float] = {}
+    cpu: Dict[int, float] = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for threads in (1, 2):
+            c0 = os.times()
             times[f"threads{threads}"] = best(lambda: rorag.study(job["walks"], job["configs"], progress=False,
                                                                   max_workers=threads), repeats)
+            c1 = os.times()
+            cpu[threads] = (c1.user - c0.user + c1.system - c0.system) / repeats
         if dask:
             import distributed
 
@@ -145,9 +175,15 @@ def scale(walk_paths: List[Path], repeats: int, dask: bool) -> List[List[str]]:
                     rorag.study(job["walks"], job["configs"], client=client, progress=False)  # warm the workers
                     times[f"dask{workers}"] = best(lambda: rorag.study(job["walks"], job["configs"], client=client,
                                                                        progress=False), repeats)
+    share = gil_free_share(job)
+    rows.append([f"`study` runs: share of the time in native calls with the GIL released", f"{100 * share:.0f} %",
+                 f"Amdahl bound for 2: {1 / (1 - share + share / 2):.2f}x", "-"])
     rows.append([f"`study`, {runs} runs, 1 thread", f"{times['threads1']:.2f} s", "1.00x", "-"])
     rows.append([f"`study`, {runs} runs, 2 threads", f"{times['threads2']:.2f} s",
                  f"{times['threads1'] / times['threads2']:.2f}x", ">= 1.8x"])
+    rows.append(["`study`: CPU seconds a study, 1 / 2 threads (what this process got of the machine)",
+                 f"{cpu[1]:.2f} / {cpu[2]:.2f} s", f"CPU/wall {cpu[1] / times['threads1']:.2f} / "
+                 f"{cpu[2] / times['threads2']:.2f}", "-"])
     if dask:
         rows.append([f"`study`, {runs} runs, Dask 1 worker", f"{times['dask1']:.2f} s", "1.00x", "-"])
         rows.append([f"`study`, {runs} runs, Dask 2 workers", f"{times['dask2']:.2f} s",
