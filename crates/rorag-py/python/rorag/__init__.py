@@ -476,6 +476,13 @@ class Generator:
         :class:`PrecisionWarning`. ``strict=True`` raises :class:`InputError`
         for both instead.
         """
+        if (type(t) is float and type(thigh) is float and axial_load is None and on_invalid == "raise"
+                and not as_frame and (knee is None or type(knee) is float)):
+            # One sample as Python floats: step()'s fast path, inlined (one
+            # Python call less a sample).
+            row: _Dict[str, _Any] = self._native.step(t, thigh, knee, True, None)
+            self._log.append(("step", t, thigh, knee, True, None))
+            return row
         if _is_number(t):
             # One sample as Python (or numpy) numbers: the streaming path,
             # one row of Python scalars, as step() returns.
