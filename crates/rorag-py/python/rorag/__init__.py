@@ -9,7 +9,7 @@ Quick start::
     cfg = rorag.calibrate(walk)                         # what `rorag calibrate` writes
     out = rorag.Generator(cfg).process(walk)            # mode "phase-lock" (the default)
     m = rorag.metrics.evaluate(walk["t_s"], walk["thigh_deg"], walk["knee_deg"], out)
-    table = rorag.study(["a.csv", "b.csv"], [cfg])      # walks x configs x modes -> DataFrame
+    table = rorag.study(["a.csv", "b.csv"], "calibrate")  # each walk with its own calibration x modes
 
 Modes (:data:`MODES`, :data:`Mode`): ``"phase-lock"`` (default; continuous
 phase lock to the wearer's thigh), ``"paper"`` (the paper's frequency
@@ -29,10 +29,13 @@ Errors (all ``ValueError`` subclasses unless noted):
 * ``TypeError`` -- an array of a non-numeric dtype (str, object, complex, bool).
 
 Warnings (:class:`RoragWarning` subclasses): :class:`UnitWarning` (time in
-ms? angles in radians?), :class:`ColumnWarning` (a ``knee`` column where
-``knee_deg`` is read), :class:`PrecisionWarning` (float32 input),
-:class:`LockWarning` (a run never locked), :class:`MetricWarning` (a metric
-scored nothing, or the knee lag hit its search limit).
+ms? angles in radians? the thigh's sign flipped? a walk too short to
+score?), :class:`ColumnWarning` (a ``knee`` column where ``knee_deg`` is
+read), :class:`PrecisionWarning` (float32 input), :class:`LockWarning` (a
+run never locked), :class:`MetricWarning` (a metric scored nothing, the
+knee lag hit its search limit, a run held the nominal ``T, T2``). In
+:func:`study` each finding about a walk also makes the metrics it
+invalidates NaN with a reason code (:data:`rorag.metrics.REASONS`).
 """
 
 from __future__ import annotations
