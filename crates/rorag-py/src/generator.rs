@@ -8,7 +8,8 @@
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyString};
 use rorag_analysis::replay::{process_rows_each, row_sample};
 use rorag_core::input::{Rejection, knee_usable};
 use rorag_core::time::seconds_to_ns;
@@ -90,15 +91,29 @@ impl Generator {
     }
 }
 
+/// A dict with the keys of a row, in [`rorag_formats::replay::REPLAY_COLUMN_NAMES`]
+/// order, every value None: a row starts as its copy. Copying a dict of
+/// the final size costs less than growing an empty one key by key (CPython
+/// resizes a new dict twice on the way to 12 keys).
+static ROW_TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
+
 /// One output row as a dict of Python scalars. The keys are interned
-/// (created once per interpreter, not per row): `step` is a streaming path.
+/// (created once per interpreter, not per row) and the dict is a copy of
+/// [`ROW_TEMPLATE`]: `step` is a streaming path.
 fn row_dict<'py>(
     py: Python<'py>,
     t_s: f64,
     thigh_deg: f64,
     o: &Output,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let template = ROW_TEMPLATE.get_or_try_init(py, || -> PyResult<Py<PyDict>> {
+        let d = PyDict::new(py);
+        for name in rorag_formats::replay::REPLAY_COLUMN_NAMES {
+            d.set_item(PyString::intern(py, name), py.None())?;
+        }
+        Ok(d.unbind())
+    })?;
+    let d = template.bind(py).copy()?;
     d.set_item(intern!(py, "t_s"), t_s)?;
     d.set_item(intern!(py, "thigh_deg"), thigh_deg)?;
     d.set_item(intern!(py, "thigh_ref_deg"), o.thigh_ref_deg)?;
