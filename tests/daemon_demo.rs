@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use rorag_analysis::metrics::standing_metrics;
 use rorag_analysis::scenario::StandingInterval;
-use rorag_suite::daemon::Proc;
+use rorag_suite::daemon::{Proc, steady_mb_per_hour};
 use rorag_suite::temp_dir;
 
 /// The stand the demo announces: `stop: quiet standing from A s to B s`.
@@ -20,19 +20,6 @@ fn announced_stand(report: &str) -> Option<(f64, f64)> {
     let (a, rest) = line.split_once(" s to ")?;
     let (b, _) = rest.split_once(" s")?;
     Some((a.parse().ok()?, b.parse().ok()?))
-}
-
-/// The recording's size per hour of samples, without what a file holds
-/// once (header, metadata with the config, schemas: the bytes before its
-/// first chunk; a few kB a file): the rate a day of recording grows at.
-fn steady_mb_per_hour(path: &std::path::Path, rec: &rorag_record::Recording) -> f64 {
-    let bytes = std::fs::read(path).unwrap();
-    let mut at = 8;
-    while at + 9 <= bytes.len() && bytes[at] != 0x06 {
-        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
-    }
-    let span_s = (rec.sensor.last().unwrap().t_ns - rec.sensor[0].t_ns) as f64 * 1e-9;
-    (bytes.len() - at) as f64 / span_s * 3600.0 / 1e6
 }
 
 #[test]
@@ -94,7 +81,7 @@ fn demo_runs_records_and_reports() {
     eprintln!("demo recording: {mb_per_hour:.1} MB an hour at 1 kHz");
     assert!(mb_per_hour <= 80.0, "{mb_per_hour} MB an hour");
     // Every step's command, replayed and proved against the recorded 1 in
-    // 20 and the digests: what the figures below are computed on.
+    // 40 and the digests: what the figures below are computed on.
     let v = rorag_cli::verify::fill_commands(&mut rec).unwrap();
     assert!(v.identical() && v.digests > 0, "{v:?}");
     // Closed loop with a load cell: every sample carries the plant's load

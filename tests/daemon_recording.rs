@@ -12,7 +12,8 @@ use rorag_core::SyncMode;
 use rorag_protocol::{ACK_APPLIED, ParamsRequest};
 use rorag_record as recording;
 use rorag_suite::daemon::{
-    Client, GAIT_TOML, Proc, instance, python_mcap, send_walk, start_daemon, write_config,
+    Client, GAIT_TOML, Proc, instance, python_mcap, send_walk, start_daemon, steady_mb_per_hour,
+    write_config,
 };
 use rorag_suite::temp_dir;
 
@@ -185,7 +186,11 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
         "{}",
         rec.timing.len()
     );
-    assert!(rec.command.iter().all(|c| c.timeout || c.step % 20 == 0));
+    assert!(
+        rec.command
+            .iter()
+            .all(|c| c.timeout || c.step % rorag_record::writer::DECIMATION_STEPS == 0)
+    );
     assert!(!rec.digests.is_empty());
     assert!(rec.status.len() >= 10);
     assert!(rec.core_toml.contains("cycle_time_s"));
@@ -198,8 +203,8 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
     assert_eq!(v.missing, 0);
     assert_eq!(v.compared, rec.command.len());
     assert!(
-        v.compared > published / 20,
-        "1 in 20 samples' commands and the timeouts compared"
+        v.compared > published / rorag_record::writer::DECIMATION_STEPS as usize,
+        "1 in 40 samples' commands and the timeouts compared"
     );
     assert_eq!(v.digest_mismatches, 0, "{v:?}");
     assert!(
@@ -334,4 +339,58 @@ fn rotation_by_size_splits_the_recording_into_segments_that_replay_together() {
         (0, 0),
         "segments in order replay as one run"
     );
+}
+
+/// The default recording of a noisy 1 kHz sensor fits the budget of 80 MB
+/// an hour (a month of 16-hour days on a 32 GB card), and every command is
+/// still reproducible from it bit for bit. The noise is `rorag sim
+/// --noise-deg 0.3`: white Gaussian noise of 0.3 deg standard deviation on
+/// both angles, independent per sample, on the synthetic walker, with the
+/// simulator's real clock jitter in the stamps. The size is the sensor's
+/// noise: a lossless code cannot go below its entropy, about 6 bytes an
+/// angle (docs/PROTOCOL.md, *Recording*).
+#[test]
+fn a_noisy_sensor_records_within_80_mb_an_hour_and_replays_bit_identically() {
+    let dir = temp_dir("daemon-record-noisy");
+    let inst = instance("noisy");
+    let file = dir.join("noisy.mcap");
+    let cfg = write_config(&dir, &inst, "[recorder]\nnaming = \"exact\"\n");
+    let mut daemon = start_daemon(
+        &cfg,
+        &["--record", file.to_str().unwrap()],
+        &[],
+        dir.join("daemon.log"),
+        &inst,
+    );
+    let mut sim = Proc::start(
+        &[
+            "sim",
+            "--root-dir",
+            &rorag_suite::daemon::root_arg(),
+            "--instance",
+            &inst,
+            "--duration-s",
+            "20",
+            "--noise-deg",
+            "0.3",
+        ],
+        &[],
+        dir.join("sim.log"),
+    );
+    let status = sim.wait(Duration::from_secs(40));
+    assert!(status.success(), "sim failed: {}", sim.log_text());
+    std::thread::sleep(Duration::from_millis(100));
+    daemon.terminate();
+    let published = rorag_suite::daemon::number_after(&sim.log_text(), "published ") as usize;
+
+    let mut rec = recording::read(std::slice::from_ref(&file)).expect("read back");
+    assert_eq!(rec.sensor.len(), published, "every sample recorded");
+    let mb_per_hour = steady_mb_per_hour(&file, &rec);
+    eprintln!("noisy recording (0.3 deg): {mb_per_hour:.1} MB an hour at 1 kHz");
+    assert!(mb_per_hour <= 80.0, "{mb_per_hour} MB an hour");
+    let v = verify::fill_commands(&mut rec).expect("replay");
+    assert!(v.identical() && v.digests > 0, "{v:?}");
+    let answered = rec.command.iter().filter(|c| !c.timeout).count();
+    assert_eq!(answered, published, "every sample's command regenerated");
+    let _ = std::fs::remove_dir_all(&dir);
 }

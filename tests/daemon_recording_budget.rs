@@ -61,11 +61,12 @@ fn a_default_recording_replays_every_command_bit_for_bit_from_its_run() {
     assert_eq!(rec.sensor.len() as u64, n, "every sample, at full rate");
     assert_eq!(rec.decimation(), recording::writer::DECIMATION_STEPS);
     let sample_commands = rec.command.iter().filter(|c| !c.timeout).count() as u64;
+    let every = recording::writer::DECIMATION_STEPS;
     assert!(
-        sample_commands <= n / 20 + 1 && sample_commands + 1 >= n / 20,
-        "1 command in 20: {sample_commands}"
+        sample_commands <= n / every + 1 && sample_commands + 1 >= n / every,
+        "1 command in {every}: {sample_commands}"
     );
-    assert!(rec.command.iter().all(|c| c.timeout || c.step % 20 == 0));
+    assert!(rec.command.iter().all(|c| c.timeout || c.step % every == 0));
     let digested: u64 = rec.digests.iter().map(|d| d.commands).sum();
     assert!(digested >= n, "every command digested: {digested}");
 

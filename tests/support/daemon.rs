@@ -451,3 +451,20 @@ pub fn the_run(dir: &Path, stem: &str) -> Vec<PathBuf> {
     );
     runs[0].segments.clone()
 }
+
+/// A recording's size per hour of samples, without what a file holds once
+/// (header, metadata with the config, schemas: the bytes before its first
+/// chunk; a few kB a file): the rate a day of recording grows at. The
+/// hour is the span of `rec`'s sensor stamps.
+pub fn steady_mb_per_hour(path: &Path, rec: &rorag_record::Recording) -> f64 {
+    let bytes = std::fs::read(path).expect("read the recording");
+    let mut at = 8;
+    while at + 9 <= bytes.len() && bytes[at] != 0x06 {
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().expect("8 bytes")) as usize;
+    }
+    let span_s = match (rec.sensor.first(), rec.sensor.last()) {
+        (Some(first), Some(last)) => last.t_ns.saturating_sub(first.t_ns) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    (bytes.len().saturating_sub(at)) as f64 / span_s * 3600.0 / 1e6
+}

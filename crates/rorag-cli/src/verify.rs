@@ -5,7 +5,7 @@
 //! every command it computes is compared with the one recorded at that
 //! step, field by field on the bit patterns (NaN equals NaN).
 //!
-//! A default recording holds the commands of every 20th step only (and
+//! A default recording holds the commands of every 40th step only (and
 //! every timeout) and SHA-256 digests of every command per block of 1000
 //! steps ([`rorag_record::digest`]): the replay computes every command, so
 //! the recorded ones are compared bit for bit and every block's commands

@@ -35,7 +35,12 @@ use foxglove::{ChannelBuilder, Context, RawChannel, Schema, WebSocketServer};
 use rorag_protocol::{LIVE_FAILED, LIVE_OFF, LIVE_SERVING};
 use rorag_record::Record;
 use rorag_record::messages::{SensorMsg, StatusMsg, schema_of, topic};
-pub use rorag_record::writer::DECIMATION_STEPS;
+
+/// The live view serves the command (and sample) of every
+/// `DECIMATION_STEPS`-th step: 50 Hz at 1 kHz, twice the recording's
+/// [`rorag_record::writer::DECIMATION_STEPS`], since it costs no storage and
+/// a live plot is read at full screen resolution (50 points per stride).
+pub const DECIMATION_STEPS: u64 = 20;
 
 use crate::daemon_config::LiveConfig;
 

@@ -99,12 +99,12 @@ def test_read_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
     assert np.array_equal(np.sort(sensor["sequence"]), np.arange(len(sensor["sequence"])))
     assert len(sensor["sequence"]) >= 11000
     assert np.all(np.diff(sensor["step"].astype(np.int64)) >= 1)
-    # The commands of every 20th step (CDR) and every timeout; the rest only
+    # The commands of every 40th step (CDR) and every timeout; the rest only
     # as digests, which `rorag replay` checks.
     command = rec["/rorag/command"]
-    assert rec.digest_only and rec.decimation == 20
+    assert rec.digest_only and rec.decimation == 40
     sample_commands = command["step"][~command["timeout"].astype(bool)]
-    assert np.all(sample_commands % 20 == 0) and len(sample_commands) >= 11000 // 20
+    assert np.all(sample_commands % 40 == 0) and len(sample_commands) >= 11000 // 40
     assert set(command["sequence"][~command["timeout"].astype(bool)]) <= set(sensor["sequence"])
     assert len(rec["/rorag/command/digest"]["sha256"]) >= 11
     assert np.all(np.isfinite(command["thigh_ref_deg"]))

@@ -20,11 +20,15 @@
 
 use crate::messages::SensorMsg;
 
-/// Samples per batch message: 0.1 s at 1 kHz (what a crash can lose on
-/// top of the open chunk; the recorder also writes the open batch at every
-/// flush). Larger batches gain little (14.1 against 14.8 bytes a sample at
-/// 1000).
-pub const SENSOR_BATCH_SAMPLES: usize = 100;
+/// Samples per batch message at most: 1 s at 1 kHz. The recorder also
+/// writes the open batch at every flush (`recorder.flush_interval_ms`, 1 s
+/// by default), so a crash loses no more than the open chunk either way.
+/// Measured on a noisy 1 kHz sensor (`rorag sim --noise-deg 0.3`, the whole
+/// file re-chunked as the recorder writes it): 1000 rather than 100 saves
+/// 3 MB an hour (zstd sees one long run of each byte plane, and the file
+/// has a tenth of the batches' record headers and message-index entries,
+/// 16 uncompressed bytes each).
+pub const SENSOR_BATCH_SAMPLES: usize = 1000;
 
 /// The schema's name.
 pub const SCHEMA_NAME: &str = "rorag/msg/SensorBatch";

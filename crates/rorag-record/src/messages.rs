@@ -9,7 +9,7 @@
 //! |---|---|---|
 //! | `/rorag/sensor/batch` (default; CDR) | 100 received samples | [`crate::batch`]: the fields of `/rorag/sensor` |
 //! | `/rorag/sensor` (`full_rate_commands`) | received sample | `step, sequence, t_ns, thigh_deg, knee_deg, axial_load_n, flags, dropped` |
-//! | `/rorag/command` | published command: every timeout, and every sample's (`full_rate_commands`) or every 20th step's (default, [`crate::writer::DECIMATION_STEPS`]) | all of [`Command`] + `timeout`, `mode_name` |
+//! | `/rorag/command` | published command: every timeout, and every sample's (`full_rate_commands`) or every 40th step's (default, [`crate::writer::DECIMATION_STEPS`]) | all of [`Command`] + `timeout`, `mode_name` |
 //! | `/rorag/command/digest` | 1000 steps | [`crate::digest::DigestMsg`]: SHA-256 of every command |
 //! | `/rorag/timing` | processed sample (decimated as the commands) | `step, sequence, recv_ns, sent_ns, loop_ns, e2e_ns` |
 //! | `/rorag/status` | status period | all of [`DaemonStatus`] |

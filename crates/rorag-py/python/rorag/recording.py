@@ -4,7 +4,7 @@ package: ``pip install rorag[mcap]``).
 The daemon records channels with scalar fields and log time = sample time
 (the daemon's ``CLOCK_MONOTONIC``). A default recording holds the sensor
 samples at full rate in CDR batches (``/rorag/sensor/batch``, read here into
-the ``/rorag/sensor`` topic, bit for bit), the commands of every 20th step
+the ``/rorag/sensor`` topic, bit for bit), the commands of every 40th step
 and every timeout in CDR (``/rorag/command``), and SHA-256 digests of every
 command (``/rorag/command/digest``); a recording with ``[recorder]
 full_rate_commands`` holds every sample and command as JSON. The other
