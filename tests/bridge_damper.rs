@@ -15,7 +15,7 @@ use rorag_suite::bridge::{
     BridgeClient, FakePwm, PERIOD_NS, command, expected_duty_ns, start_bridge, write_bridge_config,
 };
 use rorag_suite::daemon::{
-    Client, Proc, instance, root_arg, send_walk, start_daemon, write_config,
+    Client, Proc, instance, root_arg, send_walk, start_daemon, systemd_analyze_verify, write_config,
 };
 use rorag_suite::temp_dir;
 
@@ -598,35 +598,17 @@ fn the_shipped_unit_runs_as_the_daemons_user_before_it_and_passes_systemd_analyz
         !directive("ProtectKernelTunables=yes"),
         "/sys stays writable for the PWM"
     );
-    let available = std::process::Command::new("systemd-analyze")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !available {
-        eprintln!("SKIP: systemd-analyze not installed; unit not verified");
+    let Some((passed, stderr)) = systemd_analyze_verify(&text, "rorag-bridge-damper.service")
+    else {
         return;
-    }
-    let dir = temp_dir("bridge-unit-verify");
-    let local = dir.join("rorag-bridge-damper.service");
-    std::fs::write(
-        &local,
-        text.replace("/usr/bin/rorag", rorag_suite::rorag_bin().to_str().unwrap()),
-    )
-    .unwrap();
-    let out = std::process::Command::new("systemd-analyze")
-        .arg("verify")
-        .arg(&local)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    };
     // The unit it is ordered before is not installed here.
     let problems: Vec<&str> = stderr
         .lines()
         .filter(|l| !l.contains("rorag.service") && !l.trim().is_empty())
         .collect();
     assert!(
-        out.status.success() && problems.is_empty(),
+        passed && problems.is_empty(),
         "systemd-analyze verify: {stderr}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -16,14 +16,15 @@
 //!   its spawn.
 
 use std::collections::BTreeMap;
-use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use rorag_cli::verify;
 use rorag_protocol::STATUS_TIMEOUT_COMMAND;
 use rorag_record as recording;
-use rorag_suite::daemon::{Client, Proc, instance, root_arg, write_config};
+use rorag_suite::daemon::{
+    Client, NotifySocket, Proc, instance, root_arg, start_notified, write_config,
+};
 use rorag_suite::temp_dir;
 use sha2::{Digest, Sha256};
 
@@ -72,20 +73,6 @@ fn mcap_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// Waits for `READY=1` on `socket`; the time it took.
-fn ready_after(socket: &UnixDatagram, spawned: Instant, daemon: &Proc) -> Duration {
-    let mut buf = [0u8; 4096];
-    let until = spawned + Duration::from_secs(10);
-    while Instant::now() < until {
-        if let Ok(n) = socket.recv(&mut buf)
-            && buf[..n].starts_with(b"READY=1")
-        {
-            return spawned.elapsed();
-        }
-        std::thread::sleep(Duration::from_micros(200));
-    }
-    panic!("no READY=1 within 10 s; log:\n{}", daemon.log_text());
-}
-
 /// The highest sequence answered with a sample's command (not a timeout).
 fn last_answered(client: &Client, so_far: &mut Option<u64>) {
     for c in client.commands() {
@@ -107,22 +94,8 @@ fn twenty_kill_9_restarts_lose_at_most_a_flush_interval_each_and_overwrite_nothi
             dir.join("r.mcap").display()
         ),
     );
-    let notify = dir.join("notify.sock");
-    let socket = UnixDatagram::bind(&notify).expect("notify socket");
-    socket.set_nonblocking(true).expect("nonblocking");
-    let env = [("NOTIFY_SOCKET", notify.to_str().expect("utf-8"))];
-    let start = |k: usize| {
-        let spawned = Instant::now();
-        let d = Proc::start(
-            &["run", "--config", cfg.to_str().expect("utf-8")],
-            &env,
-            dir.join(format!("daemon{k}.log")),
-        );
-        let ready = ready_after(&socket, spawned, &d);
-        (d, ready)
-    };
-    // The binary is built (or found current) before the first spawn is timed.
-    let _ = rorag_suite::rorag_bin();
+    let notify = NotifySocket::bind(&dir, "notify.sock");
+    let start = |k: usize| start_notified(&cfg, &[], dir.join(format!("daemon{k}.log")), &notify);
 
     let (mut daemon, _) = start(0);
     let client = Client::new(&inst);

@@ -190,3 +190,42 @@ fn demo_runs_records_and_reports() {
         100.0 * st.share_at_safe_current
     );
 }
+
+/// Regression: with a `TMPDIR` so long that the demo's iceoryx2 root
+/// inside its working directory exceeds iceoryx2's socket-path limit
+/// (`rorag_protocol::domain::MAX_ROOT_DIR_BYTES`), the demo failed at
+/// start. It now takes a short fresh root of its own under `/tmp` (no
+/// `XDG_RUNTIME_DIR` here), runs, and removes it at the end.
+#[test]
+fn demo_runs_with_a_long_tmpdir() {
+    let dir = temp_dir("demo-long-tmpdir");
+    let tmpdir = dir.join("a-temporary-directory-far-longer-than-iceoryx2-allows");
+    std::fs::create_dir_all(&tmpdir).unwrap();
+    assert!(
+        tmpdir.join("rorag-demo-4194304/ipc").as_os_str().len()
+            > rorag_protocol::domain::MAX_ROOT_DIR_BYTES
+    );
+    let log = dir.join("demo.log");
+    let stdout = dir.join("demo.out");
+    let child = std::process::Command::new(rorag_suite::rorag_bin())
+        .args(["demo", "--duration-s", "5", "--stand-s", "0"])
+        .env("TMPDIR", &tmpdir)
+        .env_remove("XDG_RUNTIME_DIR")
+        .current_dir(&dir)
+        .stdout(std::fs::File::create(&stdout).unwrap())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let mut p = Proc { child, log };
+    let status = p.wait(Duration::from_secs(90));
+    let report = std::fs::read_to_string(&stdout).unwrap();
+    assert!(status.success(), "demo failed:\n{report}\n{}", p.log_text());
+    assert!(
+        report.contains("commands bit-identical"),
+        "the demo ran to its report:\n{report}"
+    );
+    let root = std::path::PathBuf::from(format!("/tmp/rorag-demo-{pid}-0"));
+    assert!(!root.exists(), "{} left behind", root.display());
+    let _ = std::fs::remove_dir_all(&dir);
+}

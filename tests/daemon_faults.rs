@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use rorag_suite::daemon::{Proc, instance, write_config};
+use rorag_suite::daemon::{Proc, assert_one_of_each_pair_runs, instance, write_config};
 use rorag_suite::temp_dir;
 
 /// Regression: started together, both daemons of a pair ran in 2 of 10
@@ -31,31 +31,7 @@ fn two_daemons_started_together_on_one_instance_one_runs() {
         );
         pairs.push((a, b));
     }
-    // Let every loser fail (it exits within a second of its start).
-    std::thread::sleep(Duration::from_secs(3));
-    for (k, (a, b)) in pairs.iter_mut().enumerate() {
-        let (ra, rb) = (a.running(), b.running());
-        assert!(
-            ra ^ rb,
-            "pair {k}: exactly one daemon must run (a {ra}, b {rb});\na: {}\nb: {}",
-            a.log_text(),
-            b.log_text()
-        );
-        let loser = if ra { &mut *b } else { &mut *a };
-        assert_eq!(loser.wait(Duration::from_secs(5)).code(), Some(1));
-        assert!(
-            loser.log_text().contains("another daemon"),
-            "{}",
-            loser.log_text()
-        );
-    }
-    for (mut a, mut b) in pairs {
-        for p in [&mut a, &mut b] {
-            if p.running() {
-                assert!(p.stop(), "clean stop: {}", p.log_text());
-            }
-        }
-    }
+    assert_one_of_each_pair_runs(pairs);
 }
 
 /// Regression: with the recording on a full disk the loop

@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 
 use rorag_protocol::Domain;
 use rorag_suite::daemon::{
-    Client, GAIT_TOML, Proc, instance, root_arg, send_walk, start_daemon, start_daemon_in,
-    write_config,
+    Client, GAIT_TOML, Proc, assert_one_of_each_pair_runs, instance, root_arg, send_walk,
+    start_daemon, start_daemon_in, write_config,
 };
 use rorag_suite::{rorag_bin, temp_dir};
 
@@ -402,30 +402,7 @@ fn two_daemons_with_different_runtime_directories_on_one_instance_one_runs() {
         };
         pairs.push((start(0), start(1)));
     }
-    std::thread::sleep(Duration::from_secs(3));
-    for (k, (a, b)) in pairs.iter_mut().enumerate() {
-        let (ra, rb) = (a.running(), b.running());
-        assert!(
-            ra ^ rb,
-            "pair {k}: exactly one daemon must run (a {ra}, b {rb});\na: {}\nb: {}",
-            a.log_text(),
-            b.log_text()
-        );
-        let loser = if ra { &mut *b } else { &mut *a };
-        assert_eq!(loser.wait(Duration::from_secs(5)).code(), Some(1));
-        assert!(
-            loser.log_text().contains("another daemon"),
-            "{}",
-            loser.log_text()
-        );
-    }
-    for (mut a, mut b) in pairs {
-        for p in [&mut a, &mut b] {
-            if p.running() {
-                assert!(p.stop(), "clean stop: {}", p.log_text());
-            }
-        }
-    }
+    assert_one_of_each_pair_runs(pairs);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

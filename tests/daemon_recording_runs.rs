@@ -5,13 +5,14 @@
 //! leaves the knee controlled, the failure logged once and reported on
 //! `P/status` and the STATUS= line.
 
-use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use rorag_cli::verify;
 use rorag_record as recording;
-use rorag_suite::daemon::{Client, Proc, instance, send_walk, start_daemon, write_config};
+use rorag_suite::daemon::{
+    Client, NotifySocket, Proc, instance, send_walk, start_daemon, write_config,
+};
 use rorag_suite::temp_dir;
 
 fn run_config(dir: &Path, inst: &str) -> PathBuf {
@@ -139,17 +140,6 @@ fn a_restart_after_kill_9_keeps_the_crash_recording_completes_it_and_writes_a_ne
     }
 }
 
-fn next_message(socket: &UnixDatagram, until: Instant) -> Option<String> {
-    let mut buf = [0u8; 4096];
-    while Instant::now() < until {
-        match socket.recv(&mut buf) {
-            Ok(n) => return Some(String::from_utf8_lossy(&buf[..n]).into_owned()),
-            Err(_) => std::thread::sleep(Duration::from_millis(2)),
-        }
-    }
-    None
-}
-
 /// A recording directory that cannot exist (its parent is a file: refused
 /// for root too) or that is not writable: the daemon starts, answers every
 /// sample, says `recorder_state` failed on `P/status` and on the STATUS=
@@ -180,14 +170,11 @@ fn a_recording_that_cannot_be_created_leaves_the_knee_controlled_and_says_so() {
                 path.display()
             ),
         );
-        let sock = dir.join(format!("notify{k}.sock"));
-        let socket = UnixDatagram::bind(&sock).unwrap();
-        socket.set_nonblocking(true).unwrap();
-        let sock_env = sock.to_str().unwrap().to_string();
+        let socket = NotifySocket::bind(&dir, &format!("notify{k}.sock"));
         let mut daemon = start_daemon(
             &cfg,
             &[],
-            &[("NOTIFY_SOCKET", &sock_env)],
+            &[socket.env()],
             dir.join(format!("daemon{k}.log")),
             &inst,
         );
@@ -210,7 +197,7 @@ fn a_recording_that_cannot_be_created_leaves_the_knee_controlled_and_says_so() {
         assert!(daemon.running(), "the daemon goes on");
         let until = Instant::now() + Duration::from_secs(5);
         let mut said = false;
-        while let Some(m) = next_message(&socket, until) {
+        while let Some(m) = socket.next_message(until) {
             if m.starts_with("STATUS=") && m.contains("RECORDER FAILED") {
                 said = true;
                 break;

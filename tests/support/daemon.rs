@@ -468,3 +468,147 @@ pub fn steady_mb_per_hour(path: &Path, rec: &rorag_record::Recording) -> f64 {
     };
     (bytes.len().saturating_sub(at)) as f64 / span_s * 3600.0 / 1e6
 }
+
+/// A fake systemd notification socket (`$NOTIFY_SOCKET`): a non-blocking
+/// datagram socket bound in a test's directory, which a daemon started
+/// with [`NotifySocket::env`] sends `READY=1`, `STATUS=` ... to.
+pub struct NotifySocket {
+    path: PathBuf,
+    socket: std::os::unix::net::UnixDatagram,
+}
+
+impl NotifySocket {
+    /// Binds `dir/name`.
+    pub fn bind(dir: &Path, name: &str) -> NotifySocket {
+        let path = dir.join(name);
+        let socket = std::os::unix::net::UnixDatagram::bind(&path).expect("bind the notify socket");
+        socket
+            .set_nonblocking(true)
+            .expect("non-blocking notify socket");
+        NotifySocket { path, socket }
+    }
+
+    /// The socket's path, as the daemon's environment gives it.
+    pub fn path_str(&self) -> &str {
+        self.path.to_str().expect("utf-8 socket path")
+    }
+
+    /// The environment entry that points a daemon at it.
+    pub fn env(&self) -> (&'static str, &str) {
+        ("NOTIFY_SOCKET", self.path_str())
+    }
+
+    /// The next notification, or `None` once `until` passes.
+    pub fn next_message(&self, until: Instant) -> Option<String> {
+        let mut buf = [0u8; 4096];
+        while Instant::now() < until {
+            match self.socket.recv(&mut buf) {
+                Ok(n) => return Some(String::from_utf8_lossy(&buf[..n]).into_owned()),
+                Err(_) => std::thread::sleep(Duration::from_micros(200)),
+            }
+        }
+        None
+    }
+
+    /// Waits (at most 10 s after `spawned`) for `READY=1` from `daemon`;
+    /// how long after `spawned` it came. Panics with the daemon's log when
+    /// it does not.
+    pub fn ready_after(&self, spawned: Instant, daemon: &Proc) -> Duration {
+        let until = spawned + Duration::from_secs(10);
+        while let Some(m) = self.next_message(until) {
+            if m.starts_with("READY=1") {
+                return spawned.elapsed();
+            }
+        }
+        panic!("no READY=1 within 10 s; log:\n{}", daemon.log_text());
+    }
+}
+
+/// Starts `rorag run --config CONFIG` with `env` and `NOTIFY_SOCKET` set to
+/// `notify` (the log in `log`), and waits for its `READY=1`; the daemon
+/// and how long after the spawn READY came.
+pub fn start_notified(
+    config: &Path,
+    env: &[(&str, &str)],
+    log: PathBuf,
+    notify: &NotifySocket,
+) -> (Proc, Duration) {
+    // Built (or found current) before the spawn is timed.
+    let _ = crate::rorag_bin();
+    let mut all = env.to_vec();
+    all.push(notify.env());
+    let spawned = Instant::now();
+    let daemon = Proc::start(
+        &["run", "--config", config.to_str().expect("utf-8 path")],
+        &all,
+        log,
+    );
+    let ready = notify.ready_after(spawned, &daemon);
+    (daemon, ready)
+}
+
+/// Pairs of daemons started together on one instance each: asserts that
+/// exactly one of every pair runs and the other exits 1 naming "another
+/// daemon" (within 3 s of the starts), then stops the survivors cleanly.
+pub fn assert_one_of_each_pair_runs(mut pairs: Vec<(Proc, Proc)>) {
+    // Let every loser fail (it exits within a second of its start).
+    std::thread::sleep(Duration::from_secs(3));
+    for (k, (a, b)) in pairs.iter_mut().enumerate() {
+        let (ra, rb) = (a.running(), b.running());
+        assert!(
+            ra ^ rb,
+            "pair {k}: exactly one daemon must run (a {ra}, b {rb});\na: {}\nb: {}",
+            a.log_text(),
+            b.log_text()
+        );
+        let loser = if ra { &mut *b } else { &mut *a };
+        assert_eq!(loser.wait(Duration::from_secs(5)).code(), Some(1));
+        assert!(
+            loser.log_text().contains("another daemon"),
+            "{}",
+            loser.log_text()
+        );
+    }
+    for (mut a, mut b) in pairs {
+        for p in [&mut a, &mut b] {
+            if p.running() {
+                assert!(p.stop(), "clean stop: {}", p.log_text());
+            }
+        }
+    }
+}
+
+/// `systemd-analyze verify` of a shipped unit's `text`, its `ExecStart`
+/// pointed at the built binary (verify checks that it is executable),
+/// written to a temp dir as `file_name`: whether it passed and its stderr,
+/// or `None` (after a `SKIP` line) where `systemd-analyze` is not installed.
+pub fn systemd_analyze_verify(text: &str, file_name: &str) -> Option<(bool, String)> {
+    let available = Process::new("systemd-analyze")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !available {
+        eprintln!("SKIP: systemd-analyze not installed; {file_name} not verified");
+        return None;
+    }
+    let dir = crate::temp_dir(&format!("verify-{file_name}"));
+    let local = dir.join(file_name);
+    std::fs::write(
+        &local,
+        text.replace(
+            "/usr/bin/rorag",
+            crate::rorag_bin().to_str().expect("utf-8"),
+        ),
+    )
+    .expect("write the unit");
+    let out = Process::new("systemd-analyze")
+        .arg("verify")
+        .arg(&local)
+        .output()
+        .expect("systemd-analyze verify");
+    let _ = std::fs::remove_dir_all(&dir);
+    Some((
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    ))
+}

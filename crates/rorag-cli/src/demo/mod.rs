@@ -178,10 +178,11 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
     let source = load_walk(options, &profile)?;
     let core = calibrate_start(&source.walk)?;
     let instance = format!("rorag-demo-{}", std::process::id());
-    // The demo's own iceoryx2 domain, in its private working directory:
-    // the daemon and the simulator name it, nothing of the service's is touched.
+    // The demo's own iceoryx2 domain, in its private working directory
+    // (or a short directory of its own beside it): the daemon and the
+    // simulator name it, nothing of the service's is touched.
     let work_dir = std::env::temp_dir().join(format!("rorag-demo-{}", std::process::id()));
-    let root_dir = root_dir_of(&work_dir);
+    let root_dir = demo_root_dir(&work_dir)?;
     // Real-time scheduling when permitted (root, CAP_SYS_NICE, LimitRTPRIO):
     // the simulator (the "sensor") above the control loop, as on the knee.
     let fifo = rorag_daemon::realtime::fifo_permitted();
@@ -233,9 +234,10 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         sim_plant.as_ref(),
     )?;
     // Both processes are gone: the demo's domain leaves nothing behind.
-    if let Ok(domain) = rorag_protocol::Domain::new(&root_dir_of(&work.dir)) {
+    if let Ok(domain) = rorag_protocol::Domain::new(&launch.root_dir) {
         domain.remove_leftovers(std::path::Path::new(rorag_protocol::domain::SHM_DIR));
     }
+    let _ = std::fs::remove_dir_all(&launch.root_dir);
     let _ = std::fs::remove_dir_all(&work.dir);
     print_report(&report);
     if report.deadline_misses > 0 {
@@ -248,9 +250,51 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
     Ok(report)
 }
 
-/// The demo's iceoryx2 domain inside its working directory.
-fn root_dir_of(work_dir: &std::path::Path) -> PathBuf {
-    work_dir.join("ipc")
+/// The demo's iceoryx2 domain: `ipc` inside its working directory when
+/// that path is short enough for iceoryx2's socket paths
+/// ([`rorag_protocol::domain::MAX_ROOT_DIR_BYTES`]: a long `TMPDIR` makes
+/// it too long), else a fresh directory of its own (mode 0700, created
+/// here, never one that was there before) under `$XDG_RUNTIME_DIR` or
+/// `/tmp`, whichever gives a path that fits.
+fn demo_root_dir(work_dir: &std::path::Path) -> Result<PathBuf, CliError> {
+    use std::os::unix::fs::DirBuilderExt;
+    let max = rorag_protocol::domain::MAX_ROOT_DIR_BYTES;
+    let inside = work_dir.join("ipc");
+    if inside.as_os_str().len() <= max {
+        return Ok(inside);
+    }
+    let pid = std::process::id();
+    let bases: Vec<PathBuf> = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(PathBuf::from)
+        .filter(|d| d.is_absolute())
+        .into_iter()
+        .chain([PathBuf::from("/tmp")])
+        .collect();
+    for base in &bases {
+        for n in 0..100u32 {
+            let dir = base.join(format!("rorag-demo-{pid}-{n}"));
+            if dir.as_os_str().len() > max {
+                break;
+            }
+            match std::fs::DirBuilder::new().mode(0o700).create(&dir) {
+                Ok(()) => return Ok(dir),
+                // Someone else's (or a leftover): never reused.
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+                Err(_) => break,
+            }
+        }
+    }
+    Err(CliError::Failed(format!(
+        "no directory for the demo's iceoryx2 domain: {} is longer than the {max} bytes \
+         iceoryx2's socket paths allow below it, and none could be created under {} \
+         (set TMPDIR to a shorter directory)",
+        inside.display(),
+        bases
+            .iter()
+            .map(|b| b.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" or ")
+    )))
 }
 
 /// Refuses settings out of range before anything starts; returns the speed
