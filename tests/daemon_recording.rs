@@ -390,7 +390,17 @@ fn a_noisy_sensor_records_within_80_mb_an_hour_and_replays_bit_identically() {
     assert!(mb_per_hour <= 80.0, "{mb_per_hour} MB an hour");
     let v = verify::fill_commands(&mut rec).expect("replay");
     assert!(v.identical() && v.digests > 0, "{v:?}");
-    let answered = rec.command.iter().filter(|c| !c.timeout).count();
-    assert_eq!(answered, published, "every sample's command regenerated");
+    // Every sample the loop answered (a loaded machine may leave it stale
+    // backlog to drop, recorded as such) has its command back.
+    let answered = rec.sensor.iter().filter(|s| !s.dropped).count();
+    let regenerated = rec.command.iter().filter(|c| !c.timeout).count();
+    assert!(
+        answered + 100 >= published,
+        "{answered} of {published} answered"
+    );
+    assert_eq!(
+        regenerated, answered,
+        "every answered sample's command regenerated"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -226,3 +226,146 @@ fn garbage_files_are_refused_by_name_in_bounded_memory() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Writes a synthetic recording of `seconds` at 1 kHz through the daemon's
+/// recorder thread (commands computed by a control loop, as the daemon
+/// does, with sensor noise from [`Random`]), as fast as it can, in `dir`
+/// (run naming, stem `long`); the run's id.
+fn long_recording(dir: &Path, seconds: u64) -> String {
+    use rorag_daemon::recorder::{Record, RecorderSetup, RecordingInfo, spawn};
+    let core = rorag_daemon::testing::core_config();
+    let setup = RecorderSetup {
+        config: rorag_daemon::daemon_config::RecorderConfig {
+            enabled: true,
+            path: dir.join("long.mcap").to_string_lossy().into_owned(),
+            ..Default::default()
+        },
+        info: RecordingInfo {
+            core_toml: toml::to_string(&core).unwrap(),
+            file_toml: String::new(),
+            instance: "long".into(),
+        },
+    };
+    let (mut handle, thread) = spawn(setup, rorag_daemon::notify::Notifier::default());
+    let mut lp = rorag_daemon::control::ControlLoop::new(
+        rorag_core::Generator::new(&core).unwrap(),
+        u64::MAX,
+        0,
+    );
+    let mut noise = Random(0x9e37_79b9_7f4a_7c15);
+    let mut bytes = [0u8; 16];
+    for k in 0..seconds * 1000 {
+        let t_ns = 1_000_000_000 + k * 1_000_000;
+        let phase = k as f64 * 1e-3 * 2.0 * std::f64::consts::PI / 1.1;
+        noise.fill(&mut bytes);
+        let [a, b] = [0, 8].map(|i| {
+            (u64::from_le_bytes(bytes[i..i + 8].try_into().unwrap()) >> 11) as f64
+                / (1u64 << 53) as f64
+                - 0.5
+        });
+        let sample = rorag_protocol::SensorSample::new(
+            k,
+            t_ns,
+            10.0 + 20.0 * phase.cos() + a,
+            30.0 - 30.0 * phase.cos() + b,
+            0,
+        );
+        let command = lp.on_sample(&sample, t_ns).unwrap();
+        while !handle.push(Record::Step {
+            sample,
+            command,
+            recv_ns: t_ns + 10,
+            sent_ns: t_ns + 20,
+        }) {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+    let summary = thread.finish();
+    assert_eq!(summary.error, None);
+    let runs = rorag_record::naming::runs_in(dir, "long");
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    runs[0].id.clone()
+}
+
+/// Runs `rorag ARGS` to its end; its exit status, stderr and peak resident
+/// memory (`ru_maxrss` of wait4), bytes.
+fn rorag_peak_rss(args: &[&str], log: &Path) -> (std::process::ExitStatus, String, u64) {
+    use std::os::unix::process::ExitStatusExt;
+    let err = std::fs::File::create(log).unwrap();
+    // Reaped by wait4 below, which also gives its peak memory.
+    #[allow(clippy::zombie_processes)]
+    let child = std::process::Command::new(rorag_suite::rorag_bin())
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(err)
+        .spawn()
+        .expect("spawn rorag");
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value to be written over.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: wait4 on our own child with valid pointers.
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t, "wait4");
+    (
+        std::process::ExitStatus::from_raw(status),
+        std::fs::read_to_string(log).unwrap_or_default(),
+        usage.ru_maxrss as u64 * 1024,
+    )
+}
+
+/// `rorag replay --input` and `rorag recordings export` stream a long run:
+/// their peak memory stays within 64 MB (measured, `ru_maxrss`) on a run of
+/// `RORAG_LONG_RECORDING_S` seconds at 1 kHz (default 600; BENCHMARKS.md
+/// has the hour's figures), where a replay of the run in memory takes
+/// about 0.3 MB a second of it; every sample gets its row.
+#[test]
+fn a_long_recording_replays_and_exports_in_bounded_memory() {
+    let seconds: u64 = rorag_suite::env_setting("RORAG_LONG_RECORDING_S", 600);
+    let dir = temp_dir("long-recording");
+    let run = long_recording(&dir, seconds);
+    let csv = dir.join("replay.csv");
+    let (status, log, replay_rss) = rorag_peak_rss(
+        &[
+            "replay",
+            "--input",
+            dir.join(&run).to_str().unwrap(),
+            "--output",
+            csv.to_str().unwrap(),
+        ],
+        &dir.join("replay.log"),
+    );
+    assert!(status.success(), "{log}");
+    let rows = |p: &Path| {
+        std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(p).unwrap())).count()
+    };
+    assert_eq!(
+        rows(&csv),
+        seconds as usize * 1000 + 1,
+        "header + a row a sample"
+    );
+    let _ = std::fs::remove_file(&csv);
+    let export = dir.join("export.csv");
+    let (status, log, export_rss) = rorag_peak_rss(
+        &[
+            "recordings",
+            "export",
+            "--dir",
+            dir.to_str().unwrap(),
+            &run,
+            "--output",
+            export.to_str().unwrap(),
+        ],
+        &dir.join("export.log"),
+    );
+    assert!(status.success(), "{log}");
+    assert_eq!(rows(&export), seconds as usize * 1000 + 1);
+    eprintln!(
+        "{seconds} s at 1 kHz: replay peak {:.1} MB, export peak {:.1} MB",
+        replay_rss as f64 / 1e6,
+        export_rss as f64 / 1e6
+    );
+    assert!(replay_rss <= 64 << 20, "replay took {replay_rss} bytes");
+    assert!(export_rss <= 64 << 20, "export took {export_rss} bytes");
+    let _ = std::fs::remove_dir_all(&dir);
+}

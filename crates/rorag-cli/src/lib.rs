@@ -24,6 +24,7 @@ pub mod sim;
 pub mod status;
 pub mod synth;
 pub mod verify;
+pub mod verify_stream;
 
 /// Log to stderr (`RORAG_LOG` filters, default `info`; colours only on a
 /// terminal), as every subcommand does.

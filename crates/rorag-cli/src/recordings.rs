@@ -8,7 +8,7 @@
 //! A run is named by its id (`rorag-20250314T091502Z-3f9a1c2e-001`, the
 //! first column of `list`) or by `latest`.
 
-use std::io::Write as _;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use rorag_record::naming;
@@ -249,29 +249,6 @@ fn start_key(run_id: &str) -> String {
         .collect()
 }
 
-/// Reads a run's segments, saying so on stderr (a day's run takes a while).
-fn read_run(dir: &Path, run: &str) -> Result<rorag_record::Recording, CliError> {
-    let files = run_segments(dir, run)?;
-    let bytes: u64 = files
-        .iter()
-        .map(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
-        .sum();
-    eprintln!(
-        "reading {} segment(s), {:.1} MB ...",
-        files.len(),
-        bytes as f64 / 1e6
-    );
-    let n = files.len();
-    let rec = rorag_record::reader::read_with_progress(&files, |i, f| {
-        if n > 1 {
-            eprintln!("  [{}/{n}] {}", i + 1, f.display());
-        }
-    })
-    .map_err(|e| CliError::Failed(e.to_string()))?;
-    eprintln!("replaying {} samples ...", rec.sensor.len());
-    Ok(rec)
-}
-
 /// `verify`: as `rorag verify-recording` on every segment of the run.
 fn verify(a: &RunArgs) -> Result<(), CliError> {
     let files = run_segments(&a.dir, &a.run)?;
@@ -358,65 +335,26 @@ fn export(a: &ExportArgs) -> Result<(), CliError> {
     {
         return Err(CliError::Usage(format!("--from-s {f} is after --to-s {t}")));
     }
-    let mut rec = read_run(&a.run.dir, &a.run.run)?;
-    let v = crate::verify::fill_commands(&mut rec).map_err(|e| CliError::Failed(e.to_string()))?;
-    if !v.identical() {
-        return Err(CliError::Failed(format!(
-            "{}: the replay differs from the recording ({} commands, {} digests differ; \
-             `rorag recordings verify` says where); nothing exported",
-            a.run.run, v.mismatches, v.digest_mismatches
-        )));
-    }
-    let (replayed, _) =
-        crate::verify::recompute_commands(&rec).map_err(|e| CliError::Failed(e.to_string()))?;
-    let by_step: std::collections::HashMap<u64, &rorag_protocol::Command> = replayed
+    let files = run_segments(&a.run.dir, &a.run.run)?;
+    let bytes: u64 = files
         .iter()
-        .filter(|r| r.sample)
-        .map(|r| (r.step, &r.command))
-        .collect();
-    let t0 = rec.sensor.iter().find(|s| !s.dropped).map_or(0, |s| s.t_ns);
-    let werr = |e: std::io::Error| CliError::Failed(format!("{}: {e}", a.output.display()));
-    let file = std::fs::File::create_new(&a.output).map_err(werr)?;
-    let mut out = std::io::BufWriter::new(file);
-    writeln!(out, "{EXPORT_COLUMNS}").map_err(werr)?;
-    let mut rows = 0usize;
-    for s in rec.sensor.iter().filter(|s| !s.dropped) {
-        let t_s = rorag_core::time::ns_to_seconds(s.t_ns.saturating_sub(t0));
-        if a.from_s.is_some_and(|f| t_s < f) || a.to_s.is_some_and(|t| t_s > t) {
-            continue;
-        }
-        let Some(c) = by_step.get(&s.step) else {
-            continue;
-        };
-        let knee = if s.flags & rorag_protocol::SENSOR_FLAG_NO_KNEE != 0 {
-            f64::NAN
-        } else {
-            s.knee_deg
-        };
-        writeln!(
-            out,
-            "{t_s:?},{},{},{},{:?},{:?},{:?},{:?},{:?},{},{},{},{},{:?}",
-            measured(s.thigh_deg),
-            measured(knee),
-            measured(s.axial_load_n),
-            c.thigh_ref_deg,
-            c.knee_ref_deg,
-            c.damper_current_a,
-            c.omega_rad_s,
-            c.thigh_filtered_deg,
-            c.phase_a,
-            c.phase_b,
-            c.status,
-            c.gait_state,
-            c.gait_phase
-        )
-        .map_err(werr)?;
-        rows += 1;
-        if rows.is_multiple_of(1_000_000) {
-            eprintln!("  {rows} rows ...");
-        }
-    }
-    out.flush().map_err(werr)?;
+        .map(|f| std::fs::metadata(f).map_or(0, |m| m.len()))
+        .sum();
+    eprintln!(
+        "reading and replaying {} segment(s), {:.1} MB ...",
+        files.len(),
+        bytes as f64 / 1e6
+    );
+    // Written beside the output as the run is replayed (bounded memory),
+    // and put in place only once every command and digest is proved.
+    let partial = crate::verify::partial_path(&a.output);
+    let result = export_into(a, &files, &partial).and_then(|(rows, v)| {
+        std::fs::hard_link(&partial, &a.output)
+            .map(|()| (rows, v))
+            .map_err(|e| CliError::Failed(format!("{}: {e}", a.output.display())))
+    });
+    let _ = std::fs::remove_file(&partial);
+    let (rows, v) = result?;
     eprintln!(
         "exported {rows} rows of {} -> {} (every command regenerated and proved: {} recorded \
          commands, {} digests)",
@@ -426,4 +364,78 @@ fn export(a: &ExportArgs) -> Result<(), CliError> {
         v.digests
     );
     Ok(())
+}
+
+/// The export's rows into `path` as the run replays; the rows written and
+/// the verification (an error when the replay differs).
+fn export_into(
+    a: &ExportArgs,
+    files: &[PathBuf],
+    path: &Path,
+) -> Result<(usize, crate::verify::Verification), CliError> {
+    let werr = |e: std::io::Error| format!("{}: {e}", path.display());
+    let file = std::fs::File::create_new(path).map_err(|e| CliError::Failed(werr(e)))?;
+    let mut out = std::io::BufWriter::new(file);
+    writeln!(out, "{EXPORT_COLUMNS}").map_err(|e| CliError::Failed(werr(e)))?;
+    let mut rows = 0usize;
+    let mut t0 = None;
+    let (v, _) = crate::verify_stream::replay_stream(files, &mut |r, sample| {
+        let Some(s) = sample else {
+            return Ok(());
+        };
+        // The first sample with a command: the first not dropped (the
+        // loop answers every sample of its own layout).
+        let t0 = *t0.get_or_insert(s.t_ns);
+        let t_s = rorag_core::time::ns_to_seconds(s.t_ns.saturating_sub(t0));
+        if a.from_s.is_some_and(|f| t_s < f) || a.to_s.is_some_and(|t| t_s > t) {
+            return Ok(());
+        }
+        export_row(&mut out, t_s, s, &r.command).map_err(werr)?;
+        rows += 1;
+        if rows.is_multiple_of(1_000_000) {
+            eprintln!("  {rows} rows ...");
+        }
+        Ok(())
+    })
+    .map_err(|e| CliError::Failed(e.to_string()))?;
+    if !v.identical() {
+        return Err(CliError::Failed(format!(
+            "{}: the replay differs from the recording ({} commands, {} digests differ; \
+             `rorag recordings verify` says where); nothing exported",
+            a.run.run, v.mismatches, v.digest_mismatches
+        )));
+    }
+    out.flush().map_err(|e| CliError::Failed(werr(e)))?;
+    Ok((rows, v))
+}
+
+/// One exported row: the sample as measured, the command it got.
+fn export_row(
+    out: &mut impl Write,
+    t_s: f64,
+    s: &rorag_record::messages::SensorMsg,
+    c: &rorag_protocol::Command,
+) -> std::io::Result<()> {
+    let knee = if s.flags & rorag_protocol::SENSOR_FLAG_NO_KNEE != 0 {
+        f64::NAN
+    } else {
+        s.knee_deg
+    };
+    writeln!(
+        out,
+        "{t_s:?},{},{},{},{:?},{:?},{:?},{:?},{:?},{},{},{},{},{:?}",
+        measured(s.thigh_deg),
+        measured(knee),
+        measured(s.axial_load_n),
+        c.thigh_ref_deg,
+        c.knee_ref_deg,
+        c.damper_current_a,
+        c.omega_rad_s,
+        c.thigh_filtered_deg,
+        c.phase_a,
+        c.phase_b,
+        c.status,
+        c.gait_state,
+        c.gait_phase
+    )
 }

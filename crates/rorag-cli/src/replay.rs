@@ -162,23 +162,15 @@ pub fn replay_command(args: ReplayArgs) -> Result<(), OfflineError> {
                 .unwrap_or_default();
             let fail = |e: String| OfflineError::Replay(format!("{name}: {e}"));
             // The reader stops at the first unreadable record and
-            // says so (`Recording::damage`): a file cut short.
+            // says so: a file cut short, refused unless accepted.
             if inputs.len() > 1 {
                 eprintln!("replaying {} segments: {name} ...", inputs.len());
             }
-            let rec = rorag_record::read(&inputs).map_err(|e| fail(e.to_string()))?;
-            if let Some(damage) = rec.damage {
-                if !accept_cut_short {
-                    return Err(fail(format!(
-                        "the recording was cut short ({damage}); \
-                         `rorag recover` finishes it, or pass --accept-cut-short \
-                         to replay the {} samples before the cut",
-                        rec.sensor.len()
-                    )));
-                }
-                cut_short = Some(damage);
-            }
-            crate::verify::recording_to_replay_csv(&inputs, &output).map_err(fail)?
+            let (summary, damage) =
+                crate::verify::recording_to_replay_csv(&inputs, &output, accept_cut_short)
+                    .map_err(fail)?;
+            cut_short = damage;
+            summary
         }
         (true, _) => {
             return Err(OfflineError::Usage(

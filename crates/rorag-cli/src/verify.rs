@@ -130,7 +130,12 @@ pub struct ReplayedStep {
 }
 
 fn control_loop(rec: &Recording) -> Result<ControlLoop, VerifyError> {
-    let core: rorag_core::Config = toml::from_str(&rec.core_toml)
+    control_loop_of(&rec.core_toml)
+}
+
+/// A fresh control loop of a recording's `core_toml`, as the replay runs it.
+pub(crate) fn control_loop_of(core_toml: &str) -> Result<ControlLoop, VerifyError> {
+    let core: rorag_core::Config = toml::from_str(core_toml)
         .map_err(|e| VerifyError::Config(format!("does not parse: {e}")))?;
     let generator = Generator::new(&core).map_err(|e| VerifyError::Config(e.to_string()))?;
     // Timeouts are replayed where they were recorded, not re-timed: the
@@ -307,11 +312,8 @@ pub fn recomputed_rows(rec: &Recording) -> Result<ReplayRows, VerifyError> {
     Ok((t_s, thigh, out))
 }
 
-/// Reads a recording and checks that replay equals it bit for bit; the
-/// rows for `rorag replay --input run.mcap`.
-pub fn verified_rows(inputs: &[PathBuf]) -> Result<ReplayRows, VerifyError> {
-    let rec = rorag_record::read(inputs)?;
-    let v = verify(&rec)?;
+/// The error of a replay that differs from the recording, if it does.
+pub fn differs(v: &Verification) -> Result<(), VerifyError> {
     if v.mismatches > 0 {
         return Err(VerifyError::Mismatch {
             mismatches: v.mismatches,
@@ -327,20 +329,83 @@ pub fn verified_rows(inputs: &[PathBuf]) -> Result<ReplayRows, VerifyError> {
             last_step,
         });
     }
-    recomputed_rows(&rec)
+    Ok(())
+}
+
+/// A file beside `output` to write into before it is known good
+/// (renamed to `output` then): a replay that fails leaves nothing.
+pub(crate) fn partial_path(output: &std::path::Path) -> PathBuf {
+    let mut name = output.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".partial-{}", std::process::id()));
+    output.with_file_name(name)
 }
 
 /// `rorag replay --input run.mcap --output out.csv`: re-runs the loop over
-/// a recording (its own configuration, its timeouts and parameter changes),
-/// checks on the way that the replay equals the recorded commands bit for
-/// bit, and writes the same CSV as a walk replay, one row per recorded
-/// sample.
+/// a recording (its own configuration, its timeouts and parameter changes)
+/// as it is read ([`crate::verify_stream::replay_stream`]: bounded memory
+/// however long the run), checks on the way that the replay equals the
+/// recorded commands and digests bit for bit, and writes the same CSV as a
+/// walk replay, one row per recorded sample. A recording that does not
+/// replay, or one cut short (a crash) unless `accept_cut_short`, leaves no
+/// output. The summary, and the damage of a cut-short run accepted.
 pub fn recording_to_replay_csv(
     inputs: &[PathBuf],
     output: &std::path::Path,
-) -> Result<crate::offline::ReplaySummary, String> {
-    let (t_s, thigh, outputs) = verified_rows(inputs).map_err(|e| e.to_string())?;
-    crate::offline::write_replay_csv(output, &t_s, &thigh, &outputs).map_err(|e| e.to_string())
+    accept_cut_short: bool,
+) -> Result<(crate::offline::ReplaySummary, Option<String>), String> {
+    let partial = partial_path(output);
+    let result = replay_csv_into(inputs, &partial, accept_cut_short).and_then(|done| {
+        std::fs::rename(&partial, output)
+            .map(|()| done)
+            .map_err(|e| format!("{}: {e}", output.display()))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    result
+}
+
+fn replay_csv_into(
+    inputs: &[PathBuf],
+    path: &std::path::Path,
+    accept_cut_short: bool,
+) -> Result<(crate::offline::ReplaySummary, Option<String>), String> {
+    use std::io::Write;
+    let werr = |e: std::io::Error| format!("{}: {e}", path.display());
+    let file = std::fs::File::create(path).map_err(werr)?;
+    let mut w = std::io::BufWriter::new(file);
+    writeln!(w, "{}", crate::offline::REPLAY_COLUMNS).map_err(werr)?;
+    let mut summary = crate::offline::ReplaySummary {
+        rows: 0,
+        rejected: 0,
+    };
+    let (v, streamed) = crate::verify_stream::replay_stream(inputs, &mut |r, sample| {
+        let Some(s) = sample else {
+            return Ok(());
+        };
+        let o = output_of(&r.command);
+        if o.status.has(rorag_core::Status::REJECTED) {
+            summary.rejected += 1;
+        }
+        summary.rows += 1;
+        let t_s = rorag_core::time::ns_to_seconds(s.t_ns);
+        rorag_formats::replay::write_replay_row(&mut w, t_s, s.thigh_deg, &o)
+            .map_err(|e| format!("{}: {e}", path.display()))
+    })
+    .map_err(|e| e.to_string())?;
+    differs(&v).map_err(|e| e.to_string())?;
+    let damage = streamed.streamed.damage;
+    if let Some(damage) = &damage
+        && !accept_cut_short
+    {
+        return Err(format!(
+            "the recording was cut short ({damage}); `rorag recover` finishes it, or pass \
+             --accept-cut-short to replay the {} samples before the cut",
+            streamed.samples
+        ));
+    }
+    w.flush().map_err(werr)?;
+    Ok((summary, damage))
 }
 
 /// `rorag verify-recording`'s arguments.

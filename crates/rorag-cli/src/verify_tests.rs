@@ -98,12 +98,12 @@ fn a_recording_written_in_process_replays_bit_identically() {
     let rec = rorag_record::read(&files).unwrap();
     assert_eq!(rec.sensor.len(), 3000);
     let v = verify(&rec).unwrap();
-    // 1 in 20 sample commands (steps 20, 40, ... 3000; the timeout took
+    // 1 in 40 sample commands (steps 40, 80, ... 3000; the timeout took
     // step 2002) and the timeout; the digests cover all 3001.
-    assert_eq!(rec.decimation(), 20);
+    assert_eq!(rec.decimation(), 40);
     assert_eq!(
         (v.compared, v.mismatches, v.missing, v.dropped_steps),
-        (150 + 1, 0, 0, 0)
+        (75 + 1, 0, 0, 0)
     );
     assert_eq!(
         (
@@ -118,13 +118,51 @@ fn a_recording_written_in_process_replays_bit_identically() {
     assert_eq!((t.len(), thigh.len(), outs.len()), (3000, 3000, 3000));
     assert!(thigh[1500].is_nan());
     let csv = dir.join("unit.csv");
-    let summary = recording_to_replay_csv(&files, &csv).unwrap();
+    let (summary, damage) = recording_to_replay_csv(&files, &csv, false).unwrap();
+    assert_eq!(damage, None);
     assert_eq!(summary.rows, 3000);
     assert_eq!(summary.rejected, 1, "the NaN sample");
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 3001, "header + one row per sample");
     assert!(text.starts_with(crate::offline::REPLAY_COLUMNS));
+    // The streamed replay writes what the replay of the run in memory does.
+    let whole = dir.join("whole.csv");
+    crate::offline::write_replay_csv(&whole, &t, &thigh, &outs).unwrap();
+    assert_eq!(text, std::fs::read_to_string(&whole).unwrap());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The replay as the file is read gives the verification of the replay of
+/// the whole run in memory, figure for figure: decimated or full rate,
+/// with a dropped record, with a flipped bit.
+#[test]
+fn the_streamed_replay_verifies_as_the_replay_in_memory() {
+    for (k, (drop_step, flip_step, full)) in [
+        (None, None, false),
+        (None, None, true),
+        (Some(2500), None, false),
+        (Some(2500), None, true),
+        (None, Some(1234), false),
+        (None, Some(1234), true),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let dir = temp_dir(&format!("verify-stream-unit-{k}"));
+        let files = record_as(&dir, drop_step, flip_step, full);
+        let whole = verify(&rorag_record::read(&files).unwrap()).unwrap();
+        let mut steps = Vec::new();
+        let (streamed, summary) = crate::verify_stream::replay_stream(&files, &mut |r, _| {
+            steps.push(r.step);
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(streamed, whole, "case {k}");
+        assert!(steps.windows(2).all(|w| w[0] < w[1]), "in step order");
+        assert_eq!(steps.len(), whole.steps);
+        assert_eq!(summary.samples, 3000 - u64::from(drop_step.is_some()));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
 
 #[test]
@@ -149,7 +187,7 @@ fn a_flipped_bit_in_an_unrecorded_command_fails_the_digest_of_its_block() {
     let rec = rorag_record::read(&files).unwrap();
     assert!(
         rec.command.iter().all(|c| c.step != 1234),
-        "step 1234 is not one of the recorded 1 in 20"
+        "step 1234 is not one of the recorded 1 in 40"
     );
     let v = verify(&rec).unwrap();
     assert_eq!(v.mismatches, 0, "every recorded command is right");
@@ -160,10 +198,9 @@ fn a_flipped_bit_in_an_unrecorded_command_fails_the_digest_of_its_block() {
         "{first}..={last}"
     );
     assert!(!v.identical());
-    let e = verified_rows(&files).unwrap_err().to_string();
-    assert!(e.contains(&format!("steps {first}..={last}")), "{e}");
     let csv = dir.join("flip.csv");
-    assert!(recording_to_replay_csv(&files, &csv).is_err());
+    let e = recording_to_replay_csv(&files, &csv, false).unwrap_err();
+    assert!(e.contains(&format!("steps {first}..={last}")), "{e}");
     assert!(
         !csv.exists(),
         "nothing written for a recording that does not replay"
@@ -191,7 +228,7 @@ fn a_dropped_record_is_counted_as_a_dropped_step() {
     let files = record(&dir2, Some(2500));
     let v = verify(&rorag_record::read(&files).unwrap()).unwrap();
     assert_eq!(v.dropped_steps, 1);
-    assert_eq!(v.compared, 150, "149 of the 1 in 20 and the timeout");
+    assert_eq!(v.compared, 76, "75 of the 1 in 40 and the timeout");
     let _ = std::fs::remove_dir_all(&dir2);
     // The loop never saw sample 2500 in replay: what follows may differ,
     // and it is reported, not hidden.

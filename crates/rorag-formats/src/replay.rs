@@ -82,10 +82,21 @@ pub fn write_replay_rows<W: Write>(
             rejected += 1;
         }
         rows += 1;
-        write_output(out, *t, *x, o)?;
-        writeln!(out)?;
+        write_replay_row(out, *t, *x, o)?;
     }
     Ok(ReplaySummary { rows, rejected })
+}
+
+/// One row of [`write_replay_rows`] (after its header), line end included:
+/// for a writer that has the rows one at a time.
+pub fn write_replay_row<W: Write>(
+    out: &mut W,
+    t_s: f64,
+    thigh_deg: f64,
+    o: &Output,
+) -> std::io::Result<()> {
+    write_output(out, t_s, thigh_deg, o)?;
+    writeln!(out)
 }
 
 /// [`write_replay_rows`] of a closed-loop run, with the

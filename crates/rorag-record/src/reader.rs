@@ -505,6 +505,81 @@ impl Lengths {
     }
 }
 
+/// Where a read puts what it finds, record by record in file order: a
+/// [`Recording`] keeps every row; a streaming consumer ([`stream`]) uses
+/// each and lets it go. An `Err` from a sink stops the read (the file is
+/// not as the recorder writes it).
+pub trait RecordSink {
+    /// The first file's `config` metadata (core and file TOML).
+    fn config(&mut self, core_toml: String, file_toml: String);
+    /// The first file's `rorag` metadata: payload layout and command
+    /// decimation (1 when absent).
+    fn layout(&mut self, layout_version: u32, command_decimation: u64);
+    /// The buffer a sensor batch is decoded into (appended to).
+    fn sensor_rows(&mut self) -> &mut Vec<SensorMsg>;
+    /// The rows appended to [`RecordSink::sensor_rows`] since the last call
+    /// are complete (one batch, or one full-rate sample).
+    fn sensor_done(&mut self) -> Result<(), String>;
+    /// A `/rorag/command` message.
+    fn command(&mut self, c: CommandMsg) -> Result<(), String>;
+    /// A `/rorag/params` message.
+    fn params(&mut self, p: ParamsMsg) -> Result<(), String>;
+    /// A `/rorag/command/digest` message.
+    fn digest(&mut self, d: DigestMsg) -> Result<(), String>;
+    /// A `/rorag/timing` message.
+    fn timing(&mut self, t: TimingMsg);
+    /// A `/rorag/status` message.
+    fn status(&mut self, s: StatusMsg);
+    /// A `/rorag/sim/plant` message.
+    fn plant(&mut self, p: PlantMsg);
+}
+
+impl RecordSink for Recording {
+    fn config(&mut self, core_toml: String, file_toml: String) {
+        self.core_toml = core_toml;
+        self.file_toml = file_toml;
+    }
+    fn layout(&mut self, layout_version: u32, command_decimation: u64) {
+        self.layout_version = layout_version;
+        self.command_decimation = command_decimation;
+    }
+    fn sensor_rows(&mut self) -> &mut Vec<SensorMsg> {
+        &mut self.sensor
+    }
+    fn sensor_done(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    fn command(&mut self, c: CommandMsg) -> Result<(), String> {
+        self.command.push(c);
+        Ok(())
+    }
+    fn params(&mut self, p: ParamsMsg) -> Result<(), String> {
+        self.params.push(p);
+        Ok(())
+    }
+    fn digest(&mut self, d: DigestMsg) -> Result<(), String> {
+        self.digests.push(d);
+        Ok(())
+    }
+    fn timing(&mut self, t: TimingMsg) {
+        self.timing.push(t);
+    }
+    fn status(&mut self, s: StatusMsg) {
+        self.status.push(s);
+    }
+    fn plant(&mut self, p: PlantMsg) {
+        self.plant.push(p);
+    }
+}
+
+/// What one file read said of itself, and how far it could be read.
+struct FileRead {
+    info: FileInfo,
+    damage: Option<String>,
+    /// A non-empty `config` was among the records (first file only).
+    config: bool,
+}
+
 fn read_unguarded<R: std::io::Read>(
     path: &Path,
     src: R,
@@ -512,13 +587,33 @@ fn read_unguarded<R: std::io::Read>(
     rec: &mut Recording,
     first: bool,
 ) -> Result<(), RecordingError> {
+    let read = read_into_sink(path, src, len, rec, first)?;
+    if rec.damage.is_none() {
+        rec.damage = read.damage;
+    }
+    rec.files.push(read.info);
+    Ok(())
+}
+
+fn read_into_sink<R: std::io::Read, S: RecordSink + ?Sized>(
+    path: &Path,
+    src: R,
+    len: Option<u64>,
+    rec: &mut S,
+    first: bool,
+) -> Result<FileRead, RecordingError> {
     let mut walker = Walker::start(path, src, len).map_err(|e| e.into_recording_error(path))?;
     let mut info = FileInfo {
         path: path.to_path_buf(),
         run_id: None,
         segment: None,
     };
+    let corrupt = |detail: String| RecordingError::Corrupt {
+        path: path.to_path_buf(),
+        detail,
+    };
     let mut config_seen = !first;
+    let mut config = false;
     loop {
         let event = match walker.next_event() {
             Ok(Some(e)) => e,
@@ -528,65 +623,120 @@ fn read_unguarded<R: std::io::Read>(
         match event {
             Event::Metadata(m) if m.name == "config" && !config_seen => {
                 config_seen = true;
-                rec.core_toml = m.metadata.get("core_toml").cloned().unwrap_or_default();
-                rec.file_toml = m.metadata.get("file_toml").cloned().unwrap_or_default();
+                let core_toml = m.metadata.get("core_toml").cloned().unwrap_or_default();
+                config = !core_toml.is_empty();
+                rec.config(
+                    core_toml,
+                    m.metadata.get("file_toml").cloned().unwrap_or_default(),
+                );
             }
             Event::Metadata(m) if m.name == "rorag" => {
                 info.run_id = m.metadata.get("run_id").cloned();
                 info.segment = m.metadata.get("segment").and_then(|s| s.parse().ok());
                 if first {
-                    rec.layout_version = m
-                        .metadata
-                        .get("layout_version")
-                        .and_then(|s| s.parse().ok())
-                        .unwrap_or(0);
-                    rec.command_decimation = m
-                        .metadata
-                        .get("command_decimation")
-                        .and_then(|s| s.parse().ok())
-                        .unwrap_or(1);
+                    rec.layout(
+                        m.metadata
+                            .get("layout_version")
+                            .and_then(|s| s.parse().ok())
+                            .unwrap_or(0),
+                        m.metadata
+                            .get("command_decimation")
+                            .and_then(|s| s.parse().ok())
+                            .unwrap_or(1),
+                    );
                 }
             }
             Event::Metadata(_) => {}
             Event::Message { channel, data, .. } => match channel.topic.as_str() {
-                topic::SENSOR => rec.sensor.push(parse(path, topic::SENSOR, data)?),
+                topic::SENSOR => {
+                    let sample = parse(path, topic::SENSOR, data)?;
+                    rec.sensor_rows().push(sample);
+                    rec.sensor_done().map_err(corrupt)?;
+                }
                 topic::COMMAND if channel.message_encoding == "cdr" => {
-                    rec.command
-                        .push(crate::messages::command_cdr::decode(data).map_err(|why| {
-                            RecordingError::Corrupt {
-                                path: path.to_path_buf(),
-                                detail: format!("{} message: {why}", topic::COMMAND),
-                            }
-                        })?)
+                    let c = crate::messages::command_cdr::decode(data)
+                        .map_err(|why| corrupt(format!("{} message: {why}", topic::COMMAND)))?;
+                    rec.command(c).map_err(corrupt)?;
                 }
-                topic::COMMAND => rec.command.push(parse(path, topic::COMMAND, data)?),
-                topic::TIMING => rec.timing.push(parse(path, topic::TIMING, data)?),
-                topic::STATUS => rec.status.push(parse(path, topic::STATUS, data)?),
-                topic::PARAMS => rec.params.push(parse(path, topic::PARAMS, data)?),
-                topic::PLANT => rec.plant.push(parse(path, topic::PLANT, data)?),
-                topic::COMMAND_DIGEST => {
-                    rec.digests.push(parse(path, topic::COMMAND_DIGEST, data)?)
-                }
+                topic::COMMAND => rec
+                    .command(parse(path, topic::COMMAND, data)?)
+                    .map_err(corrupt)?,
+                topic::TIMING => rec.timing(parse(path, topic::TIMING, data)?),
+                topic::STATUS => rec.status(parse(path, topic::STATUS, data)?),
+                topic::PARAMS => rec
+                    .params(parse(path, topic::PARAMS, data)?)
+                    .map_err(corrupt)?,
+                topic::PLANT => rec.plant(parse(path, topic::PLANT, data)?),
+                topic::COMMAND_DIGEST => rec
+                    .digest(parse(path, topic::COMMAND_DIGEST, data)?)
+                    .map_err(corrupt)?,
                 topic::SENSOR_BATCH => {
-                    crate::batch::decode(data, &mut rec.sensor).map_err(|why| {
-                        RecordingError::Corrupt {
-                            path: path.to_path_buf(),
-                            detail: format!("{} message: {why}", topic::SENSOR_BATCH),
-                        }
-                    })?
+                    crate::batch::decode(data, rec.sensor_rows()).map_err(|why| {
+                        corrupt(format!("{} message: {why}", topic::SENSOR_BATCH))
+                    })?;
+                    rec.sensor_done().map_err(corrupt)?;
                 }
                 _ => {}
             },
         }
     }
-    if rec.damage.is_none() {
-        rec.damage = walker
-            .damage
-            .take()
-            .map(|d| format!("{}: {d}", path.display()));
+    let damage = walker
+        .damage
+        .take()
+        .map(|d| format!("{}: {d}", path.display()));
+    Ok(FileRead {
+        info,
+        damage,
+        config,
+    })
+}
+
+/// What [`stream`] read: the files (their run and segment) and why reading
+/// stopped early, if it did.
+#[derive(Debug, Clone, Default)]
+pub struct Streamed {
+    /// The files read, in order.
+    pub files: Vec<FileInfo>,
+    /// Why reading stopped before the end of a file (cut short), if it did.
+    pub damage: Option<String>,
+}
+
+/// Reads the segments of one recording, in order, into `sink`, record by
+/// record: memory stays within what [`read_into`] needs for one file (one
+/// record and one chunk) plus what the sink keeps, however long the
+/// recording. The same checks as [`read`]: one run, consecutive segments,
+/// a `config` in the first file; a panic of the `mcap` crate is an error.
+/// What the sink was given before an error stays given.
+pub fn stream(paths: &[PathBuf], sink: &mut dyn RecordSink) -> Result<Streamed, RecordingError> {
+    let mut out = Streamed::default();
+    for (i, path) in paths.iter().enumerate() {
+        let (src, len) = open_stream(path).map_err(|source| RecordingError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            read_into_sink(path, src, len, sink, i == 0)
+        }))
+        .unwrap_or_else(|panic| {
+            Err(RecordingError::Corrupt {
+                path: path.to_path_buf(),
+                detail: panic_text(&panic),
+            })
+        })?;
+        let config = read.config;
+        out.files.push(read.info);
+        check_one_run(&out.files)?;
+        if out.damage.is_none() {
+            out.damage = read.damage;
+        }
+        if i == 0 && !config {
+            return Err(RecordingError::NoConfig {
+                path: path.clone(),
+                damage: out.damage.clone(),
+            });
+        }
     }
-    rec.files.push(info);
-    Ok(())
+    Ok(out)
 }
 
 /// What a finished file's summary says of it: message count and the first
