@@ -166,10 +166,10 @@ fn a_default_recording_batches_the_samples_decimates_the_commands_and_digests_al
         .collect();
     assert_eq!(decimated, expected);
     let timed: Vec<u64> = rec.timing.iter().map(|t| t.step).collect();
-    let expected_timing: Vec<u64> = expected
+    let expected_timing: Vec<u64> = sent
         .iter()
-        .copied()
-        .filter(|s| s % crate::writer::TIMING_DECIMATION_STEPS == 0)
+        .filter(|c| c.status == 0 && c.step % crate::writer::TIMING_DECIMATION_STEPS == 0)
+        .map(|c| c.step)
         .collect();
     assert_eq!(timed, expected_timing);
     // The digests tile every command sent, in order, across the segments.
@@ -371,7 +371,9 @@ fn a_finished_recording_is_sound_to_its_last_byte() {
         instance: "unit".into(),
     };
     let mut w = SegmentWriter::open(&options, &info).unwrap();
-    for k in 0..500u64 {
+    // Three full sensor batches and a half one.
+    let n = 3 * crate::batch::SENSOR_BATCH_SAMPLES as u64 + 500;
+    for k in 0..n {
         let record = Record::Step {
             sample: SensorSample::new(k, k * 1_000_000, 1.0, 2.0, 0),
             command: Command {
@@ -395,7 +397,7 @@ fn a_finished_recording_is_sound_to_its_last_byte() {
     let mut rec = Recording::default();
     read_into(&path, &mut rec, true).unwrap();
     assert!(rec.damage.is_some());
-    assert!(!rec.sensor.is_empty() && rec.sensor.len() < 500);
+    assert!(!rec.sensor.is_empty() && (rec.sensor.len() as u64) < n);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
