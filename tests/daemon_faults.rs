@@ -176,6 +176,11 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
         "the knee is controlled: {status:?}"
     );
     assert!(rorag_record::naming::runs_in(&disk, "r").is_empty());
+    // Counted while paused (samples, their commands' records, statuses).
+    let paused = client
+        .status_until(Duration::from_secs(3), |s| s.recorder_lost >= 1000)
+        .expect("status");
+    assert!(paused.recorder_lost >= 1000, "{paused:?}");
     // Room again: the recording resumes, into a new run.
     std::fs::remove_file(&junk).unwrap();
     let status = client
@@ -189,6 +194,8 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
         "{}",
         daemon.log_text()
     );
+    // Nothing is lost once recording: the count the new run must note.
+    let lost_before_resume = status.recorder_lost;
     send_walk(&mut client, 1000, 1000);
     std::thread::sleep(Duration::from_millis(300));
     daemon.signal(libc::SIGTERM);
@@ -211,6 +218,15 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
     assert!(
         rec.sensor.iter().any(|s| s.sequence >= 1000),
         "recorded after the resume"
+    );
+    // The new run says what precedes it is missing: the 1000 samples sent
+    // while paused, and as many records as `P/status` counted lost.
+    let (lost_records, lost_samples) = rec.files[0].gap.expect("a `gap` in the resumed run");
+    assert_eq!(lost_samples, 1000, "every sample of the pause");
+    assert_eq!(lost_records, lost_before_resume, "{paused:?}");
+    assert!(
+        rec.sensor.iter().all(|s| s.sequence >= 1000),
+        "none of the pause's samples recorded"
     );
     drop(_unmount);
     let _ = std::fs::remove_dir_all(&dir);

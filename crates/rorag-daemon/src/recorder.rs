@@ -279,6 +279,7 @@ fn recorder_main(
         warnings: crate::warnings::Warnings::default(),
         live,
         recovery: None,
+        gap: (0, 0),
     };
     if setup.config.enabled {
         writing.start(true);
@@ -405,6 +406,9 @@ struct Writing<'a> {
     live: Option<LiveFeed>,
     /// The recovery of an earlier run's unfinished files, while it runs.
     recovery: Option<JoinHandle<Vec<PathBuf>>>,
+    /// Records, and sensor samples among them, lost since the last file
+    /// closed (or since start): noted in the next run's `gap` metadata.
+    gap: (u64, u64),
 }
 
 impl Writing<'_> {
@@ -420,15 +424,21 @@ impl Writing<'_> {
             return;
         }
         match SegmentWriter::open(&self.options, &self.info) {
-            Ok(w) => {
+            Ok(mut w) => {
                 if first && self.options.naming == Naming::Run {
                     self.recovery = spawn_recovery(&self.options, w.run_id());
                 }
                 if !first {
+                    let (records, samples) = std::mem::take(&mut self.gap);
+                    if let Err(e) = w.write_gap(records, samples) {
+                        tracing::warn!(error = %e, "cannot note the gap in the new run");
+                    }
                     tracing::info!(
                         event = "recording_resumed",
                         run = w.run_id(),
                         lost = self.health.lost.load(Ordering::Relaxed),
+                        gap_records = records,
+                        gap_samples = samples,
                         "recording again, into a new run"
                     );
                 }
@@ -581,15 +591,23 @@ impl Writing<'_> {
                 }
                 Err(e) => {
                     fail(&mut self.summary, self.health, w, e);
-                    self.health.lost.fetch_add(1, Ordering::Relaxed);
+                    self.lose(record);
                     self.writer = None;
                     self.last_pass = Instant::now();
                 }
             },
-            None if self.summary.error.is_some() => {
-                self.health.lost.fetch_add(1, Ordering::Relaxed);
-            }
+            None if self.summary.error.is_some() => self.lose(record),
             None => {}
+        }
+    }
+
+    /// Counts a record that reached no file (`recorder_lost`, and the gap
+    /// the next run notes).
+    fn lose(&mut self, record: &Record) {
+        self.health.lost.fetch_add(1, Ordering::Relaxed);
+        self.gap.0 += 1;
+        if matches!(record, Record::Step { .. } | Record::Dropped { .. }) {
+            self.gap.1 += 1;
         }
     }
 

@@ -100,6 +100,9 @@ pub struct FileInfo {
     pub run_id: Option<String>,
     /// Its segment number in the run.
     pub segment: Option<u64>,
+    /// Its `gap` metadata, when the daemon could not record before it
+    /// (a resumed recording): records and sensor samples lost, in that order.
+    pub gap: Option<(u64, u64)>,
 }
 
 /// A recording read back (all segments concatenated).
@@ -607,6 +610,7 @@ fn read_into_sink<R: std::io::Read, S: RecordSink + ?Sized>(
         path: path.to_path_buf(),
         run_id: None,
         segment: None,
+        gap: None,
     };
     let corrupt = |detail: String| RecordingError::Corrupt {
         path: path.to_path_buf(),
@@ -645,6 +649,10 @@ fn read_into_sink<R: std::io::Read, S: RecordSink + ?Sized>(
                             .unwrap_or(1),
                     );
                 }
+            }
+            Event::Metadata(m) if m.name == "gap" => {
+                let n = |k: &str| m.metadata.get(k).and_then(|s| s.parse().ok()).unwrap_or(0);
+                info.gap = Some((n("lost_records"), n("lost_samples")));
             }
             Event::Metadata(_) => {}
             Event::Message { channel, data, .. } => match channel.topic.as_str() {

@@ -603,6 +603,28 @@ impl SegmentWriter {
         self.closed_bytes + self.current.as_ref().map_or(0, Segment::writer_size)
     }
 
+    /// Notes in the open segment (a `gap` metadata record: `lost_records`,
+    /// `lost_samples`) what the daemon could not record before this run
+    /// began: the records, and the sensor samples among them, that reached
+    /// the recorder while no file was open (a disk full or below
+    /// `min_free_bytes`), so that the run says what precedes it is missing.
+    pub fn write_gap(&mut self, lost_records: u64, lost_samples: u64) -> Result<(), WriteError> {
+        let path = self.files.last().cloned().unwrap_or_default();
+        let Some(seg) = self.current.as_mut() else {
+            return Ok(());
+        };
+        let metadata = BTreeMap::from([
+            ("lost_records".to_string(), lost_records.to_string()),
+            ("lost_samples".to_string(), lost_samples.to_string()),
+        ]);
+        seg.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "gap".into(),
+                metadata,
+            })
+            .map_err(|source| WriteError::Mcap { path, source })
+    }
+
     /// Files written so far (first one first).
     pub fn files(&self) -> &[PathBuf] {
         &self.files
