@@ -78,7 +78,7 @@ impl Health {
 }
 
 /// Seconds between two retention passes while recording: 60 s at about
-/// 75 MB an hour is about 1.3 MB of overshoot, far below any budget worth
+/// 73 MB an hour is about 1.2 MB of overshoot, far below any budget worth
 /// setting; a directory listing and a `statvfs` a minute cost nothing.
 pub const RETENTION_INTERVAL_S: u64 = 60;
 
@@ -569,6 +569,10 @@ impl Writing<'_> {
             );
             if let Some(live) = self.live.as_mut() {
                 live.offer(&record);
+                if matches!(record, Record::Status(_)) {
+                    let now_ns = rorag_protocol::clock::monotonic_ns();
+                    self.warnings.live_drops(live.health().drops(), now_ns);
+                }
             }
             self.write(&record);
             if n >= 4096 {

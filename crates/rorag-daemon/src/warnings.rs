@@ -76,9 +76,28 @@ pub struct Warnings {
     rejected: Limiter,
     gaps: Limiter,
     stale: Limiter,
+    live: Limiter,
+    /// The live view's drop count at its last line.
+    live_logged: u64,
 }
 
 impl Warnings {
+    /// The live view's hand-off drops so far (`total`, `LiveHealth::drops`):
+    /// a line when the count rose, at most one per interval, with the
+    /// records dropped since the last line and the total (records the
+    /// server thread did not take in time; what the Foxglove SDK drops for
+    /// a slow client after it took them is not counted, `crate::live`).
+    pub fn live_drops(&mut self, total: u64, now_ns: u64) {
+        if total > self.live_logged && self.live.hit(now_ns).is_some() {
+            tracing::warn!(
+                dropped = total - self.live_logged,
+                total,
+                "live view: records dropped since the last report (its server was slow to take them)"
+            );
+            self.live_logged = total;
+        }
+    }
+
     /// A parameter request was answered with `ack`.
     pub fn params(&mut self, request: &ParamsRequest, ack: &ParamsAck, now_ns: u64) {
         if ack.result == ACK_APPLIED {

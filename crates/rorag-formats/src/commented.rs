@@ -303,7 +303,7 @@ pub const DAEMON_TABLES: &[TableDoc] = &[
             key("rotate_duration_s", "seconds per file (0: never)"),
             key(
                 "full_rate_commands",
-                "every command as sent (lab, ~650 MB/h at 1 kHz) | false: samples full rate, commands 1 in 20 + digests (~75 MB/h)",
+                "every command as sent (lab, ~650 MB/h at 1 kHz) | false: samples full rate, commands 1 in 40 + digests (~73 MB/h)",
             ),
             key(
                 "max_total_bytes",

@@ -181,10 +181,10 @@ pub struct RecorderConfig {
     pub rotate_duration_s: f64,
     /// Record every command, sample and timing as its own JSON message
     /// (lab use, about 650 MB an hour at 1 kHz). Off (the default): the
-    /// samples at full rate in batches, the commands of every 20th step
+    /// samples at full rate in batches, the commands of every 40th step
     /// (the timing of every 100th), and a SHA-256 digest of every command, from which replay
     /// proves every command bit for bit (`docs/PROTOCOL.md`, *Recording*;
-    /// about 75 MB an hour at 1 kHz on the demo).
+    /// about 73 MB an hour at 1 kHz with a noisy sensor).
     pub full_rate_commands: bool,
     /// The most bytes the runs of the recording stem may take together,
     /// the open run included; the oldest closed runs are deleted, whole,
