@@ -10,7 +10,8 @@ use std::time::Duration;
 use rorag_cli::verify;
 use rorag_record as recording;
 use rorag_suite::daemon::{
-    Client, Proc, instance, send_walk_with_load, start_daemon, write_config,
+    Client, instance, send_walk_with_load, start_daemon, start_recording_daemon, start_sim,
+    write_config,
 };
 use rorag_suite::temp_dir;
 
@@ -19,32 +20,15 @@ fn the_daemon_closes_the_loop_on_a_simulated_knee_over_iceoryx2() {
     let dir = temp_dir("daemon-closed-loop");
     let inst = instance("closed");
     let file = dir.join("run.mcap");
-    let cfg = write_config(
+    let mut daemon = start_recording_daemon(
         &dir,
         &inst,
         "[loop]\ndeadline_ms = 40.0\n[recorder]\nnaming = \"exact\"\n",
+        &file,
     );
-    let mut daemon = start_daemon(
-        &cfg,
-        &["--record", file.to_str().unwrap()],
-        &[],
-        dir.join("daemon.log"),
+    let mut sim = start_sim(
         &inst,
-    );
-    let mut sim = Proc::start(
-        &[
-            "sim",
-            "--root-dir",
-            &rorag_suite::daemon::root_arg(),
-            "--instance",
-            &inst,
-            "--duration-s",
-            "4",
-            "--plant",
-            "bench",
-            "--no-load-cell",
-        ],
-        &[],
+        &["--duration-s", "4", "--plant", "bench", "--no-load-cell"],
         dir.join("sim.log"),
     );
     let status = sim.wait(Duration::from_secs(15));
@@ -146,25 +130,15 @@ fn the_simulated_knee_publishes_its_load_and_the_recording_replays() {
     let inst = instance("closed-load");
     let file = dir.join("run.mcap");
     let sim_file = dir.join("run.sim.mcap");
-    let cfg = write_config(
+    let mut daemon = start_recording_daemon(
         &dir,
         &inst,
         "[loop]\ndeadline_ms = 40.0\n[recorder]\nnaming = \"exact\"\n",
+        &file,
     );
-    let mut daemon = start_daemon(
-        &cfg,
-        &["--record", file.to_str().unwrap()],
-        &[],
-        dir.join("daemon.log"),
+    let mut sim = start_sim(
         &inst,
-    );
-    let mut sim = Proc::start(
         &[
-            "sim",
-            "--root-dir",
-            &rorag_suite::daemon::root_arg(),
-            "--instance",
-            &inst,
             "--duration-s",
             "4",
             "--plant",
@@ -172,7 +146,6 @@ fn the_simulated_knee_publishes_its_load_and_the_recording_replays() {
             "--record",
             sim_file.to_str().unwrap(),
         ],
-        &[],
         dir.join("sim.log"),
     );
     let status = sim.wait(Duration::from_secs(15));

@@ -12,8 +12,8 @@ use rorag_core::SyncMode;
 use rorag_protocol::{ACK_APPLIED, ParamsRequest};
 use rorag_record as recording;
 use rorag_suite::daemon::{
-    Client, GAIT_TOML, Proc, instance, python_mcap, send_walk, start_daemon, steady_mb_per_hour,
-    write_config,
+    Client, GAIT_TOML, Proc, instance, python_mcap, send_walk, start_daemon,
+    start_recording_daemon, start_sim, steady_mb_per_hour, write_config,
 };
 use rorag_suite::temp_dir;
 
@@ -86,26 +86,16 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
     let dir = temp_dir("daemon-record");
     let inst = instance("record");
     let file = dir.join("run.mcap");
-    let cfg = write_config(
+    let mut daemon = start_recording_daemon(
         &dir,
         &inst,
         "[loop]\ndeadline_ms = 40.0\nstatus_interval_ms = 50.0\n[recorder]\nnaming = \"exact\"\n",
-    );
-    let mut daemon = start_daemon(
-        &cfg,
-        &["--record", file.to_str().unwrap()],
-        &[],
-        dir.join("daemon.log"),
-        &inst,
+        &file,
     );
     let client = Client::new(&inst);
-    let mut sim = Proc::start(
+    let mut sim = start_sim(
+        &inst,
         &[
-            "sim",
-            "--root-dir",
-            &rorag_suite::daemon::root_arg(),
-            "--instance",
-            &inst,
             "--duration-s",
             "2.5",
             "--silence",
@@ -115,7 +105,6 @@ fn recording_has_every_sample_reads_back_and_replays_bit_identically() {
             "--noise-deg",
             "0.2",
         ],
-        &[],
         dir.join("sim.log"),
     );
     // A live parameter change in the middle of the walk.
@@ -354,27 +343,10 @@ fn a_noisy_sensor_records_within_80_mb_an_hour_and_replays_bit_identically() {
     let dir = temp_dir("daemon-record-noisy");
     let inst = instance("noisy");
     let file = dir.join("noisy.mcap");
-    let cfg = write_config(&dir, &inst, "[recorder]\nnaming = \"exact\"\n");
-    let mut daemon = start_daemon(
-        &cfg,
-        &["--record", file.to_str().unwrap()],
-        &[],
-        dir.join("daemon.log"),
+    let mut daemon = start_recording_daemon(&dir, &inst, "[recorder]\nnaming = \"exact\"\n", &file);
+    let mut sim = start_sim(
         &inst,
-    );
-    let mut sim = Proc::start(
-        &[
-            "sim",
-            "--root-dir",
-            &rorag_suite::daemon::root_arg(),
-            "--instance",
-            &inst,
-            "--duration-s",
-            "20",
-            "--noise-deg",
-            "0.3",
-        ],
-        &[],
+        &["--duration-s", "20", "--noise-deg", "0.3"],
         dir.join("sim.log"),
     );
     let status = sim.wait(Duration::from_secs(40));

@@ -612,3 +612,26 @@ pub fn systemd_analyze_verify(text: &str, file_name: &str) -> Option<(bool, Stri
         String::from_utf8_lossy(&out.stderr).into_owned(),
     ))
 }
+
+/// Starts `rorag sim --root-dir <the tests' domain> --instance INSTANCE
+/// ARGS...`, its log in `log`.
+pub fn start_sim(instance: &str, args: &[&str], log: PathBuf) -> Proc {
+    let root = root_arg();
+    let mut all = vec!["sim", "--root-dir", root.as_str(), "--instance", instance];
+    all.extend_from_slice(args);
+    Proc::start(&all, &[], log)
+}
+
+/// Writes a config of `instance` with `extra` daemon sections into `dir`
+/// and starts a daemon recording to `file` (`--record FILE`), waiting until
+/// its services exist; its log in `dir/daemon.log`.
+pub fn start_recording_daemon(dir: &Path, instance: &str, extra: &str, file: &Path) -> Proc {
+    let cfg = write_config(dir, instance, extra);
+    start_daemon(
+        &cfg,
+        &["--record", file.to_str().expect("utf-8 path")],
+        &[],
+        dir.join("daemon.log"),
+        instance,
+    )
+}
