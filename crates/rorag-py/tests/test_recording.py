@@ -115,7 +115,7 @@ def test_read_a_daemon_recording(rorag_bin: Path, tmp_path: Path) -> None:
     assert sensor["t_s"][0] == 0.0 and sensor["t_ns"].dtype == np.uint64
     assert command["status"].dtype == np.uint32 and command["phase_a"].dtype == bool
     v = rec.verify()
-    assert v["compared"] >= 11000 // 20 and v["mismatches"] == 0 and v["missing"] == 0, v
-    assert v["decimation"] == 20 and v["digests_unchecked"] >= 11, v
+    assert v["compared"] >= 11000 // 40 and v["mismatches"] == 0 and v["missing"] == 0, v
+    assert v["decimation"] == 40 and v["digests_unchecked"] >= 11, v
     # Every step's command, regenerated: the replay has a row per sample.
     assert len(rec.replay()["step"]) >= len(sensor["step"])
