@@ -571,7 +571,7 @@ impl Writing<'_> {
                 live.offer(&record);
                 if matches!(record, Record::Status(_)) {
                     let now_ns = rorag_protocol::clock::monotonic_ns();
-                    self.warnings.live_drops(live.health().drops(), now_ns);
+                    let _ = self.warnings.live_drops(live.health().drops(), now_ns);
                 }
             }
             self.write(&record);

@@ -87,15 +87,19 @@ impl Warnings {
     /// records dropped since the last line and the total (records the
     /// server thread did not take in time; what the Foxglove SDK drops for
     /// a slow client after it took them is not counted, `crate::live`).
-    pub fn live_drops(&mut self, total: u64, now_ns: u64) {
-        if total > self.live_logged && self.live.hit(now_ns).is_some() {
-            tracing::warn!(
-                dropped = total - self.live_logged,
-                total,
-                "live view: records dropped since the last report (its server was slow to take them)"
-            );
-            self.live_logged = total;
+    /// Returns what it logged: `(dropped since the last line, total)`.
+    pub fn live_drops(&mut self, total: u64, now_ns: u64) -> Option<(u64, u64)> {
+        if total <= self.live_logged || self.live.hit(now_ns).is_none() {
+            return None;
         }
+        let dropped = total - self.live_logged;
+        tracing::warn!(
+            dropped,
+            total,
+            "live view: records dropped since the last report (its server was slow to take them)"
+        );
+        self.live_logged = total;
+        Some((dropped, total))
     }
 
     /// A parameter request was answered with `ack`.
@@ -210,5 +214,20 @@ mod tests {
         assert_eq!(l.flush(S), Some(2));
         assert_eq!(l.flush(3 * S), None, "said once");
         assert_eq!(l.hit(3 * S + 1), Some(0), "a new burst starts with a line");
+    }
+
+    #[test]
+    fn live_drops_are_said_when_they_rise_at_most_once_an_interval() {
+        let mut w = Warnings::default();
+        assert_eq!(w.live_drops(0, 0), None, "nothing dropped, nothing said");
+        assert_eq!(w.live_drops(3, 1), Some((3, 3)), "the first rise at once");
+        assert_eq!(w.live_drops(3, 2 * S), None, "no rise, no line");
+        assert_eq!(w.live_drops(5, 2 * S + 1), Some((2, 5)));
+        assert_eq!(w.live_drops(9, 2 * S + 2), None, "within the interval");
+        assert_eq!(
+            w.live_drops(9, 3 * S + 2),
+            Some((4, 9)),
+            "the held drops with the next line"
+        );
     }
 }
