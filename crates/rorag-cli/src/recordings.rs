@@ -348,8 +348,18 @@ fn export(a: &ExportArgs) -> Result<(), CliError> {
     // Written beside the output as the run is replayed (bounded memory),
     // and put in place only once every command and digest is proved.
     let partial = crate::verify::partial_path(&a.output);
+    // A hard link never replaces a file that appeared meanwhile; where the
+    // file system has none (FAT on a USB stick), a rename once it is
+    // still absent.
     let result = export_into(a, &files, &partial).and_then(|(rows, v)| {
         std::fs::hard_link(&partial, &a.output)
+            .or_else(|e| {
+                if a.output.exists() {
+                    Err(e)
+                } else {
+                    std::fs::rename(&partial, &a.output)
+                }
+            })
             .map(|()| (rows, v))
             .map_err(|e| CliError::Failed(format!("{}: {e}", a.output.display())))
     });
