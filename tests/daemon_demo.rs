@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use rorag_analysis::metrics::standing_metrics;
 use rorag_analysis::scenario::StandingInterval;
-use rorag_suite::daemon::Proc;
+use rorag_suite::daemon::{Proc, steady_mb_per_hour};
 use rorag_suite::temp_dir;
 
 /// The stand the demo announces: `stop: quiet standing from A s to B s`.
@@ -20,19 +20,6 @@ fn announced_stand(report: &str) -> Option<(f64, f64)> {
     let (a, rest) = line.split_once(" s to ")?;
     let (b, _) = rest.split_once(" s")?;
     Some((a.parse().ok()?, b.parse().ok()?))
-}
-
-/// The recording's size per hour of samples, without what a file holds
-/// once (header, metadata with the config, schemas: the bytes before its
-/// first chunk; a few kB a file): the rate a day of recording grows at.
-fn steady_mb_per_hour(path: &std::path::Path, rec: &rorag_record::Recording) -> f64 {
-    let bytes = std::fs::read(path).unwrap();
-    let mut at = 8;
-    while at + 9 <= bytes.len() && bytes[at] != 0x06 {
-        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
-    }
-    let span_s = (rec.sensor.last().unwrap().t_ns - rec.sensor[0].t_ns) as f64 * 1e-9;
-    (bytes.len() - at) as f64 / span_s * 3600.0 / 1e6
 }
 
 #[test]
@@ -94,7 +81,7 @@ fn demo_runs_records_and_reports() {
     eprintln!("demo recording: {mb_per_hour:.1} MB an hour at 1 kHz");
     assert!(mb_per_hour <= 80.0, "{mb_per_hour} MB an hour");
     // Every step's command, replayed and proved against the recorded 1 in
-    // 20 and the digests: what the figures below are computed on.
+    // 40 and the digests: what the figures below are computed on.
     let v = rorag_cli::verify::fill_commands(&mut rec).unwrap();
     assert!(v.identical() && v.digests > 0, "{v:?}");
     // Closed loop with a load cell: every sample carries the plant's load
@@ -202,4 +189,43 @@ fn demo_runs_records_and_reports() {
         "{:.1} % at >= i_safe_a",
         100.0 * st.share_at_safe_current
     );
+}
+
+/// Regression: with a `TMPDIR` so long that the demo's iceoryx2 root
+/// inside its working directory exceeds iceoryx2's socket-path limit
+/// (`rorag_protocol::domain::MAX_ROOT_DIR_BYTES`), the demo failed at
+/// start. It now takes a short fresh root of its own under `/tmp` (no
+/// `XDG_RUNTIME_DIR` here), runs, and removes it at the end.
+#[test]
+fn demo_runs_with_a_long_tmpdir() {
+    let dir = temp_dir("demo-long-tmpdir");
+    let tmpdir = dir.join("a-temporary-directory-far-longer-than-iceoryx2-allows");
+    std::fs::create_dir_all(&tmpdir).unwrap();
+    assert!(
+        tmpdir.join("rorag-demo-4194304/ipc").as_os_str().len()
+            > rorag_protocol::domain::MAX_ROOT_DIR_BYTES
+    );
+    let log = dir.join("demo.log");
+    let stdout = dir.join("demo.out");
+    let child = std::process::Command::new(rorag_suite::rorag_bin())
+        .args(["demo", "--duration-s", "5", "--stand-s", "0"])
+        .env("TMPDIR", &tmpdir)
+        .env_remove("XDG_RUNTIME_DIR")
+        .current_dir(&dir)
+        .stdout(std::fs::File::create(&stdout).unwrap())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let mut p = Proc { child, log };
+    let status = p.wait(Duration::from_secs(90));
+    let report = std::fs::read_to_string(&stdout).unwrap();
+    assert!(status.success(), "demo failed:\n{report}\n{}", p.log_text());
+    assert!(
+        report.contains("commands bit-identical"),
+        "the demo ran to its report:\n{report}"
+    );
+    let root = std::path::PathBuf::from(format!("/tmp/rorag-demo-{pid}-0"));
+    assert!(!root.exists(), "{} left behind", root.display());
+    let _ = std::fs::remove_dir_all(&dir);
 }

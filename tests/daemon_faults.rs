@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use rorag_suite::daemon::{Proc, instance, write_config};
+use rorag_suite::daemon::{Proc, assert_one_of_each_pair_runs, instance, write_config};
 use rorag_suite::temp_dir;
 
 /// Regression: started together, both daemons of a pair ran in 2 of 10
@@ -31,31 +31,7 @@ fn two_daemons_started_together_on_one_instance_one_runs() {
         );
         pairs.push((a, b));
     }
-    // Let every loser fail (it exits within a second of its start).
-    std::thread::sleep(Duration::from_secs(3));
-    for (k, (a, b)) in pairs.iter_mut().enumerate() {
-        let (ra, rb) = (a.running(), b.running());
-        assert!(
-            ra ^ rb,
-            "pair {k}: exactly one daemon must run (a {ra}, b {rb});\na: {}\nb: {}",
-            a.log_text(),
-            b.log_text()
-        );
-        let loser = if ra { &mut *b } else { &mut *a };
-        assert_eq!(loser.wait(Duration::from_secs(5)).code(), Some(1));
-        assert!(
-            loser.log_text().contains("another daemon"),
-            "{}",
-            loser.log_text()
-        );
-    }
-    for (mut a, mut b) in pairs {
-        for p in [&mut a, &mut b] {
-            if p.running() {
-                assert!(p.stop(), "clean stop: {}", p.log_text());
-            }
-        }
-    }
+    assert_one_of_each_pair_runs(pairs);
 }
 
 /// Regression: with the recording on a full disk the loop
@@ -200,6 +176,11 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
         "the knee is controlled: {status:?}"
     );
     assert!(rorag_record::naming::runs_in(&disk, "r").is_empty());
+    // Counted while paused (samples, their commands' records, statuses).
+    let paused = client
+        .status_until(Duration::from_secs(3), |s| s.recorder_lost >= 1000)
+        .expect("status");
+    assert!(paused.recorder_lost >= 1000, "{paused:?}");
     // Room again: the recording resumes, into a new run.
     std::fs::remove_file(&junk).unwrap();
     let status = client
@@ -213,6 +194,8 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
         "{}",
         daemon.log_text()
     );
+    // Nothing is lost once recording: the count the new run must note.
+    let lost_before_resume = status.recorder_lost;
     send_walk(&mut client, 1000, 1000);
     std::thread::sleep(Duration::from_millis(300));
     daemon.signal(libc::SIGTERM);
@@ -235,6 +218,15 @@ fn a_disk_below_the_free_minimum_pauses_the_recording_until_space_is_back() {
     assert!(
         rec.sensor.iter().any(|s| s.sequence >= 1000),
         "recorded after the resume"
+    );
+    // The new run says what precedes it is missing: the 1000 samples sent
+    // while paused, and as many records as `P/status` counted lost.
+    let (lost_records, lost_samples) = rec.files[0].gap.expect("a `gap` in the resumed run");
+    assert_eq!(lost_samples, 1000, "every sample of the pause");
+    assert_eq!(lost_records, lost_before_resume, "{paused:?}");
+    assert!(
+        rec.sensor.iter().all(|s| s.sequence >= 1000),
+        "none of the pause's samples recorded"
     );
     drop(_unmount);
     let _ = std::fs::remove_dir_all(&dir);

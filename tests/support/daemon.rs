@@ -451,3 +451,187 @@ pub fn the_run(dir: &Path, stem: &str) -> Vec<PathBuf> {
     );
     runs[0].segments.clone()
 }
+
+/// A recording's size per hour of samples, without what a file holds once
+/// (header, metadata with the config, schemas: the bytes before its first
+/// chunk; a few kB a file): the rate a day of recording grows at. The
+/// hour is the span of `rec`'s sensor stamps.
+pub fn steady_mb_per_hour(path: &Path, rec: &rorag_record::Recording) -> f64 {
+    let bytes = std::fs::read(path).expect("read the recording");
+    let mut at = 8;
+    while at + 9 <= bytes.len() && bytes[at] != 0x06 {
+        at += 9 + u64::from_le_bytes(bytes[at + 1..at + 9].try_into().expect("8 bytes")) as usize;
+    }
+    let span_s = match (rec.sensor.first(), rec.sensor.last()) {
+        (Some(first), Some(last)) => last.t_ns.saturating_sub(first.t_ns) as f64 * 1e-9,
+        _ => 0.0,
+    };
+    (bytes.len().saturating_sub(at)) as f64 / span_s * 3600.0 / 1e6
+}
+
+/// A fake systemd notification socket (`$NOTIFY_SOCKET`): a non-blocking
+/// datagram socket bound in a test's directory, which a daemon started
+/// with [`NotifySocket::env`] sends `READY=1`, `STATUS=` ... to.
+pub struct NotifySocket {
+    path: PathBuf,
+    socket: std::os::unix::net::UnixDatagram,
+}
+
+impl NotifySocket {
+    /// Binds `dir/name`.
+    pub fn bind(dir: &Path, name: &str) -> NotifySocket {
+        let path = dir.join(name);
+        let socket = std::os::unix::net::UnixDatagram::bind(&path).expect("bind the notify socket");
+        socket
+            .set_nonblocking(true)
+            .expect("non-blocking notify socket");
+        NotifySocket { path, socket }
+    }
+
+    /// The socket's path, as the daemon's environment gives it.
+    pub fn path_str(&self) -> &str {
+        self.path.to_str().expect("utf-8 socket path")
+    }
+
+    /// The environment entry that points a daemon at it.
+    pub fn env(&self) -> (&'static str, &str) {
+        ("NOTIFY_SOCKET", self.path_str())
+    }
+
+    /// The next notification, or `None` once `until` passes.
+    pub fn next_message(&self, until: Instant) -> Option<String> {
+        let mut buf = [0u8; 4096];
+        while Instant::now() < until {
+            match self.socket.recv(&mut buf) {
+                Ok(n) => return Some(String::from_utf8_lossy(&buf[..n]).into_owned()),
+                Err(_) => std::thread::sleep(Duration::from_micros(200)),
+            }
+        }
+        None
+    }
+
+    /// Waits (at most 10 s after `spawned`) for `READY=1` from `daemon`;
+    /// how long after `spawned` it came. Panics with the daemon's log when
+    /// it does not.
+    pub fn ready_after(&self, spawned: Instant, daemon: &Proc) -> Duration {
+        let until = spawned + Duration::from_secs(10);
+        while let Some(m) = self.next_message(until) {
+            if m.starts_with("READY=1") {
+                return spawned.elapsed();
+            }
+        }
+        panic!("no READY=1 within 10 s; log:\n{}", daemon.log_text());
+    }
+}
+
+/// Starts `rorag run --config CONFIG` with `env` and `NOTIFY_SOCKET` set to
+/// `notify` (the log in `log`), and waits for its `READY=1`; the daemon
+/// and how long after the spawn READY came.
+pub fn start_notified(
+    config: &Path,
+    env: &[(&str, &str)],
+    log: PathBuf,
+    notify: &NotifySocket,
+) -> (Proc, Duration) {
+    // Built (or found current) before the spawn is timed.
+    let _ = crate::rorag_bin();
+    let mut all = env.to_vec();
+    all.push(notify.env());
+    let spawned = Instant::now();
+    let daemon = Proc::start(
+        &["run", "--config", config.to_str().expect("utf-8 path")],
+        &all,
+        log,
+    );
+    let ready = notify.ready_after(spawned, &daemon);
+    (daemon, ready)
+}
+
+/// Pairs of daemons started together on one instance each: asserts that
+/// exactly one of every pair runs and the other exits 1 naming "another
+/// daemon" (within 3 s of the starts), then stops the survivors cleanly.
+pub fn assert_one_of_each_pair_runs(mut pairs: Vec<(Proc, Proc)>) {
+    // Let every loser fail (it exits within a second of its start).
+    std::thread::sleep(Duration::from_secs(3));
+    for (k, (a, b)) in pairs.iter_mut().enumerate() {
+        let (ra, rb) = (a.running(), b.running());
+        assert!(
+            ra ^ rb,
+            "pair {k}: exactly one daemon must run (a {ra}, b {rb});\na: {}\nb: {}",
+            a.log_text(),
+            b.log_text()
+        );
+        let loser = if ra { &mut *b } else { &mut *a };
+        assert_eq!(loser.wait(Duration::from_secs(5)).code(), Some(1));
+        assert!(
+            loser.log_text().contains("another daemon"),
+            "{}",
+            loser.log_text()
+        );
+    }
+    for (mut a, mut b) in pairs {
+        for p in [&mut a, &mut b] {
+            if p.running() {
+                assert!(p.stop(), "clean stop: {}", p.log_text());
+            }
+        }
+    }
+}
+
+/// `systemd-analyze verify` of a shipped unit's `text`, its `ExecStart`
+/// pointed at the built binary (verify checks that it is executable),
+/// written to a temp dir as `file_name`: whether it passed and its stderr,
+/// or `None` (after a `SKIP` line) where `systemd-analyze` is not installed.
+pub fn systemd_analyze_verify(text: &str, file_name: &str) -> Option<(bool, String)> {
+    let available = Process::new("systemd-analyze")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !available {
+        eprintln!("SKIP: systemd-analyze not installed; {file_name} not verified");
+        return None;
+    }
+    let dir = crate::temp_dir(&format!("verify-{file_name}"));
+    let local = dir.join(file_name);
+    std::fs::write(
+        &local,
+        text.replace(
+            "/usr/bin/rorag",
+            crate::rorag_bin().to_str().expect("utf-8"),
+        ),
+    )
+    .expect("write the unit");
+    let out = Process::new("systemd-analyze")
+        .arg("verify")
+        .arg(&local)
+        .output()
+        .expect("systemd-analyze verify");
+    let _ = std::fs::remove_dir_all(&dir);
+    Some((
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    ))
+}
+
+/// Starts `rorag sim --root-dir <the tests' domain> --instance INSTANCE
+/// ARGS...`, its log in `log`.
+pub fn start_sim(instance: &str, args: &[&str], log: PathBuf) -> Proc {
+    let root = root_arg();
+    let mut all = vec!["sim", "--root-dir", root.as_str(), "--instance", instance];
+    all.extend_from_slice(args);
+    Proc::start(&all, &[], log)
+}
+
+/// Writes a config of `instance` with `extra` daemon sections into `dir`
+/// and starts a daemon recording to `file` (`--record FILE`), waiting until
+/// its services exist; its log in `dir/daemon.log`.
+pub fn start_recording_daemon(dir: &Path, instance: &str, extra: &str, file: &Path) -> Proc {
+    let cfg = write_config(dir, instance, extra);
+    start_daemon(
+        &cfg,
+        &["--record", file.to_str().expect("utf-8 path")],
+        &[],
+        dir.join("daemon.log"),
+        instance,
+    )
+}
