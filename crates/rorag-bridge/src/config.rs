@@ -237,7 +237,7 @@ pub enum ConfigError {
     },
 }
 
-fn at(location: Option<(usize, usize)>) -> String {
+pub(crate) fn at(location: Option<(usize, usize)>) -> String {
     location.map_or(String::new(), |(l, c)| format!(":{l}:{c}"))
 }
 
@@ -245,22 +245,13 @@ impl BridgeFile {
     /// Parses TOML text (types and keys only; [`Self::resolve`] checks the
     /// values); `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::Refused {
-            path: path.into(),
-            location: e.span().map(|s| line_column(text, s.start)),
-            message: e.message().trim().to_owned(),
-        })
+        parse_toml(text, path)
     }
 
     /// The daemon file named by `bridge.daemon_config`, relative to the
     /// directory of `path` (this file) when relative.
     pub fn daemon_config_path(&self, path: &Path) -> Option<PathBuf> {
-        let p = self.bridge.daemon_config.as_ref()?;
-        Some(if p.is_absolute() {
-            p.clone()
-        } else {
-            path.parent().unwrap_or(Path::new(".")).join(p)
-        })
+        Some(beside(path, self.bridge.daemon_config.as_ref()?))
     }
 
     /// The configuration to run with: defaults filled in (from `daemon`
@@ -297,25 +288,12 @@ impl BridgeFile {
             (Some(v), _) => Ok(Some(v)),
             (None, d) => Ok(d.map(|(d, _)| d)),
         };
-        let instance = b
-            .instance
-            .clone()
-            .or_else(|| daemon.map(|d| d.instance.clone()))
-            .unwrap_or_else(|| rorag_protocol::DEFAULT_INSTANCE.to_string());
-        if let Err(e) = rorag_protocol::validate_instance(&instance) {
-            return Err(invalid("bridge.instance", e.to_string()));
-        }
-        let root_dir = b
-            .root_dir
-            .clone()
-            .or_else(|| daemon.map(|d| d.root_dir.clone()))
-            .unwrap_or_else(|| rorag_protocol::DEFAULT_ROOT_DIR.to_string());
-        if !Path::new(&root_dir).is_absolute() {
-            return Err(invalid(
-                "bridge.root_dir",
-                format!("{root_dir:?} must be an absolute path"),
-            ));
-        }
+        let (instance, root_dir) = resolve_domain(
+            b.instance.as_deref(),
+            b.root_dir.as_deref(),
+            daemon,
+            &invalid,
+        )?;
         let p = &self.pwm;
         if !(1..=MAX_PERIOD_NS).contains(&p.period_ns) {
             return Err(invalid(
@@ -375,31 +353,11 @@ impl BridgeFile {
                 ),
             ));
         }
-        if !(b.status_interval_ms.is_finite()
-            && b.status_interval_ms >= 1.0
-            && b.status_interval_ms <= 60_000.0)
-        {
-            return Err(invalid(
-                "bridge.status_interval_ms",
-                format!("{} must be within [1, 60000]", b.status_interval_ms),
-            ));
-        }
-        let rt = &self.realtime;
-        if !(0..=99).contains(&rt.fifo_priority) {
-            return Err(invalid(
-                "realtime.fifo_priority",
-                format!("{} must be within [0, 99]", rt.fifo_priority),
-            ));
-        }
-        if let Some(&c) = rt.cpu_affinity.iter().find(|&&c| c >= 1024) {
-            return Err(invalid(
-                "realtime.cpu_affinity",
-                format!("CPU {c} out of range"),
-            ));
-        }
+        check_status_interval(b.status_interval_ms, &invalid)?;
+        check_realtime(&self.realtime, &invalid)?;
         Ok(BridgeConfig {
             instance,
-            root_dir: PathBuf::from(root_dir),
+            root_dir,
             i_safe_a,
             i_max_a,
             command_timeout_ms,
@@ -411,7 +369,7 @@ impl BridgeFile {
                 period_ns: p.period_ns,
                 calibration,
             },
-            realtime: rt.clone(),
+            realtime: self.realtime.clone(),
         })
     }
 
@@ -510,43 +468,135 @@ impl BridgeFile {
             );
         }
         s.push_str("]\n");
-        let r = &self.realtime;
-        s.push_str(
-            "\n# Real-time set-up of the bridge (as the daemon's [realtime]); each refused\n\
-             # step logs a warning and the bridge goes on.\n[realtime]\n",
-        );
-        let _ = writeln!(s, "lock_memory = {}  # mlockall", r.lock_memory);
-        let _ = writeln!(
-            s,
-            "fifo_priority = {}  # SCHED_FIFO priority 1..99; 0 = default scheduler",
-            r.fifo_priority
-        );
-        let _ = writeln!(
-            s,
-            "cpu_affinity = {:?}  # CPUs the bridge may run on; [] = any",
-            r.cpu_affinity
-        );
+        realtime_toml(&mut s, &self.realtime);
         s
     }
 }
 
 /// Reads the file at `path`: its text and its typed tables.
 pub fn load(path: &Path) -> Result<(String, BridgeFile), ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-        path: path.into(),
-        source,
-    })?;
+    let text = read(path)?;
     let file = BridgeFile::parse(&text, path)?;
     Ok((text, file))
 }
 
+/// The text of a bridge's file.
+pub(crate) fn read(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        path: path.into(),
+        source,
+    })
+}
+
+/// Parses a bridge's file of type `T` (types and keys only): every error
+/// one line with `file:line:column`.
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &Path,
+) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| ConfigError::Refused {
+        path: path.into(),
+        location: e.span().map(|s| line_column(text, s.start)),
+        message: e.message().trim().to_owned(),
+    })
+}
+
+/// `p` relative to the directory of the file `path` when relative.
+pub(crate) fn beside(path: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        path.parent().unwrap_or(Path::new(".")).join(p)
+    }
+}
+
+/// A value that breaks a rule, as `(dotted key, reason) -> error`.
+pub(crate) type Invalid<'a> = dyn Fn(&'static str, String) -> ConfigError + 'a;
+
+/// The instance and the iceoryx2 domain of a bridge: its own keys, else
+/// the daemon file's, else the defaults; checked (`bridge.instance`,
+/// `bridge.root_dir`).
+pub(crate) fn resolve_domain(
+    instance: Option<&str>,
+    root_dir: Option<&str>,
+    daemon: Option<&DaemonSide>,
+    invalid: &Invalid<'_>,
+) -> Result<(String, PathBuf), ConfigError> {
+    let instance = instance
+        .map(str::to_string)
+        .or_else(|| daemon.map(|d| d.instance.clone()))
+        .unwrap_or_else(|| rorag_protocol::DEFAULT_INSTANCE.to_string());
+    if let Err(e) = rorag_protocol::validate_instance(&instance) {
+        return Err(invalid("bridge.instance", e.to_string()));
+    }
+    let root_dir = root_dir
+        .map(str::to_string)
+        .or_else(|| daemon.map(|d| d.root_dir.clone()))
+        .unwrap_or_else(|| rorag_protocol::DEFAULT_ROOT_DIR.to_string());
+    if !Path::new(&root_dir).is_absolute() {
+        return Err(invalid(
+            "bridge.root_dir",
+            format!("{root_dir:?} must be an absolute path"),
+        ));
+    }
+    Ok((instance, PathBuf::from(root_dir)))
+}
+
+/// `bridge.status_interval_ms` within [1, 60000].
+pub(crate) fn check_status_interval(ms: f64, invalid: &Invalid<'_>) -> Result<(), ConfigError> {
+    if !(ms.is_finite() && (1.0..=60_000.0).contains(&ms)) {
+        return Err(invalid(
+            "bridge.status_interval_ms",
+            format!("{ms} must be within [1, 60000]"),
+        ));
+    }
+    Ok(())
+}
+
+/// `[realtime]`: a priority within [0, 99], CPUs below 1024.
+pub(crate) fn check_realtime(rt: &RealtimeTable, invalid: &Invalid<'_>) -> Result<(), ConfigError> {
+    if !(0..=99).contains(&rt.fifo_priority) {
+        return Err(invalid(
+            "realtime.fifo_priority",
+            format!("{} must be within [0, 99]", rt.fifo_priority),
+        ));
+    }
+    if let Some(&c) = rt.cpu_affinity.iter().find(|&&c| c >= 1024) {
+        return Err(invalid(
+            "realtime.cpu_affinity",
+            format!("CPU {c} out of range"),
+        ));
+    }
+    Ok(())
+}
+
+/// The commented `[realtime]` table of a bridge's file.
+pub(crate) fn realtime_toml(s: &mut String, r: &RealtimeTable) {
+    use std::fmt::Write as _;
+    s.push_str(
+        "\n# Real-time set-up of the bridge (as the daemon's [realtime]); each refused\n\
+         # step logs a warning and the bridge goes on.\n[realtime]\n",
+    );
+    let _ = writeln!(s, "lock_memory = {}  # mlockall", r.lock_memory);
+    let _ = writeln!(
+        s,
+        "fifo_priority = {}  # SCHED_FIFO priority 1..99; 0 = default scheduler",
+        r.fifo_priority
+    );
+    let _ = writeln!(
+        s,
+        "cpu_affinity = {:?}  # CPUs the bridge may run on; [] = any",
+        r.cpu_affinity
+    );
+}
+
 /// A TOML basic string.
-fn toml_string(s: &str) -> String {
+pub(crate) fn toml_string(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
 
 /// Line and column (1-based) of `key = ` under `[table]` in `text`.
-fn locate(text: &str, table: &str, key: &str) -> Option<(usize, usize)> {
+pub(crate) fn locate(text: &str, table: &str, key: &str) -> Option<(usize, usize)> {
     let mut in_table = false;
     for (n, line) in text.lines().enumerate() {
         let t = line.trim_start();
@@ -565,7 +615,7 @@ fn locate(text: &str, table: &str, key: &str) -> Option<(usize, usize)> {
 }
 
 /// 1-based line and column (in characters) of byte `offset` of `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let mut end = offset.min(text.len());
     while !text.is_char_boundary(end) {
         end -= 1;

@@ -3,6 +3,7 @@
 pub mod calibration;
 pub mod config;
 pub mod driver;
+pub mod iio;
 pub mod pwm;
 pub mod run;
 pub mod supervisor;

@@ -66,14 +66,14 @@ pub enum BridgeError {
 
 /// One log line per [`LOG_INTERVAL_NS`], counting the rest.
 #[derive(Debug, Default)]
-struct RateLimit {
+pub(crate) struct RateLimit {
     last_ns: Option<u64>,
     suppressed: u64,
 }
 
 impl RateLimit {
     /// `Some(left out since the last line)` when a line may be written now.
-    fn allow(&mut self, now_ns: u64) -> Option<u64> {
+    pub(crate) fn allow(&mut self, now_ns: u64) -> Option<u64> {
         if self
             .last_ns
             .is_some_and(|t| now_ns.saturating_sub(t) < LOG_INTERVAL_NS)

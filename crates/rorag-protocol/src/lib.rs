@@ -22,4 +22,4 @@ pub mod services;
 pub use domain::{DEFAULT_ROOT_DIR, Domain, DomainError};
 pub use names::{DEFAULT_INSTANCE, InstanceError, ServiceNames, validate_instance};
 pub use payload::*;
-pub use services::{DamperBridgeServices, IpcError, Services};
+pub use services::{DamperBridgeServices, ImuBridgeServices, IpcError, Services};

@@ -34,6 +34,8 @@ pub struct ServiceNames {
     pub status: String,
     /// `P/bridge/damper/status`: the damper bridge's account.
     pub damper_bridge_status: String,
+    /// `P/bridge/imu/status`: the IMU bridge's account.
+    pub imu_bridge_status: String,
 }
 
 impl ServiceNames {
@@ -49,6 +51,7 @@ impl ServiceNames {
             params_ack: format!("{p}/params/ack"),
             status: format!("{p}/status"),
             damper_bridge_status: format!("{p}/bridge/damper/status"),
+            imu_bridge_status: format!("{p}/bridge/imu/status"),
         }
     }
 }
@@ -76,6 +79,7 @@ mod tests {
         assert_eq!(n.sensor, "knee_left/sensor");
         assert_eq!(n.params_ack, "knee_left/params/ack");
         assert_eq!(n.damper_bridge_status, "knee_left/bridge/damper/status");
+        assert_eq!(n.imu_bridge_status, "knee_left/bridge/imu/status");
         assert!(validate_instance("rorag").is_ok());
         assert!(validate_instance("test/run-1").is_ok());
         assert!(validate_instance("").is_err());

@@ -19,6 +19,7 @@
 //! | `P/params/ack` | publish-subscribe | [`ParamsAck`] | the daemon |
 //! | `P/status` | publish-subscribe | [`DaemonStatus`] | the daemon, periodically |
 //! | `P/bridge/damper/status` | publish-subscribe | [`DamperBridgeStatus`] | the damper bridge, periodically |
+//! | `P/bridge/imu/status` | publish-subscribe | [`ImuBridgeStatus`] | the IMU bridge, periodically |
 
 use iceoryx2::prelude::ZeroCopySend;
 use rorag_core::{GaitParams, Output, SyncMode};
@@ -518,6 +519,90 @@ pub struct DamperBridgeStatus {
     /// Sample stamp -> driver written, maximum, ns.
     pub e2e_max_ns: u64,
 }
+/// [`ImuBridgeStatus::state`]: started, the device set up, no sample
+/// published yet.
+pub const IMU_BRIDGE_STARTING: u32 = 0;
+/// [`ImuBridgeStatus::state`]: reading the device and publishing samples.
+pub const IMU_BRIDGE_STREAMING: u32 = 1;
+/// [`ImuBridgeStatus::state`]: the device disappeared or failed to read
+/// (the last status before the bridge exits with an error; the daemon's
+/// deadline takes over).
+pub const IMU_BRIDGE_DEVICE_LOST: u32 = 2;
+/// [`ImuBridgeStatus::state`]: stopped (SIGTERM/SIGINT). The last status.
+pub const IMU_BRIDGE_STOPPED: u32 = 3;
+
+/// [`ImuBridgeStatus::source`]: the buffered character device
+/// (`/dev/iio:deviceN`, `scan_elements` layout).
+pub const IMU_SOURCE_BUFFER: u32 = 0;
+/// [`ImuBridgeStatus::source`]: sysfs `in_*_raw` values polled at the
+/// sampling period (a device without a buffer).
+pub const IMU_SOURCE_SYSFS: u32 = 1;
+
+/// The IMU bridge's account (`P/bridge/imu/status`, history 1, published
+/// every `status_interval_ms` and on every change of state): what it read
+/// from the IIO device, what it published on `P/sensor`, and what it
+/// counted as bad. Appended in layout 4; no existing payload changed.
+///
+/// Counts are since start; each sample counts once per kind that applies
+/// (the `rorag-imu` flags, docs/IMU.md §4). Times are the bridge's
+/// `CLOCK_MONOTONIC`, ns; quantiles from a [`crate::latency::Histogram`].
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("rorag::ImuBridgeStatus")]
+#[repr(C)]
+pub struct ImuBridgeStatus {
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u32,
+    /// `IMU_BRIDGE_*` state.
+    pub state: u32,
+    /// Bridge monotonic time when published, ns.
+    pub t_ns: u64,
+    /// `IMU_SOURCE_*`.
+    pub source: u32,
+    /// `rorag_imu::ImuFlags` bits of the last sample.
+    pub last_flags: u32,
+    /// Samples read from the device (scans decoded, or sysfs polls).
+    pub scans: u64,
+    /// Samples published on `P/sensor`.
+    pub published: u64,
+    /// Samples read but not published: no estimate (`INVALID`) or a time
+    /// that did not increase (`TIME_REFUSED`). Their sequence numbers are
+    /// skipped, so the daemon counts them as lost.
+    pub not_published: u64,
+    /// Reads that ended inside a scan (the rest is kept for the next read;
+    /// a real IIO buffer returns whole scans).
+    pub short_reads: u64,
+    /// Failed reads (each logged, rate-limited).
+    pub read_errors: u64,
+    /// `TIME_REFUSED` samples.
+    pub time_refused: u64,
+    /// `GAP` samples: the interval exceeded the estimator's `max_gap_s`.
+    pub gaps: u64,
+    /// `ACC_SATURATED` or `GYRO_SATURATED` samples.
+    pub saturated: u64,
+    /// `ACC_DEAD_AXIS` or `GYRO_DEAD_AXIS` samples.
+    pub dead_axis: u64,
+    /// `NON_FINITE` samples.
+    pub non_finite: u64,
+    /// `ACC_UNUSED` samples (the gyro alone propagated the angle).
+    pub acc_unused: u64,
+    /// Sequence number of the last published sample.
+    pub last_sequence: u64,
+    /// Stamp (`t_ns`) of the last published sample.
+    pub last_t_ns: u64,
+    /// `thigh_deg` of the last published sample (NaN before the first).
+    pub thigh_deg: f64,
+    /// The estimator's gyro bias about the flexion axis, deg/s.
+    pub gyro_bias_deg_s: f64,
+    /// Samples read per second over the last status interval, Hz.
+    pub rate_hz: f64,
+    /// Sample read -> published, median, ns.
+    pub publish_p50_ns: u64,
+    /// Sample read -> published, 99th percentile, ns.
+    pub publish_p99_ns: u64,
+    /// Sample read -> published, maximum, ns.
+    pub publish_max_ns: u64,
+}
+
 /// [`DaemonStatus::live_state`]: no live view (`[live] enabled = false`).
 pub const LIVE_OFF: u32 = 0;
 /// [`DaemonStatus::live_state`]: the Foxglove WebSocket server listens.
@@ -567,6 +652,13 @@ mod tests {
             128
         );
         assert_eq!(core::mem::offset_of!(DamperBridgeStatus, e2e_max_ns), 176);
+        assert_eq!(core::mem::size_of::<ImuBridgeStatus>(), 176);
+        assert_eq!(core::mem::align_of::<ImuBridgeStatus>(), 8);
+        assert_eq!(core::mem::offset_of!(ImuBridgeStatus, source), 16);
+        assert_eq!(core::mem::offset_of!(ImuBridgeStatus, scans), 24);
+        assert_eq!(core::mem::offset_of!(ImuBridgeStatus, last_sequence), 112);
+        assert_eq!(core::mem::offset_of!(ImuBridgeStatus, thigh_deg), 128);
+        assert_eq!(core::mem::offset_of!(ImuBridgeStatus, publish_max_ns), 168);
     }
 
     #[test]

@@ -23,7 +23,8 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 pub use crate::domain::{Domain, SHM_DIR};
 use crate::names::ServiceNames;
 use crate::payload::{
-    Command, DaemonStatus, DamperBridgeStatus, ParamsAck, ParamsRequest, SensorSample,
+    Command, DaemonStatus, DamperBridgeStatus, ImuBridgeStatus, ParamsAck, ParamsRequest,
+    SensorSample,
 };
 
 /// Publishers a sensor service admits: one. A second sensor's samples
@@ -305,21 +306,7 @@ impl Services {
     /// Opens or creates every service of `instance`.
     pub fn open(node: &Node<Ipc>, instance: &str) -> Result<Self, IpcError> {
         let names = ServiceNames::new(instance);
-        let sensor = pubsub::<SensorSample>(node, &names.sensor, SENSOR_MAX_PUBLISHERS, 0)?;
-        // iceoryx2 opens a service whose capacities exceed the request: a
-        // sensor service created by a party of an older protocol (4
-        // publishers) would admit a second sensor.
-        let admits = sensor.static_config().max_publishers();
-        if admits > SENSOR_MAX_PUBLISHERS {
-            return Err(IpcError {
-                what: "the sensor service admits more than one publisher",
-                name: Some(names.sensor.clone()),
-                detail: format!(
-                    "created for {admits} publishers by a client of an older protocol; stop every \
-                     process of the instance and start again"
-                ),
-            });
-        }
+        let sensor = sensor_service(node, &names)?;
         Ok(Self {
             sensor,
             wake: event(node, &names.wake)?,
@@ -328,6 +315,62 @@ impl Services {
             params: pubsub(node, &names.params, 8, 0)?,
             params_ack: pubsub(node, &names.params_ack, DAEMON_MAX_PUBLISHERS, 16)?,
             status: pubsub(node, &names.status, DAEMON_MAX_PUBLISHERS, STATUS_HISTORY)?,
+            names,
+        })
+    }
+}
+
+/// Opens or creates `P/sensor` with the settings of [`Services::open`]:
+/// one publisher. iceoryx2 opens a service whose capacities exceed the
+/// request, so a sensor service created by a party of an older protocol
+/// (4 publishers), which would admit a second sensor, is refused here.
+pub fn sensor_service(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSub<SensorSample>, IpcError> {
+    let sensor = pubsub::<SensorSample>(node, &names.sensor, SENSOR_MAX_PUBLISHERS, 0)?;
+    let admits = sensor.static_config().max_publishers();
+    if admits > SENSOR_MAX_PUBLISHERS {
+        return Err(IpcError {
+            what: "the sensor service admits more than one publisher",
+            name: Some(names.sensor.clone()),
+            detail: format!(
+                "created for {admits} publishers by a client of an older protocol; stop every \
+                 process of the instance and start again"
+            ),
+        });
+    }
+    Ok(sensor)
+}
+
+/// The services of the IMU bridge: the sensor's samples out (the one
+/// publisher of `P/sensor`), the daemon woken on `P/wake`, its own status
+/// out.
+pub struct ImuBridgeServices {
+    /// The names.
+    pub names: ServiceNames,
+    /// `P/sensor`.
+    pub sensor: PubSub<SensorSample>,
+    /// `P/wake`.
+    pub wake: Event,
+    /// `P/bridge/imu/status`.
+    pub status: PubSub<ImuBridgeStatus>,
+}
+
+impl ImuBridgeServices {
+    /// Opens or creates the IMU bridge's services of `instance` with the
+    /// settings every party uses (a test pins them to [`Services::open`]'s).
+    pub fn open(node: &Node<Ipc>, instance: &str) -> Result<Self, IpcError> {
+        let names = ServiceNames::new(instance);
+        Ok(Self {
+            sensor: sensor_service(node, &names)?,
+            wake: event(node, &names.wake)?,
+            status: pubsub(
+                node,
+                &names.imu_bridge_status,
+                DAEMON_MAX_PUBLISHERS,
+                STATUS_HISTORY,
+            )?,
             names,
         })
     }
@@ -611,6 +654,24 @@ mod tests {
         let status = bridge.status.static_config();
         assert_eq!(status.history_size(), STATUS_HISTORY);
         assert_eq!(status.max_publishers(), DAEMON_MAX_PUBLISHERS);
+    }
+
+    #[test]
+    fn the_imu_bridge_opens_the_sensor_service_as_the_daemon_does() {
+        let (node, _) = create_node("rorag-unit-imu-bridge-services").unwrap();
+        let instance = format!("unit-imu-bridge-{}", std::process::id());
+        let bridge = ImuBridgeServices::open(&node, &instance).unwrap();
+        let all = Services::open(&node, &instance).unwrap();
+        let (a, b) = (bridge.sensor.static_config(), all.sensor.static_config());
+        assert_eq!(a.max_publishers(), SENSOR_MAX_PUBLISHERS);
+        assert_eq!(a.max_publishers(), b.max_publishers());
+        assert_eq!(a.max_subscribers(), b.max_subscribers());
+        assert_eq!(a.history_size(), b.history_size());
+        let status = bridge.status.static_config();
+        assert_eq!(status.history_size(), STATUS_HISTORY);
+        // The one sensor: a second publisher is refused.
+        let _first = publisher(&bridge.sensor).unwrap();
+        assert!(publisher(&all.sensor).is_err());
     }
 
     #[test]
