@@ -11,6 +11,7 @@ pub use rorag_formats::walk::{Walk, load_csv};
 pub mod alloc_count;
 pub mod bridge;
 pub mod daemon;
+pub mod iio;
 
 /// The real walks' directory, by the one rule of [`rorag_formats::data`]:
 /// `None` (after a `SKIP` line) when it is missing outside CI, a panic under

@@ -43,7 +43,7 @@ pub enum Command {
     Sim(crate::sim::SimArgs),
     /// One screen of a running daemon (state, rates, misses, rejects, recorder, latency) from its status service.
     Status(crate::status::StatusArgs),
-    /// A bridge between the daemon and the hardware (`rorag bridge damper`: the coil driver).
+    /// A bridge between the daemon and the hardware (`rorag bridge damper`: the coil driver; `rorag bridge imu`: the IIO IMU).
     Bridge(crate::bridge::BridgeArgs),
     /// Daemon + simulator over real iceoryx2 for ~20 s of walking with a speed change and a stop
     /// (~4 s of quiet standing, then a restart); records and reports (walking and standing figures).

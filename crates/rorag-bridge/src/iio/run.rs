@@ -126,7 +126,7 @@ pub struct ImuBridgeSummary {
 
 /// The source in use.
 enum Source {
-    Buffer(BufferSource),
+    Buffer(Box<BufferSource>),
     Sysfs {
         source: SysfsSource,
         period_ns: u64,
@@ -200,7 +200,7 @@ fn open_source(
                 }
                 .into());
             }
-            Source::Buffer(BufferSource::open(&device.dev_path, decoder)?)
+            Source::Buffer(Box::new(BufferSource::open(&device.dev_path, decoder)?))
         }
         SourceKind::Sysfs => {
             let Some(period_ns) = period_ns else {
