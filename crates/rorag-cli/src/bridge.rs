@@ -47,6 +47,12 @@ pub struct ImuArgs {
     /// Service-name prefix (overrides bridge.instance).
     #[arg(long)]
     pub instance: Option<String>,
+    /// Only give the device's files to USER and exit: the character device
+    /// and the set-up attributes (timestamp clock, sampling frequency,
+    /// buffer, scan_elements/*_en), as root before the bridge runs as USER
+    /// (the unit's ExecStartPre=+).
+    #[arg(long, value_name = "USER")]
+    pub prepare_for: Option<String>,
 }
 
 /// `rorag bridge damper`'s arguments.
@@ -120,6 +126,18 @@ fn imu(args: ImuArgs) -> Result<(), CliError> {
     if let Some(instance) = args.instance {
         rorag_protocol::validate_instance(&instance).map_err(|e| usage(&e))?;
         cfg.instance = instance;
+    }
+    if let Some(user) = &args.prepare_for {
+        let (uid, gid) =
+            user_ids(user).ok_or_else(|| CliError::Usage(format!("no user `{user}`")))?;
+        let i = &cfg.iio;
+        let device =
+            rorag_bridge::iio::device::IioDevice::new(&i.sysfs_root, &i.dev_root, &i.device);
+        let changed = device
+            .prepare(uid, gid)
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+        tracing::info!(device = %device.sysfs_dir.display(), files = changed.len(), user, uid, gid, "IIO device prepared");
+        return Ok(());
     }
     let stop = Arc::new(AtomicBool::new(false));
     stop_on_signals(&stop)?;

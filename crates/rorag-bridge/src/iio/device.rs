@@ -218,6 +218,42 @@ impl IioDevice {
         self.try_write(&format!("{buffer}/enable"), "1", report);
     }
 
+    /// Gives the files the bridge reads and sets up to `uid:gid` (run as
+    /// root before the bridge runs unprivileged: sysfs and udev create them
+    /// root-only): the character device, `current_timestamp_clock`,
+    /// `sampling_frequency`, the buffer's `enable` and `length`, and every
+    /// `scan_elements/in_*_en`. Those absent are left out; the ones changed
+    /// are returned.
+    pub fn prepare(&self, uid: u32, gid: u32) -> Result<Vec<PathBuf>, DeviceError> {
+        let mut paths = vec![
+            self.dev_path.clone(),
+            self.attr("current_timestamp_clock"),
+            self.attr("sampling_frequency"),
+            self.attr("in_accel_sampling_frequency"),
+        ];
+        for b in ["buffer", "buffer0"] {
+            paths.push(self.attr(&format!("{b}/enable")));
+            paths.push(self.attr(&format!("{b}/length")));
+        }
+        if let Ok(entries) = std::fs::read_dir(self.attr("scan_elements")) {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().ends_with("_en") {
+                    paths.push(e.path());
+                }
+            }
+        }
+        let mut changed = Vec::new();
+        for p in paths {
+            if !p.exists() {
+                continue;
+            }
+            std::os::unix::fs::chown(&p, Some(uid), Some(gid))
+                .map_err(|e| lost(&p, format!("cannot give it to {uid}:{gid}: {e}")))?;
+            changed.push(p);
+        }
+        Ok(changed)
+    }
+
     /// The conversion of channel `name` (`accel_x`): its own scale and
     /// offset, else its type's (`in_accel_scale`); a scale is required.
     pub fn conversion(&self, name: &str) -> Result<Conversion, LayoutError> {
