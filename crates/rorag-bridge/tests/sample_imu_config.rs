@@ -57,7 +57,11 @@ fn the_sample_is_the_writers_output_and_resolves_against_the_daemon_sample() {
     let cfg = file
         .resolve(rorag_imu::ImuConfig::default(), Some(&side), &written, path)
         .expect("the sample resolves against the daemon sample");
-    assert_eq!(cfg.root_dir, Path::new(&d.ipc.root_dir), "the daemon's domain");
+    assert_eq!(
+        cfg.root_dir,
+        Path::new(&d.ipc.root_dir),
+        "the daemon's domain"
+    );
     assert_eq!(cfg.instance, d.ipc.instance);
     if std::env::var_os("RORAG_REGENERATE").is_some() {
         std::fs::write(path, &written).expect("write the sample");

@@ -23,6 +23,13 @@
 //! ([`closed_loop`]). `--plant none`: open loop, the walk's own knee is the
 //! sensor's.
 //!
+//! `--chain` ([`chain`]): the sensor side too, without hardware: the
+//! played walk as a raw IMU log played into a fake IIO device, read by
+//! `rorag bridge imu`, the daemon's commands written by `rorag bridge
+//! damper` to a fake PWM tree; all real processes, the report as above
+//! (open loop on the knee: the IMU bridge has no knee sensor) plus the
+//! chain's figures.
+//!
 //! The played walk is made here: the walk resampled at the sample rate
 //! through the speed profile, then [`rorag_analysis::scenario::stop_and_go`]
 //! at [`DEMO_STOP_FRACTION`] of the walking time; the simulator plays it
@@ -38,9 +45,12 @@ use crate::error::CliError;
 use crate::error::stop_on_signals;
 use rorag_daemon::daemon_config::{RunConfig, RunTables};
 
+mod chain;
 mod closed_loop;
 mod processes;
 mod report;
+
+pub use chain::{ChainReport, print_chain};
 
 use processes::{Daemon, Launch, SimPlant, start_sim, stop_both, watch};
 pub use report::{DemoReport, Latency, analyse, print_report};
@@ -69,7 +79,7 @@ pub struct DemoOptions {
     #[arg(long)]
     pub output: Option<PathBuf>,
     /// Replay this real walk (CSV) instead of the synthetic walker.
-    #[arg(long)]
+    #[arg(long, alias = "walk")]
     pub input: Option<PathBuf>,
     /// Walking time, s.
     #[arg(long, default_value_t = 20.0)]
@@ -96,6 +106,11 @@ pub struct DemoOptions {
     /// in Foxglove (layout: docs/foxglove/rorag-layout.json).
     #[arg(long)]
     pub live: bool,
+    /// The whole chain without hardware: the walk as raw IMU samples into
+    /// a fake IIO device, `rorag bridge imu`, the daemon, `rorag bridge
+    /// damper` on a fake PWM tree (open loop on the knee).
+    #[arg(long)]
+    pub chain: bool,
 }
 
 /// `rorag demo --plant`.
@@ -171,6 +186,12 @@ fn failed(e: impl std::fmt::Display) -> CliError {
 pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
     let resolved = DemoOptions {
         output: Some(output_path(options)),
+        // The chain's sensor has no knee: open loop.
+        plant: if options.chain {
+            DemoPlant::None
+        } else {
+            options.plant
+        },
         ..options.clone()
     };
     let options = &resolved;
@@ -212,6 +233,18 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         load_cell: !options.no_load_cell,
         record: sim_recording_path(options.recording()),
     });
+    if options.chain {
+        return demo_chain(
+            options,
+            &core,
+            &config,
+            &played,
+            &profile,
+            &work,
+            &launch,
+            &interrupted,
+        );
+    }
     let mut daemon = Daemon::start(&launch, &work.config)?;
     let mut sim = start_sim(
         &launch,
@@ -233,15 +266,109 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         sim_plant.as_ref(),
     )?;
     // Both processes are gone: the demo's domain leaves nothing behind.
-    if let Ok(domain) = rorag_protocol::Domain::new(&root_dir_of(&work.dir)) {
-        domain.remove_leftovers(std::path::Path::new(rorag_protocol::domain::SHM_DIR));
-    }
-    let _ = std::fs::remove_dir_all(&work.dir);
+    clean_up(&work);
     print_report(&report);
     if report.deadline_misses > 0 {
         println!(
             "note: deadline misses ({}) are pauses of the sample stream longer than {} ms (a late simulator \
              on a loaded machine); each time the daemon went to the safe state and back",
+            report.deadline_misses, config.daemon.control_loop.deadline_ms
+        );
+    }
+    Ok(report)
+}
+
+/// The demo's domain and working directory removed (every process gone).
+fn clean_up(work: &WorkFiles) {
+    if let Ok(domain) = rorag_protocol::Domain::new(&root_dir_of(&work.dir)) {
+        domain.remove_leftovers(std::path::Path::new(rorag_protocol::domain::SHM_DIR));
+    }
+    let _ = std::fs::remove_dir_all(&work.dir);
+}
+
+/// `--chain`: the IMU log of the played walk into the fake IIO device, the
+/// damper bridge first (holding `i_safe_a` before the daemon's first
+/// command, as its unit is ordered), the daemon, the IMU bridge and the
+/// writer; stopped sensor first, then the daemon, then the damper bridge;
+/// the report and the chain's figures.
+#[allow(clippy::too_many_arguments)]
+fn demo_chain(
+    options: &DemoOptions,
+    core: &rorag_core::Config,
+    config: &RunConfig,
+    played: &Played,
+    profile: &SpeedProfile,
+    work: &WorkFiles,
+    launch: &processes::Launch,
+    interrupted: &Arc<AtomicBool>,
+) -> Result<DemoReport, CliError> {
+    let (source, imu) = chain::make_log(played, 1)?;
+    let log = source.log;
+    let files = chain::write_files(work, &imu, options.rate_hz, launch.fifo)?;
+    println!(
+        "chain: {} raw IMU samples ({:.1} s standing still and {:.1} s of ramp first, for the mounting's \
+         calibration) into a fake IIO device (BMI160 layout, a FIFO for /dev/iio:device0); rorag bridge imu \
+         -> rorag run -> rorag bridge damper on a fake PWM tree",
+        log.t_s.len(),
+        chain::CHAIN_STAND_S,
+        log.walk_offset_s - chain::CHAIN_STAND_S,
+    );
+    let damper = chain::start_damper(launch, &files)?;
+    let mut daemon = Daemon::start(launch, &work.config)?;
+    let mut ch = chain::start(launch, files, damper, log.clone(), interrupted.clone())?;
+    println!("chain: device {}", ch.device_dir().display());
+    // The walk is played after the still pose and the ramp.
+    let shifted = |ivs: &[rorag_analysis::scenario::StandingInterval]| -> Vec<_> {
+        ivs.iter()
+            .map(|iv| rorag_analysis::scenario::StandingInterval {
+                last_motion_s: iv.last_motion_s + log.walk_offset_s,
+                next_motion_s: iv.next_motion_s + log.walk_offset_s,
+            })
+            .collect()
+    };
+    let watched = Played {
+        walk: played.walk.clone(),
+        standing: shifted(&played.standing),
+        play_s: played.play_s + log.walk_offset_s,
+    };
+    watch(&mut ch, &daemon, interrupted, &watched, profile);
+    let wrote = ch.join_writer();
+    let sensor = ch.stop_sensor();
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    let daemon_exit = daemon.stop();
+    let duty = ch.stop_actuator();
+    wrote?;
+    sensor?;
+    let duty = duty?;
+    if daemon_exit != "exit status: 0" {
+        return Err(failed(format!(
+            "the daemon did not stop cleanly ({daemon_exit})"
+        )));
+    }
+    drop(daemon);
+    let text = format!(
+        "published {} samples (rorag bridge imu)",
+        ch.last_imu.published
+    );
+    let report = read_back(options, core, &watched.standing, &text, None)?;
+    let files = vec![options.recording().to_path_buf()];
+    let rec = rorag_record::read(&files).map_err(failed)?;
+    let chain_report = chain::figures(
+        &rec,
+        core,
+        &ch,
+        &log,
+        played,
+        &report.standing_intervals,
+        duty,
+    )?;
+    drop(ch);
+    clean_up(work);
+    print_report(&report);
+    print_chain(&chain_report);
+    if report.deadline_misses > 0 {
+        println!(
+            "note: deadline misses ({}) are pauses of the sample stream longer than {} ms",
             report.deadline_misses, config.daemon.control_loop.deadline_ms
         );
     }
@@ -459,6 +586,10 @@ fn print_intro(
     println!(
         "knee: {}",
         match options.plant.variant() {
+            _ if options.chain =>
+                "open loop, not measured (the IMU bridge has no knee sensor): knee_ref is \
+                                   scored against the walk's knee"
+                    .to_string(),
             Some(v) => format!(
                 "closed loop on the simulated `{}` knee (rorag-plant) {} a load cell: the daemon's current moves it, \
                  its angle{} is the sensor's",

@@ -123,10 +123,35 @@ pub(super) fn start_sim(
     Child::spawn(&mut sim_cmd)
 }
 
+/// What plays the walk to the daemon: the simulator, or the chain's fake
+/// IIO device.
+pub(super) trait Player {
+    /// Whether it has played everything.
+    fn finished(&mut self) -> bool;
+    /// A signal came: stop playing.
+    fn interrupt(&mut self);
+}
+
+impl Player for Child {
+    fn finished(&mut self) -> bool {
+        self.exited().is_some()
+    }
+    fn interrupt(&mut self) {
+        self.stop();
+    }
+}
+
+impl Daemon {
+    /// Stops the daemon (SIGTERM: it finishes its recording); its exit status.
+    pub(super) fn stop(&mut self) -> String {
+        self.child.stop()
+    }
+}
+
 /// Progress, from the daemon's own status service, every 2 s until the
-/// simulator exits (or a signal stops it).
+/// player is done (or a signal stops it).
 pub(super) fn watch(
-    sim: &mut Child,
+    sim: &mut dyn Player,
     daemon: &Daemon,
     interrupted: &AtomicBool,
     played: &Played,
@@ -135,9 +160,9 @@ pub(super) fn watch(
     let t0 = Instant::now();
     let mut next = 2.0;
     let mut last_status = None;
-    while sim.exited().is_none() {
+    while !sim.finished() {
         if interrupted.load(Ordering::Relaxed) {
-            sim.stop();
+            sim.interrupt();
             break;
         }
         std::thread::sleep(Duration::from_millis(50));
@@ -197,7 +222,8 @@ pub(super) fn stop_both(
 pub(super) struct Child(std::process::Child);
 
 impl Child {
-    fn spawn(cmd: &mut std::process::Command) -> Result<Self, CliError> {
+    /// Starts `cmd`.
+    pub(super) fn spawn(cmd: &mut std::process::Command) -> Result<Self, CliError> {
         cmd.spawn()
             .map(Child)
             .map_err(|e| failed(format!("cannot start {:?}: {e}", cmd.get_program())))
