@@ -12,7 +12,16 @@
 //!    bridge writes. Side by side: the daemon's `e2e` (sample stamp ->
 //!    command sent, `P/status`) and the bridge's (sample stamp -> PWM
 //!    written, the commands it wrote).
-//! 3. **Timeout**: commands at 1 kHz for 50 ms, then silence; the bridge's
+//! 3. **IIO chain**: a fake IIO device (a sysfs tree and a FIFO for the
+//!    buffer, BMI160 layout) written by this process at 1 kHz, each scan
+//!    stamped with `CLOCK_MONOTONIC` in its timestamp channel just before
+//!    the write; `rorag bridge imu` -> `rorag run` -> `rorag bridge
+//!    damper`. The damper bridge's `e2e` is then *FIFO write -> PWM
+//!    write*, the whole chain; the daemon's the same up to its command
+//!    (the IMU bridge's read, estimate and publish included), the IMU
+//!    bridge's own *read -> published*. Side by side with row 2's daemon
+//!    fed directly.
+//! 4. **Timeout**: commands at 1 kHz for 50 ms, then silence; the bridge's
 //!    `timeout_after_ns` (last valid command taken -> `i_safe_a` written)
 //!    minus `command_timeout_ms` is the lateness, per round. Goal: within
 //!    the timeout + 2 ms.
@@ -27,9 +36,13 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use rorag_protocol::clock::{monotonic_ns, sleep_until_ns};
-use rorag_protocol::{DaemonStatus, DamperBridgeStatus};
+use rorag_protocol::{DaemonStatus, DamperBridgeStatus, ImuBridgeStatus};
 use rorag_suite::bridge::{BridgeClient, FakePwm, command, start_bridge, write_bridge_config};
 use rorag_suite::daemon::{Client, instance, send_walk, start_daemon, write_config};
+use rorag_suite::iio::{
+    FakeIio, FakeLayout, ImuBridgeClient, play_log_live, start_imu_bridge, swing_log,
+    write_imu_bridge_config, write_imu_config,
+};
 
 /// Command period, ns (1 kHz).
 const PERIOD_NS: u64 = 1_000_000;
@@ -61,6 +74,7 @@ fn main() -> ExitCode {
 
     let alone = bridge_alone(&root.join("alone"), &realtime, n);
     let (daemon, chain) = chain(&root.join("chain"), &realtime, n);
+    let (iio_imu, iio_daemon, iio_chain) = iio_chain(&root.join("iio"), &realtime, n);
     let lateness = timeouts(&root.join("timeout"), &realtime, rounds);
     let _ = std::fs::remove_dir_all(&root);
 
@@ -90,6 +104,37 @@ fn main() -> ExitCode {
         us(chain.e2e_p50_ns),
         us(chain.e2e_p99_ns),
         us(chain.e2e_max_ns)
+    );
+    println!(
+        "| IIO chain: IMU bridge scan read -> sample published | {} | {} | {} |",
+        us(iio_imu.publish_p50_ns),
+        us(iio_imu.publish_p99_ns),
+        us(iio_imu.publish_max_ns)
+    );
+    println!(
+        "| IIO chain: FIFO write -> daemon command sent | {} | {} | {} |",
+        us(iio_daemon.e2e_p50_ns),
+        us(iio_daemon.e2e_p99_ns),
+        us(iio_daemon.e2e_max_ns)
+    );
+    println!(
+        "| IIO chain: FIFO write -> PWM write | {} | {} | {} |",
+        us(iio_chain.e2e_p50_ns),
+        us(iio_chain.e2e_p99_ns),
+        us(iio_chain.e2e_max_ns)
+    );
+    println!(
+        "\nIIO chain: {} scans read, {} published; the damper bridge wrote {} ({} superseded). \
+         What the sensor side adds: the IIO chain's FIFO write -> PWM write against the direct \
+         chain's sample stamp -> PWM write (p50 {} -> {} us, p99 {} -> {} us).",
+        iio_imu.scans,
+        iio_imu.published,
+        iio_chain.applied,
+        iio_chain.superseded,
+        us(chain.e2e_p50_ns),
+        us(iio_chain.e2e_p50_ns),
+        us(chain.e2e_p99_ns),
+        us(iio_chain.e2e_p99_ns)
     );
     println!(
         "\nThe bridge's addition is the first row (publish -> write per command). The \
@@ -166,6 +211,48 @@ fn chain(dir: &Path, realtime: &str, n: u64) -> (DaemonStatus, DamperBridgeStatu
     bridge.stop();
     daemon.stop();
     (d, b)
+}
+
+/// The IIO chain: the fake device written at 1 kHz, the IMU bridge, the
+/// daemon and the damper bridge; their statuses at the end.
+fn iio_chain(
+    dir: &Path,
+    realtime: &str,
+    n: u64,
+) -> (ImuBridgeStatus, DaemonStatus, DamperBridgeStatus) {
+    let (inst, config, _pwm) = setup(dir, "bench-iio", realtime);
+    let daemon_config = dir.join("rorag.toml");
+    let iio = FakeIio::new(dir, FakeLayout::S16Le { timestamp: true }, 1000.0);
+    let (log, imu) = swing_log(n as usize, 1000.0);
+    let imu_path = write_imu_config(dir, &imu);
+    let imu_config = write_imu_bridge_config(dir, &inst, &daemon_config, &imu_path, &iio, "");
+    let mut text = std::fs::read_to_string(&imu_config).expect("imu bridge config");
+    text.push_str(realtime);
+    std::fs::write(&imu_config, text).expect("imu bridge config");
+    let mut daemon = start_daemon(&daemon_config, &[], &[], dir.join("daemon.log"), &inst);
+    let monitor = BridgeClient::new(&inst);
+    let mut bridge = start_bridge(&config, dir.join("bridge.log"), &monitor);
+    let imu_monitor = ImuBridgeClient::new(&inst);
+    let mut imu_bridge = start_imu_bridge(&imu_config, dir.join("bridge-imu.log"), &imu_monitor);
+    let sensor = Client::new(&inst);
+    let mut writer = iio.open_writer(Duration::from_secs(5));
+    let written = play_log_live(&mut writer, iio.layout, &log).len() as u64;
+    let i = imu_monitor
+        .status_until(Duration::from_secs(2), |s| s.scans >= written)
+        .expect("imu bridge status");
+    let d = sensor
+        .status_until(Duration::from_secs(2), |s| s.samples >= i.published)
+        .expect("daemon status");
+    let b = monitor
+        .status_until(Duration::from_secs(2), |s| {
+            s.applied + s.superseded >= d.commands.min(i.published)
+        })
+        .expect("bridge status");
+    imu_bridge.stop();
+    drop(writer);
+    bridge.stop();
+    daemon.stop();
+    (i, d, b)
 }
 
 /// Lateness of each timeout beyond `command_timeout_ms` (30 ms), ns.

@@ -18,7 +18,6 @@
 //! - sysfs polling (`in_*_raw`) where the device has no buffer;
 //! - a malformed `scan_elements` is a clear error naming the file.
 
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use rorag_analysis::metrics::{WARMUP_CYCLES, cycle_metrics, knee_metrics};
@@ -30,6 +29,7 @@ use rorag_protocol::{IMU_BRIDGE_DEVICE_LOST, SENSOR_FLAG_NO_KNEE, STATUS_TIMEOUT
 use rorag_suite::daemon::{Client, Proc, instance, ipc_table, start_daemon, write_config};
 use rorag_suite::iio::{
     FakeIio, FakeLayout, ImuBridgeClient, play_log, start_imu_bridge, write_imu_bridge_config,
+    write_imu_config,
 };
 use rorag_suite::temp_dir;
 
@@ -59,16 +59,6 @@ fn true_config(s: &SynthImuSettings) -> ImuConfig {
     c.mounting.thigh_z_in_sensor = s.mounting_rows[2];
     c.mounting.sensor_position_m = s.sensor_position_m;
     c
-}
-
-fn write_imu_config(dir: &Path, c: &ImuConfig) -> std::path::PathBuf {
-    let p = dir.join("imu.toml");
-    std::fs::write(
-        &p,
-        rorag_formats::imu::imu_config_to_commented_toml(c, "test"),
-    )
-    .expect("imu config");
-    p
 }
 
 /// What the writer encoded, read back as the bridge must: `raw * scale`

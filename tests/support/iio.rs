@@ -303,6 +303,63 @@ pub fn play_log(
     stamps
 }
 
+/// Plays `log` into `fifo` in real time, each scan stamped with
+/// `CLOCK_MONOTONIC` just before its write (what a latency measurement
+/// starts from: the sample reaching the buffer). Returns the stamps.
+pub fn play_log_live(
+    writer: &mut std::fs::File,
+    layout: FakeLayout,
+    log: &rorag_imu::synth::SynthImu,
+) -> Vec<u64> {
+    let t0 = rorag_protocol::clock::monotonic_ns();
+    let mut stamps = Vec::with_capacity(log.t_s.len());
+    for i in 0..log.t_s.len() {
+        let dt_ns = ((log.t_s[i] - log.t_s[0]) * 1e9).round() as u64;
+        rorag_protocol::clock::sleep_until_ns(t0 + dt_ns);
+        let t_ns = rorag_protocol::clock::monotonic_ns();
+        let scan = layout.encode(log.acc_m_s2[i], log.gyro_rad_s[i], t_ns, (0.0, 0.0));
+        writer.write_all(&scan).expect("write scan");
+        stamps.push(t_ns);
+    }
+    stamps
+}
+
+/// A synthetic IMU log of a thigh swinging 25 deg at a 1.1 s stride after
+/// 1 s of standing, `n` samples at `rate_hz`, and the estimator config of
+/// its true mounting (for benches and the tests that need no calibration).
+pub fn swing_log(n: usize, rate_hz: f64) -> (rorag_imu::synth::SynthImu, rorag_imu::ImuConfig) {
+    let s = rorag_imu::synth::SynthImuSettings {
+        stand_s: 1.0,
+        ramp_s: 0.5,
+        ..Default::default()
+    };
+    let walk_n = n.saturating_sub((1.5 * rate_hz) as usize).max(2);
+    let t: Vec<f64> = (0..walk_n).map(|i| i as f64 / rate_hz).collect();
+    let thigh: Vec<f64> = t
+        .iter()
+        .map(|t| 10.0 + 25.0 * (2.0 * std::f64::consts::PI * t / 1.1).sin())
+        .collect();
+    let log = rorag_imu::synth::synthesize_imu(&t, &thigh, &s).expect("synthetic log");
+    let mut c = rorag_imu::ImuConfig::default();
+    c.mounting.thigh_x_in_sensor = s.mounting_rows[0];
+    c.mounting.thigh_y_in_sensor = s.mounting_rows[1];
+    c.mounting.thigh_z_in_sensor = s.mounting_rows[2];
+    c.mounting.sensor_position_m = s.sensor_position_m;
+    (log, c)
+}
+
+/// Writes `c` as the IMU file `dir/imu.toml` (the commented writer of
+/// `rorag calibrate-imu`).
+pub fn write_imu_config(dir: &Path, c: &rorag_imu::ImuConfig) -> PathBuf {
+    let p = dir.join("imu.toml");
+    std::fs::write(
+        &p,
+        rorag_formats::imu::imu_config_to_commented_toml(c, "test"),
+    )
+    .expect("imu config");
+    p
+}
+
 /// Writes the IMU bridge's config for `instance` on `iio` (the daemon's
 /// file named for the domain), with `imu_config` and `extra` lines in
 /// `[iio]`.

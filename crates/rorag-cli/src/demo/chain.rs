@@ -333,11 +333,7 @@ pub(super) fn start(
 
 /// Plays `log` into `fifo`: waits (up to 10 s) for the bridge to open it,
 /// then one scan per sample at the log's own times from now.
-fn play(
-    fifo: &Path,
-    log: &SynthImu,
-    interrupted: &AtomicBool,
-) -> Result<PlayedScans, String> {
+fn play(fifo: &Path, log: &SynthImu, interrupted: &AtomicBool) -> Result<PlayedScans, String> {
     use std::os::fd::AsRawFd as _;
     use std::os::unix::fs::OpenOptionsExt as _;
     let until = Instant::now() + Duration::from_secs(10);
