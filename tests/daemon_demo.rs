@@ -203,3 +203,74 @@ fn demo_runs_records_and_reports() {
         100.0 * st.share_at_safe_current
     );
 }
+
+/// A number right after `prefix` in `text` (the report's figures).
+fn figure_after(text: &str, prefix: &str) -> f64 {
+    text.split(prefix)
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.trim_end_matches([',', 's']).parse().ok())
+        .unwrap_or_else(|| panic!("no number after `{prefix}` in:\n{text}"))
+}
+
+#[test]
+fn demo_chain_runs_the_sensor_daemon_and_actuator_processes_and_reports_the_chain() {
+    let dir = temp_dir("demo-chain");
+    let out = dir.join("chain.mcap");
+    let log = dir.join("demo.log");
+    let stdout = dir.join("demo.out");
+    let mut cmd = std::process::Command::new(rorag_suite::rorag_bin());
+    cmd.args([
+        "demo",
+        "--chain",
+        "--duration-s",
+        "10",
+        "--stand-s",
+        "0",
+        "--speed",
+        "constant:1",
+        "--rate-hz",
+        "500",
+        "--output",
+        out.to_str().unwrap(),
+    ])
+    .current_dir(&dir)
+    .stdout(std::fs::File::create(&stdout).unwrap())
+    .stderr(std::fs::File::create(&log).unwrap());
+    let child = cmd.spawn().unwrap();
+    let mut p = Proc { child, log };
+    let status = p.wait(Duration::from_secs(90));
+    let report = std::fs::read_to_string(&stdout).unwrap();
+    assert!(
+        status.success(),
+        "demo --chain failed:\n{report}\n{}",
+        p.log_text()
+    );
+    for needle in [
+        "synchronization (MODEL.md §8",
+        "chain: IMU bridge read ",
+        "0 short reads, 0 read errors",
+        "chain: thigh from the IMU against the walk's",
+        "chain against `rorag replay` on the walk's true thigh",
+        "chain: knee_ref against the walk's knee",
+        "FIFO write -> PWM duty written p50",
+        "commands bit-identical",
+    ] {
+        assert!(report.contains(needle), "`{needle}` missing:\n{report}");
+    }
+    // Every scan written was read and published (the estimate starts on
+    // the first sample of a still sensor).
+    let scans = figure_after(&report, "chain: IMU bridge read ");
+    let published = figure_after(&report, "scans, published ");
+    assert!(scans > 5000.0 && published >= scans - 5.0, "{report}");
+    // The thigh within the estimator's documented error (docs/IMU.md §6).
+    let rms = figure_after(&report, "samples): RMS ");
+    assert!(rms <= 1.0, "thigh RMS {rms} deg:\n{report}");
+    // The damper bridge left the knee held: the duty of i_safe_a.
+    assert!(
+        report.contains("(i_safe_a)") && !report.contains("left at duty ? ns"),
+        "{report}"
+    );
+    assert!(out.exists(), "the recording");
+    let _ = std::fs::remove_dir_all(&dir);
+}
