@@ -570,3 +570,163 @@ impl SysfsSource {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A device directory under the temp dir with `files` (relative path,
+    /// content).
+    fn tree(name: &str, files: &[(&str, &str)]) -> IioDevice {
+        let root =
+            std::env::temp_dir().join(format!("rorag-iio-unit-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dev = IioDevice::new(&root.join("sys"), &root.join("dev"), "iio:device0");
+        for (f, v) in files {
+            let p = dev.sysfs_dir.join(f);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(p, v).unwrap();
+        }
+        dev
+    }
+
+    fn cleanup(dev: &IioDevice) {
+        let _ = std::fs::remove_dir_all(dev.sysfs_dir.parent().unwrap().parent().unwrap());
+    }
+
+    #[test]
+    fn a_channels_own_scale_and_offset_win_over_its_types() {
+        let dev = tree(
+            "scales",
+            &[
+                ("in_accel_scale", "0.5\n"),
+                ("in_accel_z_scale", "0.25\n"),
+                ("in_accel_offset", "-4\n"),
+                ("in_anglvel_scale", "0.001\n"),
+            ],
+        );
+        let c = dev.conversion("accel_x").unwrap();
+        assert_eq!((c.scale, c.offset), (0.5, -4.0));
+        assert_eq!(
+            dev.conversion("accel_z").unwrap().apply(8),
+            1.0,
+            "(8 - 4) * 0.25"
+        );
+        assert_eq!(dev.conversion("anglvel_y").unwrap().offset, 0.0);
+        std::fs::write(dev.sysfs_dir.join("in_anglvel_scale"), "nan\n").unwrap();
+        let e = dev.conversion("anglvel_y").unwrap_err();
+        assert!(
+            e.to_string().contains("in_anglvel_scale") && e.to_string().contains("finite"),
+            "{e}"
+        );
+        std::fs::remove_file(dev.sysfs_dir.join("in_anglvel_scale")).unwrap();
+        let e = dev.conversion("anglvel_x").unwrap_err();
+        assert!(e.to_string().contains("in_anglvel_x_scale"), "{e}");
+        cleanup(&dev);
+    }
+
+    #[test]
+    fn a_scan_decodes_into_sample_order_with_the_timestamp() {
+        // gyro first (bmi160's order), s16 le; the timestamp at 16.
+        let mut files = vec![];
+        let names = [
+            "anglvel_x",
+            "anglvel_y",
+            "anglvel_z",
+            "accel_x",
+            "accel_y",
+            "accel_z",
+        ];
+        let owned: Vec<(String, String)> = names
+            .iter()
+            .enumerate()
+            .flat_map(|(i, n)| {
+                [
+                    (format!("scan_elements/in_{n}_en"), "1\n".to_string()),
+                    (format!("scan_elements/in_{n}_index"), format!("{i}\n")),
+                    (
+                        format!("scan_elements/in_{n}_type"),
+                        "le:s16/16>>0\n".to_string(),
+                    ),
+                ]
+            })
+            .chain([
+                ("scan_elements/in_timestamp_en".into(), "1\n".into()),
+                ("scan_elements/in_timestamp_index".into(), "6\n".into()),
+                (
+                    "scan_elements/in_timestamp_type".into(),
+                    "le:s64/64>>0\n".into(),
+                ),
+                ("in_accel_scale".into(), "0.01\n".into()),
+                ("in_anglvel_scale".into(), "0.001\n".into()),
+            ])
+            .collect();
+        for (f, v) in &owned {
+            files.push((f.as_str(), v.as_str()));
+        }
+        let dev = tree("decode", &files);
+        let se = dev.sysfs_dir.join("scan_elements");
+        let layout = ScanLayout::read(&se).unwrap();
+        let d = ScanDecoder::new(layout, &se, dev.conversions().unwrap(), true).unwrap();
+        assert_eq!(d.scan_bytes(), 24);
+        let mut scan = [0u8; 24];
+        for (k, v) in [1i16, -2, 3, 100, -200, 981].iter().enumerate() {
+            scan[2 * k..2 * k + 2].copy_from_slice(&v.to_le_bytes());
+        }
+        scan[16..].copy_from_slice(&123_456_789u64.to_le_bytes());
+        let s = d.decode(&scan);
+        assert_eq!(s.t_ns, Some(123_456_789));
+        assert_eq!(s.gyro_rad_s, [0.001, -0.002, 0.003]);
+        assert_eq!(s.acc_m_s2, [1.0, -2.0, 9.81]);
+        // Without the timestamp's use (a clock that is not monotonic).
+        let layout = ScanLayout::read(&se).unwrap();
+        let d = ScanDecoder::new(layout, &se, dev.conversions().unwrap(), false).unwrap();
+        assert_eq!(d.decode(&scan).t_ns, None);
+        assert_eq!(
+            d.scan_bytes(),
+            24,
+            "the layout is the device's all the same"
+        );
+        // A channel missing from the scan is named.
+        std::fs::write(se.join("in_accel_y_en"), "0\n").unwrap();
+        let layout = ScanLayout::read(&se).unwrap();
+        let e = ScanDecoder::new(layout, &se, dev.conversions().unwrap(), true).unwrap_err();
+        assert!(e.to_string().contains("in_accel_y_en"), "{e}");
+        cleanup(&dev);
+    }
+
+    #[test]
+    fn the_set_up_reports_what_it_did_and_what_it_could_not() {
+        let dev = tree(
+            "setup",
+            &[
+                ("current_timestamp_clock", "realtime\n"),
+                ("sampling_frequency", "100\n"),
+                ("buffer/enable", "0\n"),
+                ("buffer/length", "0\n"),
+                ("scan_elements/in_accel_x_en", "0\n"),
+            ],
+        );
+        let mut r = SetupReport::default();
+        assert!(dev.set_up_clock(true, &mut r), "set to monotonic");
+        assert_eq!(dev.set_up_rate(true, Some(200.0), &mut r), Some(200.0));
+        dev.set_up_buffer(true, 64, &mut r);
+        let read = |f: &str| std::fs::read_to_string(dev.sysfs_dir.join(f)).unwrap();
+        assert_eq!(read("buffer/enable"), "1\n");
+        assert_eq!(read("buffer/length"), "64\n");
+        assert_eq!(read("scan_elements/in_accel_x_en"), "1\n");
+        assert!(r.refused.is_empty(), "{r:?}");
+        // Set-up off: the device as it is, its clock not used.
+        let dev2 = tree("setup-off", &[("current_timestamp_clock", "realtime\n")]);
+        let mut r = SetupReport::default();
+        assert!(!dev2.set_up_clock(false, &mut r));
+        assert!(r.refused.iter().any(|l| l.contains("realtime")), "{r:?}");
+        assert_eq!(dev2.set_up_rate(false, Some(200.0), &mut r), None);
+        assert!(
+            r.refused.iter().any(|l| l.contains("sampling_frequency")),
+            "{r:?}"
+        );
+        cleanup(&dev);
+        cleanup(&dev2);
+    }
+}

@@ -417,13 +417,12 @@ mod tests {
         #[test]
         fn every_value_of_every_type_decodes_back(ty in any_type(), seed in any::<u64>()) {
             let bits = ty.realbits;
-            let value = if bits >= 64 {
-                seed as i64
-            } else if ty.signed {
-                let half = 1i64 << (bits - 1);
-                (seed as i64).rem_euclid(2 * half) - half
+            // Any value the type holds: the seed's top `bits` bits,
+            // sign-extended when signed.
+            let value = if ty.signed {
+                (seed as i64) >> (64 - bits)
             } else {
-                (seed % (1u64 << bits)) as i64
+                (seed >> (64 - bits)) as i64
             };
             let mut bytes = encode(&ty, value);
             // Noise below the shift and above the value must not leak in.
