@@ -486,8 +486,10 @@ fn without_a_buffer_the_sysfs_values_are_polled() {
         &daemon_config,
         &imu_path,
         &iio,
-        "source = \"sysfs\"\nsampling_frequency_hz = 200.0\n",
+        "sampling_frequency_hz = 200.0\n",
     );
+    // A device without a buffer: `source = "auto"` (the default) polls.
+    std::fs::remove_dir_all(iio.device_dir().join("scan_elements")).unwrap();
     let client = Client::new(&inst);
     let sensor = ipc::subscriber(&client.services.sensor, 1024).expect("sensor subscriber");
     let monitor = ImuBridgeClient::new(&inst);

@@ -10,7 +10,7 @@
 //! config = "/etc/rorag/imu.toml"            # rorag calibrate-imu's file
 //! [iio]
 //! device = "iio:device0"
-//! source = "buffer"                         # or "sysfs"
+//! source = "auto"                           # the buffer if there is one, else sysfs
 //! sampling_frequency_hz = 200.0
 //! ```
 //!
@@ -69,6 +69,9 @@ pub struct ImuTable {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SourceKind {
+    /// The buffer when the device has one (`scan_elements/` and the
+    /// character device), else sysfs polling (said at start).
+    Auto,
     /// The buffered character device, `<dev_root>/<device>`.
     Buffer,
     /// sysfs `in_*_raw` polled at `sampling_frequency_hz` (a device without
@@ -86,7 +89,7 @@ pub struct IioTable {
     pub dev_root: PathBuf,
     /// The device's name in both (`iio:deviceN`).
     pub device: String,
-    /// `buffer` or `sysfs`.
+    /// `auto`, `buffer` or `sysfs`.
     pub source: SourceKind,
     /// The sampling rate to set (and, for `sysfs`, the poll rate), Hz;
     /// absent: the device's own (`sampling_frequency`).
@@ -106,7 +109,7 @@ impl Default for IioTable {
             sysfs_root: PathBuf::from("/sys/bus/iio/devices"),
             dev_root: PathBuf::from("/dev"),
             device: "iio:device0".into(),
-            source: SourceKind::Buffer,
+            source: SourceKind::Auto,
             sampling_frequency_hz: None,
             buffer_length: 128,
             set_up: true,
@@ -349,8 +352,9 @@ impl ImuBridgeFile {
         let _ = writeln!(s, "device = {}  # iio:deviceN", toml_string(&i.device));
         let _ = writeln!(
             s,
-            "source = \"{}\"  # buffer: the character device; sysfs: in_*_raw polled",
+            "source = \"{}\"  # auto: the buffer if the device has one, else sysfs; buffer: the character device; sysfs: in_*_raw polled",
             match i.source {
+                SourceKind::Auto => "auto",
                 SourceKind::Buffer => "buffer",
                 SourceKind::Sysfs => "sysfs",
             }
@@ -401,7 +405,7 @@ mod tests {
         let c = resolve(MIN).unwrap();
         assert_eq!(c.instance, "rorag");
         assert_eq!(c.root_dir, Path::new("/run/rorag"));
-        assert_eq!(c.iio.source, SourceKind::Buffer);
+        assert_eq!(c.iio.source, SourceKind::Auto);
         assert_eq!(c.iio.device, "iio:device0");
         assert_eq!(c.knee, KneeKind::None);
         let f = ImuBridgeFile::parse(MIN, Path::new("x")).unwrap();

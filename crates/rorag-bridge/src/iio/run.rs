@@ -184,8 +184,23 @@ fn open_source(
     }
     let period_ns = rate_hz.map(|r| (1e9 / r).round() as u64);
     let conversions = device.conversions()?;
-    let source = match iio.source {
-        SourceKind::Buffer => {
+    let kind = match iio.source {
+        SourceKind::Auto => {
+            if device.sysfs_dir.join("scan_elements").is_dir() && device.dev_path.exists() {
+                SourceKind::Buffer
+            } else {
+                report.refused.push(format!(
+                    "{}: no buffer (no scan_elements/ or no {}): sysfs in_*_raw polled instead",
+                    device.sysfs_dir.display(),
+                    device.dev_path.display()
+                ));
+                SourceKind::Sysfs
+            }
+        }
+        k => k,
+    };
+    let source = match kind {
+        SourceKind::Auto | SourceKind::Buffer => {
             device.set_up_buffer(iio.set_up, iio.buffer_length, &mut report);
             let scan_elements = device.sysfs_dir.join("scan_elements");
             let layout = ScanLayout::read(&scan_elements)?;
