@@ -502,10 +502,21 @@ pub(super) fn figures(
         .map(|c| (c.step, c))
         .collect();
     let t_first = rec.sensor.first().map_or(0, |s| s.t_ns);
-    // The core on the walk's true thigh, at the device's stamps.
+    // The core on the walk's true thigh, at the device's stamps, on the
+    // samples the daemon's core saw (not those it dropped as a stale
+    // backlog, docs/FAULTS.md): `rorag replay` of the same input.
+    let answered: std::collections::HashSet<u64> = rec
+        .sensor
+        .iter()
+        .filter(|s| !s.dropped && by_step.contains_key(&s.step))
+        .map(|s| s.sequence)
+        .collect();
     let mut g = rorag_core::Generator::new(core).map_err(failed)?;
-    let mut replay_out = Vec::with_capacity(chain.stamps.len());
+    let mut replay_out = HashMap::with_capacity(chain.stamps.len());
     for (i, &t_ns) in chain.stamps.iter().enumerate() {
+        if !answered.contains(&(i as u64)) || i >= log.thigh_deg.len() {
+            continue;
+        }
         let s = rorag_protocol::SensorSample::new(
             i as u64,
             t_ns,
@@ -513,7 +524,7 @@ pub(super) fn figures(
             f64::NAN,
             rorag_protocol::SENSOR_FLAG_NO_KNEE,
         );
-        replay_out.push(g.process(s.to_core()));
+        replay_out.insert(i, g.process(s.to_core()));
     }
     let knee = played.walk.knee_deg.as_deref();
     let (mut t, mut truth, mut c_ref, mut r_ref, mut c_knee, mut r_knee, mut w_knee) =
@@ -521,7 +532,7 @@ pub(super) fn figures(
     let (mut sum, mut max, mut n) = (0.0, 0.0f64, 0usize);
     for s in rec.sensor.iter().filter(|s| !s.dropped) {
         let i = s.sequence as usize;
-        let (Some(c), Some(r)) = (by_step.get(&s.step), replay_out.get(i)) else {
+        let (Some(c), Some(r)) = (by_step.get(&s.step), replay_out.get(&i)) else {
             continue;
         };
         if i < log.walk_from || c.status & rorag_core::Status::REJECTED != 0 {
