@@ -171,9 +171,24 @@ fn open_source(
         .into());
     }
     let mut report = SetupReport::default();
-    let monotonic = device.set_up_clock(iio.set_up, &mut report);
+    let opened = set_up_and_open(config, &device, &mut report);
+    // What the set-up did and could not do, also when the device is then
+    // refused: a refused step may be why.
+    log_setup(&report);
+    let (source, period_ns) = opened?;
+    Ok((source, period_ns, device))
+}
+
+/// The set-up steps (recorded in `report`), the layout and the source.
+fn set_up_and_open(
+    config: &ImuBridgeConfig,
+    device: &IioDevice,
+    report: &mut SetupReport,
+) -> Result<(Source, Option<u64>), ImuBridgeError> {
+    let iio = &config.iio;
+    let monotonic = device.set_up_clock(iio.set_up, report);
     let rate_hz = device
-        .set_up_rate(iio.set_up, iio.sampling_frequency_hz, &mut report)
+        .set_up_rate(iio.set_up, iio.sampling_frequency_hz, report)
         .or(iio.sampling_frequency_hz);
     if let (Some(asked), Some(r)) = (iio.sampling_frequency_hz, rate_hz)
         && (r - asked).abs() > 1e-6 * asked
@@ -201,7 +216,7 @@ fn open_source(
     };
     let source = match kind {
         SourceKind::Auto | SourceKind::Buffer => {
-            device.set_up_buffer(iio.set_up, iio.buffer_length, &mut report);
+            device.set_up_buffer(iio.set_up, iio.buffer_length, report);
             let scan_elements = device.sysfs_dir.join("scan_elements");
             let layout = ScanLayout::read(&scan_elements)?;
             let decoder = ScanDecoder::new(layout, &scan_elements, conversions, monotonic)?;
@@ -226,15 +241,14 @@ fn open_source(
                 .into());
             };
             Source::Sysfs {
-                source: SysfsSource::open(&device, conversions)?,
+                source: SysfsSource::open(device, conversions)?,
                 period_ns,
                 next_ns: 0,
                 failing_since_ns: None,
             }
         }
     };
-    log_setup(&report);
-    Ok((source, period_ns, device))
+    Ok((source, period_ns))
 }
 
 /// Runs the IMU bridge until `stop` is set or the device is lost.
