@@ -234,7 +234,7 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
         record: sim_recording_path(options.recording()),
     });
     if options.chain {
-        return demo_chain(
+        let report = demo_chain(
             options,
             &core,
             &config,
@@ -244,6 +244,11 @@ pub fn demo(options: &DemoOptions) -> Result<DemoReport, CliError> {
             &launch,
             &interrupted,
         );
+        // Its processes are stopped (dropped) by now, whatever happened.
+        if report.is_err() {
+            clean_up(&work);
+        }
+        return report;
     }
     let mut daemon = Daemon::start(&launch, &work.config)?;
     let mut sim = start_sim(
