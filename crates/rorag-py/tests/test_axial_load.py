@@ -40,13 +40,19 @@ def test_a_held_load_holds_the_knee(walk: Dict[str, np.ndarray], walk_config: ro
     unloaded = rorag.Generator(walk_config).process(t, th, kn, axial_load=np.zeros(n))
     walking = (loaded["gait_state"] == 2) & (unloaded["gait_state"] == 2)
     assert walking.sum() > 1000
-    # A held knee is a current at or above i_safe_a: on the loaded walk but
-    # for each stride's pre-swing release (docs/MODEL.md section 6), which
-    # the landing ends although this cell never reads a toe-off; the
-    # unloaded one only tracks. Were the load lost, the two would agree.
-    held_loaded = np.mean(loaded["damper_current_a"][walking] >= i_safe)
-    held_unloaded = np.mean(unloaded["damper_current_a"][walking] >= i_safe)
-    assert held_loaded > 0.4 and held_loaded > held_unloaded + 0.15, (held_loaded, held_unloaded)
+    # A held knee is a current at or above i_safe_a. From terminal swing
+    # through loading response a knee low in its swing is held on any cell
+    # (it is about to be loaded; docs/MODEL.md section 6); between them only
+    # the support decides: the loaded walk holds its knee whenever it does
+    # not extend, but for each stride's pre-swing release (which the landing
+    # ends although this cell never reads a toe-off), and the unloaded one
+    # only tracks. Were the load lost, the two would agree.
+    phase = loaded["gait_phase"]
+    support = walking & (phase >= 0.1) & (phase < 0.87)
+    assert support.sum() > 1000
+    held_loaded = np.mean(loaded["damper_current_a"][support] >= i_safe)
+    held_unloaded = np.mean(unloaded["damper_current_a"][support] >= i_safe)
+    assert held_loaded > held_unloaded + 0.15 and held_unloaded < 0.02, (held_loaded, held_unloaded)
 
 
 def test_table_column_array_and_steps_agree(walk: Dict[str, np.ndarray], walk_config: rorag.Config) -> None:
