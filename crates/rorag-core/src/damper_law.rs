@@ -471,6 +471,7 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
             } else if stopping || landing {
                 state.loaded = true;
                 state.pre_swing_release = false;
+                state.stance_load_peak_n = load;
             }
         } else if load > cfg.load_on_n {
             state.loaded = true;
