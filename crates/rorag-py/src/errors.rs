@@ -7,7 +7,7 @@ use rorag_core::{ConfigError as CoreConfigError, Reason};
 use rorag_formats::{ConfigFileError, CsvError};
 
 create_exception!(
-    _rorag,
+    rorag._rorag,
     ConfigError,
     PyValueError,
     "A configuration was refused. `field` names the offending field as a dotted \
@@ -15,7 +15,7 @@ create_exception!(
      `value` is the refused number (None when unknown); `reason` a short keyword."
 );
 create_exception!(
-    _rorag,
+    rorag._rorag,
     InputError,
     PyValueError,
     "Input arrays were refused: wrong shape, different lengths, or (with \
@@ -23,7 +23,7 @@ create_exception!(
      offending row (None for shape errors)."
 );
 create_exception!(
-    _rorag,
+    rorag._rorag,
     CalibrationError,
     PyValueError,
     "A walk could not be calibrated (too few strides, no usable signal)."

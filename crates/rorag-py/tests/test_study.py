@@ -83,6 +83,43 @@ def test_study_on_a_dask_local_cluster_equals_threads(threaded: "pd.DataFrame", 
     pd.testing.assert_frame_equal(on_dask, threaded)
 
 
+def test_a_bad_walk_on_dask_fails_its_rows_alone_or_raises_naming_the_run(
+        walks: Dict[str, Dict[str, np.ndarray]], configs: Dict[str, rorag.Config]) -> None:
+    distributed = pytest.importorskip("distributed")
+    names = list(walks)[:2]
+    good = {k: v[:4000] if getattr(v, "shape", None) else v for k, v in walks[names[0]].items()}
+    bad = {k: np.array(v[:4000], copy=True) for k, v in walks[names[1]].items() if getattr(v, "shape", None)}
+    bad["thigh_deg"][500] = np.nan
+    two = dict(list(configs.items())[:2])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster, distributed.Client(cluster) as client:
+        table = rorag.study({"good": good, "bad": bad}, two, client=client, progress=False)
+        with pytest.raises(rorag.InputError, match="walk 'bad', config"):
+            rorag.study({"good": good, "bad": bad}, two, client=client, progress=False, errors="raise")
+    threaded = rorag.study({"good": good, "bad": bad}, two, progress=False)
+    pd.testing.assert_frame_equal(table, threaded)
+    assert table[table["walk"] == "bad"]["error"].str.contains("thigh\\[500\\]").all()
+    assert table[table["walk"] == "good"]["error"].isna().all()
+
+
+def test_dask_batches_hold_one_walk_each_cover_every_run_and_come_costliest_first() -> None:
+    from rorag._study import _batches
+
+    jobs = [(w, c, m) for w in range(3) for c in range(5) for m in range(4)]
+    rows = [4500, 10000, 10000]
+    for tasks in (1, 2, 8, 16, 1000):
+        batches = _batches(jobs, rows, tasks)
+        assert sorted(j for b in batches for j in b) == jobs
+        assert all(len({w for w, _, _ in b}) == 1 for b in batches)
+        cost = [rows[b[0][0]] * len(b) for b in batches]
+        assert cost == sorted(cost, reverse=True)
+        # No batch much over its share (one run's cost at most).
+        assert max(cost) <= max(max(rows), sum(rows) * 20 / tasks) + max(rows)
+    assert len(_batches(jobs, rows, 1)) == 3  # one a walk at least
+    # Asked for more tasks than runs: a batch is at most one costliest run's work.
+    assert all(rows[b[0][0]] * len(b) <= max(rows) for b in _batches(jobs, rows, 1000))
+
+
 def test_tables_config_paths_and_mode_subset(walks: Dict[str, Dict[str, np.ndarray]], tmp_path: Path,
                                              configs: Dict[str, rorag.Config]) -> None:
     name, w = next(iter(walks.items()))

@@ -203,6 +203,54 @@ def run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: 
         return failed
 
 
+def run_batch(walk: Mapping[str, Any], runs: Sequence[Tuple[_rorag.Config, str]],
+              options: Mapping[str, Any]) -> List[Tuple[bool, Any]]:
+    """Several runs of one walk in one task: ``(True, columns)`` per run, or
+    ``(False, exception)`` for a run that raised (``errors="raise"``), the
+    last of the list. A Dask task costs the scheduler about a millisecond
+    and a round trip, on the client's thread that also gathers the results;
+    a run costs about ten, so one task a run spends a third of a 2-worker
+    study's time where only one core works. Module-level and pure."""
+    out: List[Tuple[bool, Any]] = []
+    for config, mode in runs:
+        try:
+            out.append((True, run_one(walk, config, mode, options)))
+        except Exception as e:  # raised again on the client, naming the run
+            out.append((False, e))
+            break
+    return out
+
+
+def _batches(jobs: Sequence[Tuple[int, int, int]], rows: Sequence[int],
+             tasks: int) -> List[List[Tuple[int, int, int]]]:
+    """``jobs`` cut into about ``tasks`` lists of about equal cost, each of
+    one walk (a task gets one scattered walk), the costliest first. A run
+    costs about as many core steps as its walk has rows (``rows[walk]``);
+    given the costliest first, the scheduler's first-come order is the
+    longest-processing-time rule, whose finishing times are within a third
+    of the best (Graham 1969), and the last tasks are the small ones."""
+    cost = [max(1, rows[wi]) for wi, _, _ in jobs]
+    cap = max(max(cost, default=1), sum(cost) / max(1, tasks))
+    out: List[List[Tuple[int, int, int]]] = []
+    load: List[float] = []
+    for job, c in zip(jobs, cost):
+        if out and out[-1][0][0] == job[0] and load[-1] + c <= cap:
+            out[-1].append(job)
+            load[-1] += c
+        else:
+            out.append([job])
+            load.append(c)
+    order = sorted(range(len(out)), key=lambda i: -load[i])
+    return [out[i] for i in order]
+
+
+def _raiser(e: BaseException) -> Any:
+    def result() -> Any:
+        raise e
+
+    return result
+
+
 def _run_one(walk: Mapping[str, Any], config: _rorag.Config, mode: str, options: Mapping[str, Any]) -> Dict[str, Any]:
     from . import Generator, as_column
     from .metrics import evaluate
@@ -550,8 +598,9 @@ def study(
 
     ``client`` None: a thread pool of ``max_workers`` (default: the CPU
     count) threads. A ``dask.distributed.Client``: the walks are scattered
-    to its workers once and every run is a task (configs pickle); the
-    results equal the threaded ones bit for bit. ``progress``: a tqdm bar
+    to its workers once and the runs go in tasks of a few runs of one walk
+    each, about four tasks a worker thread (configs pickle); the results
+    equal the threaded ones bit for bit. ``progress``: a tqdm bar
     (when tqdm is installed). Runs that never lock
     are summed up in one :class:`rorag.LockWarning`.
     """
@@ -623,17 +672,25 @@ def study(
             # One future per walk (a dict given to scatter directly would be
             # scattered per key, under the same names for every walk).
             scattered = client.scatter([w for _, w in walk_items], hash=False)
+            # Four tasks a worker thread: few enough that the scheduler's
+            # cost per task is small beside the runs, enough that the last
+            # tasks even out the workers' finishing times.
+            threads = sum(client.nthreads().values()) or 1
             submitted = []
-            job_of: Dict[Any, Tuple[int, int, int]] = {}
-            for wi, ci, mi in jobs:
-                fut = client.submit(run_one, scattered[wi], config_items[ci][1], mode_list[mi], options, pure=False)
+            batch_of: Dict[Any, List[Tuple[int, int, int]]] = {}
+            walk_rows = [len(w["t_s"]) for _, w in walk_items]
+            for batch in _batches(jobs, walk_rows, 4 * threads):
+                runs = [(config_items[ci][1], mode_list[mi]) for _, ci, mi in batch]
+                fut = client.submit(run_batch, scattered[batch[0][0]], runs, options, pure=False)
                 submitted.append(fut)
-                job_of[fut.key] = (wi, ci, mi)
+                batch_of[fut.key] = batch
             for fut in distributed.as_completed(submitted):
-                results[job_of[fut.key]] = _named_result(fut.result, job_of[fut.key], walk_items,
-                                                         config_items, mode_list)
+                batch = batch_of[fut.key]
+                for job, (ok, value) in zip(batch, fut.result()):
+                    results[job] = _named_result((lambda v=value: v) if ok else _raiser(value), job, walk_items,
+                                                 config_items, mode_list)
                 if bar is not None:
-                    bar.update(1)
+                    bar.update(len(batch))
     finally:
         if bar is not None:
             bar.close()
