@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "c225ad0afc7e263633b5cd35d6bc5e25f644ec5a6f0fc242dc356321e62af99a",
+        "64016d2279cfd50c0875f3dfd7bc61e257622b0e7ca6954717d236eb2aa3f42d",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "ff7590cb8a5d2efa8d3a7b54735d0c00c15cd994127cade8a64670228214d3c7",
+        "35cdd62abed44fc65ca831682d32ce238756f6dd5071d29b16a8111d87a232ce",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "d4df706fa88a578ab144bfcfd6149a730a3445ea2fe62111a3b2ff5cce0da5de",
+        "d00b1455f40368453776cddbfc0f909ad7ab0e9a9e5ded5c3936eb2c089aa68c",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "964d385a2fbb8c04ffe32bfe93e0cb2e6f2ad40dc6953a253290c26530136257",
+        "8cc482240eaed3adb676b661fffcd10428140697d32135e5fb6a1029bfcd5085",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "d9b6af3f72c5ace413917e7c312fdd6e4c46aee89b83d08e378638a8b0f8527e",
+        "aeacb52a4ea8aa66a471aae8843a0d7f1cca189eea4b626e1e3b82b3b022ac44",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "5344a023c4648ddb4c92da1a04a971a1c18ef0115a38a591153d2ae2c1d14f11",
+        "7be4ab3b5a81eefd975200c53fd00033b2e224d7a90b5e1a235bdd063fcac0be",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "5789abe0e931ca78be8a2ae27bd718e1aaa06a317f645309b3d011ed064eb418",
+        "4fcea9fe4f226fb9ec77b8206208d120b8eb2fbb6271334580fb8268fefb49b4",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "aa112f3b9d11e837bf9fc2b4104b697358baa8fd2884f33c53f4b80a7f833228",
+        "3db2a0ae1a09a37f1d05f832bf889e39d50d5ecc286b5248f73e426abb807aae",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "5ce4efe2d4290b9f0566e89ae2678d8dc03be3d0878a7716a2e6d72584bfb5f6",
+        "659ebbac1b7d39961202836016ec0e9f3575c534d09e7367cb150420e5d58302",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "a53aa2e5d6724ff57c77df16d0461af4058d100fca8332d661132360f4704e1d",
+        "5de50e0aac7cae577351db83e71aec34f68fc4eba991799ab2602e981fbde81a",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "9d90f2a44aa6ddfd02e2f02d3ff65b9808d9296e14398a7bef00b9c489e047d4",
+        "0902e7b8ec1ce07aa44825ab1a43df09891fd837bdb510c0655c01c7914df672",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "dcf7ec04b0bc14030b10acdb7bcba77f0281673aadbe58e3f14f95d2fe50d6a4",
+        "126eb0136413e847d58c345b0ae7ce8f6ab9f4ff30fe6f3830788c4e5ba9894f",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "e6239d9ba1bc51a4bd11ec4c974582ce53f3fb2648d89cf63242b9e69b5c5878";
+    "ac6bb40eda7fd71b22b7ccb81f99046f665028bfc41d817b8a226daa53ebfc06";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

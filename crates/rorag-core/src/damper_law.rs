@@ -90,8 +90,10 @@
 //!
 //! ```text
 //! loaded, or landing low in the swing, the knee not extending:  i = max(i_track, i_stop, i_stance)
+//! the same in the landing window, the knee extending:          i = max(i_track, i_stop, i_brake)
 //! otherwise:                                                   i = max(i_track, i_stop)
 //! landing = p >= 0.87 or p < 0.1 (terminal swing, loading response),  low = knee < knee_peak / 2
+//! i_brake = the largest i since the knee started extending in the landing window (0 once held)
 //! e       = knee_ref - knee,  e' = knee_ref' - knee'            [rad, rad/s]
 //! tau_d   = I (K^2/4 (e + T e') + K e')                          I = shank inertia about the knee
 //! i_track = smallest i with tau_y(i) + c(i) |knee'| >= |tau_d|   if tau_d knee' < 0 (the damper can resist)
@@ -164,6 +166,14 @@
 //! ground or the cell says so: it may extend, but any flexion, or rest,
 //! meets `i_stance`. A knee still high in its swing is not held there: the
 //! yield torque would keep it from extending, and it would land flexed.
+//!
+//! In that window an extending knee's brake only rises until the knee is
+//! at rest and held (`i_brake`): the tracking law eases as the knee slows
+//! onto the reference, and the hold comes when the filtered rate reports
+//! rest, one knee-filter lag after the end stop; eased and raised again in
+//! those tens of ms, the current would reverse twice a stride for nothing.
+//! Once held, `i_brake` starts from nothing: a loaded knee that extends
+//! after the hold is let extend.
 //!
 //! `i_stance` (default `i_max`) holds the loaded knee: at 2 A the default
 //! damper's yield torque (50 N m) holds a 75 kg wearer's weight on a knee
@@ -257,6 +267,9 @@ pub struct LawState {
     /// The largest axial load since the leg was last loaded, N (0 before
     /// the first loading).
     pub stance_load_peak_n: f64,
+    /// The largest current asked of the landing brake since the knee came
+    /// low into the landing window, A (0 outside it).
+    pub landing_brake_a: f64,
 }
 
 impl Default for LawState {
@@ -272,6 +285,7 @@ impl Default for LawState {
             stopped: false,
             pre_swing_release: false,
             stance_load_peak_n: 0.0,
+            landing_brake_a: 0.0,
         }
     }
 }
@@ -618,11 +632,18 @@ pub fn law_current_a(
             let landing = input.gait_phase >= TERMINAL_SWING_PHASE
                 || input.gait_phase < LOADING_RESPONSE_END_PHASE;
             let due = loaded || (landing && input.knee_deg < 0.5 * input.knee_peak_deg);
-            if due && input.knee_rate_deg_s >= -REST_SPEED_DEG_S {
+            // The landing brake only rises until the hold (module docs).
+            let extending = input.knee_rate_deg_s < -REST_SPEED_DEG_S;
+            let braking = due && landing && extending;
+            let i = if due && !extending {
                 track.max(cfg.loaded_current_a())
+            } else if braking {
+                track.max(state.landing_brake_a)
             } else {
                 track
-            }
+            };
+            state.landing_brake_a = if braking { i } else { 0.0 };
+            i
         }
         DamperLaw::Passive => cfg.passive_current_a,
         DamperLaw::Fsm => fsm_current_a(cfg, state, loaded, input),

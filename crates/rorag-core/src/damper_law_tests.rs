@@ -640,6 +640,72 @@ fn from_terminal_swing_a_flexing_knee_meets_the_stance_current() {
     assert_eq!(law_current_a(&cfg, &m, &g, &mut s, &extending), cfg.i_min_a);
 }
 
+/// Low in its swing in the landing window, an extending knee's brake
+/// never eases before the knee comes to rest (and is held), however little
+/// the tracking law asks for on the way; it is let go again for a loaded
+/// knee that extends once it was held, and outside the landing window.
+#[test]
+fn the_landing_brake_only_rises_until_the_knee_is_held() {
+    let cfg = DamperConfig::default();
+    let (m, g) = (cfg.model(), tracking_gains(cfg.coil_time_constant_s, 10.0));
+    let mut s = LawState {
+        loaded: false,
+        last_phase: 0.94,
+        ..LawState::default()
+    };
+    // Extending faster than the reference, which is above the knee: braked.
+    let mut x = input(0.95, 20.0, f64::NAN);
+    x.knee_deg = 12.0;
+    x.knee_ref_deg = 15.0;
+    x.knee_rate_deg_s = -250.0;
+    x.knee_ref_rate_deg_s = -100.0;
+    let braked = law_current_a(&cfg, &m, &g, &mut s, &x);
+    assert!(braked > 0.1 && braked < cfg.loaded_current_a(), "{braked}");
+    // On the reference, extending with it: tracking asks for nothing.
+    let on_ref = LawInput {
+        knee_deg: 6.0,
+        knee_ref_deg: 6.0,
+        knee_rate_deg_s: -100.0,
+        gait_phase: 0.97,
+        ..x
+    };
+    assert_eq!(
+        tracking_current_a(&m, cfg.shank_inertia_kg_m2, &g, &on_ref),
+        0.0
+    );
+    assert_eq!(law_current_a(&cfg, &m, &g, &mut s, &on_ref), braked);
+    // At rest on the end stop: held.
+    let at_rest = LawInput {
+        knee_deg: 0.0,
+        knee_rate_deg_s: 0.0,
+        ..on_ref
+    };
+    assert_eq!(
+        law_current_a(&cfg, &m, &g, &mut s, &at_rest),
+        cfg.loaded_current_a()
+    );
+    // Extending again after the hold: the tracking law alone, as for any
+    // loaded knee that extends.
+    assert_eq!(law_current_a(&cfg, &m, &g, &mut s, &on_ref), 0.0);
+    // The same brake, then the same easing, before the landing window:
+    // the brake follows the tracking law down.
+    let mut s = LawState {
+        loaded: false,
+        last_phase: 0.8,
+        ..LawState::default()
+    };
+    let early = LawInput {
+        gait_phase: TERMINAL_SWING_PHASE - 0.01,
+        ..x
+    };
+    assert!(law_current_a(&cfg, &m, &g, &mut s, &early) > 0.1);
+    let early_on_ref = LawInput {
+        gait_phase: TERMINAL_SWING_PHASE - 0.005,
+        ..on_ref
+    };
+    assert_eq!(law_current_a(&cfg, &m, &g, &mut s, &early_on_ref), 0.0);
+}
+
 /// A loaded leg gets `i_max` unless `stance_current_a` says otherwise.
 #[test]
 fn a_loaded_knee_at_rest_gets_i_max_or_the_stance_current() {
