@@ -152,8 +152,8 @@ def test_a_flipped_thigh_warns(walks: Dict[str, Dict[str, np.ndarray]], walk_con
         with pytest.warns(rorag.UnitWarning, match="sign flipped"):
             rorag.Generator(walk_config).process(t, -th, kn)
         if "middle" not in name:
-            # Thigh only the test is looser: this walk's flipped thigh rises
-            # 53 % of the time, below the 55 % no right-signed walk reaches.
+            # Thigh only, this walk's flipped thigh rises 53 % of the time:
+            # too near a half to judge (SIGN_RISING_MAX).
             with pytest.warns(rorag.UnitWarning, match="sign flipped"):
                 rorag.Generator(walk_config).process(t, -th)
         with pytest.raises(rorag.InputError, match="sign flipped"):

@@ -139,6 +139,24 @@ def unit_problems(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray]) 
 #: Shortest walk the sign check judges, s: a few strides.
 SIGN_CHECK_MIN_S = 5.0
 
+# The sign check's thresholds. A flipped sign turns every rising sample into
+# a falling one, so a share of rising samples ``r`` becomes ``1 - r``: 0.5
+# cannot tell the two apart, and each threshold sits halfway between 0.5
+# and what a flipped thigh gives by the physiology of walking (Perry &
+# Burnfield 2010, Gait Analysis, 2nd ed., ch. 8: the hip extends from initial
+# contact to its peak extension at 50-55 % of the stride, then flexes to its
+# peak near 85 %, and extends a little in terminal swing).
+
+#: Least share of the knee's swing-flexion peak (its top tenth, mid-swing)
+#: at which the thigh rises: the hip flexes through all of mid-swing, so a
+#: right sign gives about 1 and a flipped one about 0; halfway from 0.5 to 0.
+SIGN_RISING_AT_KNEE_PEAK_MIN = 0.25
+
+#: Largest share of its moving time a thigh may rise: the hip flexes over
+#: 30-35 % of the stride (peak extension to peak flexion), so a flipped thigh
+#: rises over 65-70 %; halfway from 0.5 to 0.65.
+SIGN_RISING_MAX = 0.575
+
 
 def check_sign(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray], *, strict: bool) -> None:
     """Warns or, with ``strict``, raises for each of :func:`sign_problems`."""
@@ -149,11 +167,12 @@ def sign_problems(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray]) 
     """A thigh whose sign looks flipped (flexion must be positive,
     docs/MODEL.md §1). With a knee: the knee's swing flexion (its
     top tenth) comes while the thigh swings forward, so the thigh rises
-    there (on the bundled walks at every such sample; flipped, at none):
-    flagged when it rises at fewer than a quarter of them. Thigh only: the
-    thigh falls through stance, about 60 % of a stride, and rises through
-    swing (it rises 35-47 % of the moving time on the bundled walks, 53-65 %
-    flipped): flagged above 55 %, where no walk with the right sign goes."""
+    there: flagged when it rises at fewer than
+    :data:`SIGN_RISING_AT_KNEE_PEAK_MIN` of them. Thigh only: the thigh
+    rises from its peak extension to its peak flexion, about a third of a
+    stride: flagged when it rises more than :data:`SIGN_RISING_MAX` of its
+    moving time. A walk between the two (rising about half the time) is not
+    judged."""
     n = len(t)
     if n < RAD_CHECK_MIN_SAMPLES or not (t[-1] - t[0] >= SIGN_CHECK_MIN_S):
         return []
@@ -170,14 +189,14 @@ def sign_problems(t: FloatArray, thigh: FloatArray, knee: Optional[FloatArray]) 
             sel = top & moving
             if sel.sum() >= 20:
                 rising = float(np.mean(rate[sel] > 0.0))
-                if rising < 0.25:
+                if rising < SIGN_RISING_AT_KNEE_PEAK_MIN:
                     return [InputProblem("thigh_sign", "thigh_deg",
                                          f"the thigh falls during the knee's swing flexion ({rising:.0%} rising): "
                                          "is the thigh's sign flipped? thigh flexion must be positive")]
                 return []
         if moving.sum() >= 100:
             rising = float(np.mean(rate[moving] > 0.0))
-            if rising > 0.55:
+            if rising > SIGN_RISING_MAX:
                 return [InputProblem("thigh_sign", "thigh_deg",
                                      f"the thigh rises {rising:.0%} of its moving time (swing is about 40 % of a "
                                      "stride): is its sign flipped? thigh flexion must be positive")]
