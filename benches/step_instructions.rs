@@ -428,22 +428,25 @@ fn main() {
         );
     }
 
-    let all: Vec<&Figure> = steps
-        .iter()
-        .chain(std::iter::once(&replay))
-        .chain(py_figures.iter())
-        .collect();
     // The core's counts are a property of the binary and its inputs. The
     // Python ones are whole-process differences: the interpreter's start-up
     // and allocator vary by about a million instructions between runs even
     // with a fixed hash seed, so they are reported as the range of the runs.
-    for f in all.iter().filter(|f| !f.name.starts_with("python")) {
+    // A whole `rorag replay` is a process too: std's hash maps are seeded at
+    // random (in its argument and configuration parsing), which moves its
+    // count by a few instructions in 150 million from run to run.
+    for f in steps.iter() {
         assert_eq!(
             f.runs[0], f.runs[1],
             "{}: the same run counted differently twice",
             f.name
         );
     }
+    let (a, b) = (replay.runs[0].ir, replay.runs[1].ir);
+    assert!(
+        a.abs_diff(b) * 1_000_000 <= a.max(b),
+        "rorag replay: the same run counted {a} and {b} instructions"
+    );
 
     let walk_name = walk.file_name().unwrap_or_default().to_string_lossy();
     let mut json = format!(
