@@ -203,14 +203,24 @@ impl BinghamModel {
     /// exact inverse on the default model (tested).
     pub fn current_for_resistance_a(&self, torque_nm: f64, speed_rad_s: f64) -> f64 {
         let s = if speed_rad_s > 0.0 { speed_rad_s } else { 0.0 };
-        if !(torque_nm > self.resistance_nm(0.0, s)) {
+        // `r(i)` from the yield curve's shape `tanh(i / i_s) / tanh(i_max /
+        // i_s)`, each `tanh` computed once: the same operations as
+        // `resistance_nm`, so the same bits, in a third of the `tanh` calls
+        // (a software `tanh` is most of this function's cost). The shape is
+        // exactly 0 at 0 A and exactly 1 at `i_max`.
+        let full = self.full_scale();
+        let r = |shape: f64, i: f64| {
+            self.yield_torque_off_nm
+                + (self.yield_torque_max_nm - self.yield_torque_off_nm) * shape
+                + self.viscous_nm_s_per_rad(i) * s
+        };
+        if !(torque_nm > r(0.0, 0.0)) {
             return 0.0;
         }
-        if !(torque_nm < self.resistance_nm(self.max_current_a, s)) {
+        if !(torque_nm < r(1.0, self.max_current_a)) {
             return self.max_current_a;
         }
         let span = self.yield_torque_max_nm - self.yield_torque_off_nm;
-        let full = self.full_scale();
         let mut i = if span > 0.0 {
             let y = (torque_nm - self.yield_torque_off_nm - self.viscous_off_nm_s_per_rad * s)
                 / span
@@ -223,7 +233,7 @@ impl BinghamModel {
         for _ in 0..4 {
             i = i.clamp(0.0, self.max_current_a);
             let t = libm::tanh(i / self.saturation_current_a);
-            let r = self.resistance_nm(i, s);
+            let r = r(t / full, i);
             let slope = span * (1.0 - t * t) / (self.saturation_current_a * full)
                 + self.viscous_per_amp_nm_s_per_rad_a * s;
             if slope > 0.0 {
