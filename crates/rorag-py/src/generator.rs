@@ -8,8 +8,7 @@
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::PyDict;
 use rorag_analysis::replay::{process_rows_each, row_sample};
 use rorag_core::input::{Rejection, knee_usable};
 use rorag_core::time::seconds_to_ns;
@@ -17,6 +16,7 @@ use rorag_core::{Generator as CoreGenerator, Output, Sample, Status, SyncMode};
 
 use crate::config::{Config, parse_mode};
 use crate::errors::{from_core, input_error};
+use crate::row::Row;
 
 /// Names of the synchronization modes, in report order.
 pub fn mode_names() -> Vec<&'static str> {
@@ -89,44 +89,6 @@ impl Generator {
         let limit = generator.config().filter.angle_limit_deg;
         refusal(i, t[i], thigh[i], k, generator.check(&sample).err(), limit)
     }
-}
-
-/// A dict with the keys of a row, in [`rorag_formats::replay::REPLAY_COLUMN_NAMES`]
-/// order, every value None: a row starts as its copy. Copying a dict of
-/// the final size costs less than growing an empty one key by key (CPython
-/// resizes a new dict twice on the way to 12 keys).
-static ROW_TEMPLATE: PyOnceLock<Py<PyDict>> = PyOnceLock::new();
-
-/// One output row as a dict of Python scalars. The keys are interned
-/// (created once per interpreter, not per row) and the dict is a copy of
-/// [`ROW_TEMPLATE`]: `step` is a streaming path.
-fn row_dict<'py>(
-    py: Python<'py>,
-    t_s: f64,
-    thigh_deg: f64,
-    o: &Output,
-) -> PyResult<Bound<'py, PyDict>> {
-    let template = ROW_TEMPLATE.get_or_try_init(py, || -> PyResult<Py<PyDict>> {
-        let d = PyDict::new(py);
-        for name in rorag_formats::replay::REPLAY_COLUMN_NAMES {
-            d.set_item(PyString::intern(py, name), py.None())?;
-        }
-        Ok(d.unbind())
-    })?;
-    let d = template.bind(py).copy()?;
-    d.set_item(intern!(py, "t_s"), t_s)?;
-    d.set_item(intern!(py, "thigh_deg"), thigh_deg)?;
-    d.set_item(intern!(py, "thigh_ref_deg"), o.thigh_ref_deg)?;
-    d.set_item(intern!(py, "knee_ref_deg"), o.knee_ref_deg)?;
-    d.set_item(intern!(py, "damper_current_a"), o.damper_current_a)?;
-    d.set_item(intern!(py, "omega_rad_s"), o.omega_rad_s)?;
-    d.set_item(intern!(py, "thigh_filtered_deg"), o.thigh_filtered_deg)?;
-    d.set_item(intern!(py, "phase_a"), o.phase_a)?;
-    d.set_item(intern!(py, "phase_b"), o.phase_b)?;
-    d.set_item(intern!(py, "status"), o.status.0)?;
-    d.set_item(intern!(py, "gait_state"), o.gait_state.code())?;
-    d.set_item(intern!(py, "gait_phase"), o.gait_phase)?;
-    Ok(d)
 }
 
 /// Columns up to this many rows are copied into a new numpy array; longer
@@ -439,7 +401,7 @@ impl Generator {
         knee_deg: Option<f64>,
         raise_invalid: bool,
         axial_load_n: Option<f64>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<Bound<'py, Row>> {
         let mut sample = row_sample(t_s, thigh_deg, knee_deg.unwrap_or(f64::NAN));
         sample.axial_load_n = axial_load_n.unwrap_or(f64::NAN);
         if raise_invalid {
@@ -452,7 +414,7 @@ impl Generator {
             }
         }
         let out = self.inner.process(sample);
-        row_dict(py, t_s, thigh_deg, &out)
+        Bound::new(py, Row::new(t_s, thigh_deg, &out))
     }
 
     /// Back to the state of a new generator (same configuration and mode).
@@ -463,13 +425,11 @@ impl Generator {
 
     /// The sensor went stale: the last references with the safe-state
     /// current (`rorag_core::Generator::sensor_timeout`).
-    fn sensor_timeout<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn sensor_timeout<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, Row>> {
         let out = self.inner.sensor_timeout();
-        row_dict(
+        Bound::new(
             py,
-            rorag_core::time::ns_to_seconds(out.t_ns),
-            f64::NAN,
-            &out,
+            Row::new(rorag_core::time::ns_to_seconds(out.t_ns), f64::NAN, &out),
         )
     }
 

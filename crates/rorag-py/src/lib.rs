@@ -19,6 +19,7 @@ mod errors;
 mod files;
 mod generator;
 mod imu;
+mod row;
 
 /// The native module. Registered as `rorag._rorag`.
 #[pymodule]
@@ -33,6 +34,7 @@ fn _rorag(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add_class::<config::Config>()?;
     m.add_class::<generator::Generator>()?;
+    m.add_class::<row::Row>()?;
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::cycle_events, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::cycle_metrics, m)?)?;

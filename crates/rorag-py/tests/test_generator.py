@@ -82,6 +82,39 @@ def test_deterministic_and_batch_equals_steps_and_chunks(walk: Dict[str, np.ndar
     same_bits(whole, streamed)
 
 
+def test_a_streamed_row_reads_as_the_dict_of_its_columns(walk: Dict[str, np.ndarray],
+                                                          walk_config: rorag.Config) -> None:
+    import collections.abc
+    import json
+
+    import pandas as pd
+
+    n = 200
+    t, th, kn = walk["t_s"][:n].tolist(), walk["thigh_deg"][:n].tolist(), walk["knee_deg"][:n].tolist()
+    whole = rorag.Generator(walk_config).process(np.array(t), np.array(th), np.array(kn))
+    g = rorag.Generator(walk_config)
+    rows = [g.step(t[i], th[i], kn[i]) for i in range(n)]
+    row = rows[-1]
+    assert isinstance(row, rorag.Row) and isinstance(row, collections.abc.Mapping)
+    assert list(row) == list(row.keys()) == rorag.COLUMNS and len(row) == len(rorag.COLUMNS)
+    plain = {k: whole[k][-1].item() for k in rorag.COLUMNS}
+    assert dict(row) == plain and row.to_dict() == plain and row == plain and plain == row and not row != plain
+    assert row == rows[-1] and row != rows[-2] and row != [1, 2]
+    assert [type(v) for v in row.values()] == [type(v) for v in plain.values()]  # Python scalars
+    assert row.items() == list(plain.items())
+    assert "knee_ref_deg" in row and "knee" not in row and 3 not in row
+    assert row.get("knee", "none") == "none" and row.get("status") == plain["status"]
+    with pytest.raises(KeyError, match="knee_angle"):
+        row["knee_angle"]
+    with pytest.raises(TypeError):
+        row["knee_ref_deg"] = 0.0  # type: ignore[index]
+    assert pickle.loads(pickle.dumps(row)) == plain and json.loads(json.dumps(row.to_dict())) == plain
+    assert "knee_ref_deg" in repr(row)
+    table = pd.DataFrame(rows)
+    assert list(table.columns) == rorag.COLUMNS
+    same_bits(whole, {k: table[k].to_numpy(dtype=whole[k].dtype) for k in rorag.COLUMNS})
+
+
 def test_mode_argument_overrides_config(walk_config: rorag.Config) -> None:
     cfg = walk_config.copy()
     cfg.mode = "open-loop"

@@ -40,6 +40,7 @@ invalidates NaN with a reason code (:data:`rorag.metrics.REASONS`).
 
 from __future__ import annotations
 
+import collections.abc as _collections_abc
 import os as _os
 from typing import TYPE_CHECKING as _TYPE_CHECKING
 from typing import Any as _Any
@@ -71,6 +72,7 @@ from ._rorag import (
     ConfigError,
     IMU_FLAG_BITS,
     InputError,
+    Row,
     __version__,
 )
 from ._types import MODE_NAMES as _MODE_NAMES
@@ -111,6 +113,7 @@ __all__ = [
     "PrecisionWarning",
     "Recording",
     "RoragWarning",
+    "Row",
     "UnitWarning",
     "ColumnWarning",
     "__version__",
@@ -147,6 +150,11 @@ WalkLike = _Any
 
 def __dir__() -> _List[str]:
     return sorted(__all__)
+
+
+# A Row reads as a dict of the row's columns (isinstance(row, Mapping),
+# and the mixin methods pandas and the typing of callers expect).
+_collections_abc.Mapping.register(Row)
 
 
 def _on_invalid(on_invalid: str) -> bool:
@@ -399,7 +407,7 @@ class Generator:
         on_invalid: OnInvalid = ...,
         as_frame: _Literal[False] = ...,
         strict: bool = ...,
-    ) -> _Dict[str, _Any]: ...
+    ) -> Row: ...
     @_overload
     def process(
         self,
@@ -458,8 +466,8 @@ class Generator:
         and dtypes (needs pandas).
 
         Streaming: ``t, thigh[, knee]`` given as numbers (Python or numpy
-        scalars) are one sample, returned as one row of Python scalars
-        exactly as :meth:`step` does, with no array made. Arrays that are
+        scalars) are one sample, returned as one :class:`Row` exactly as
+        :meth:`step` does, with no array made. Arrays that are
         float64, 1-D and C-contiguous already (a chunk of a stream) go to
         the core without a conversion. Both paths give the same numbers as
         one call over the whole walk (the generator is stateful).
@@ -483,12 +491,12 @@ class Generator:
                 and not as_frame and (knee is None or type(knee) is float)):
             # One sample as Python floats: step()'s fast path, inlined (one
             # Python call less a sample).
-            row: _Dict[str, _Any] = self._native.step(t, thigh, knee, True, None)
+            row: Row = self._native.step(t, thigh, knee, True, None)
             self._log.append(("step", t, thigh, knee, True, None))
             return row
         if _is_number(t):
             # One sample as Python (or numpy) numbers: the streaming path,
-            # one row of Python scalars, as step() returns.
+            # one Row, as step() returns.
             if as_frame:
                 raise TypeError("as_frame needs arrays or a table, not one sample's numbers")
             if thigh is None:
@@ -531,10 +539,12 @@ class Generator:
         *,
         axial_load_n: _Optional[float] = None,
         on_invalid: OnInvalid = "raise",
-    ) -> _Dict[str, _Any]:
+    ) -> Row:
         """One sample (``knee_deg`` None = not measured; ``axial_load_n`` the
-        load cell's reading, N, None = no load cell); returns the row as a
-        dict of Python scalars with the keys of :data:`COLUMNS`. ``on_invalid``
+        load cell's reading, N, None = no load cell); returns the row, a
+        :class:`Row`: a read-only mapping with the keys of :data:`COLUMNS`
+        whose values are Python scalars (``row["knee_ref_deg"]``,
+        ``dict(row)``, ``row.to_dict()``; it compares equal to the dict). ``on_invalid``
         as for :meth:`process` (with "raise", a bad sample changes nothing).
         Python floats go to the core as they are (the fastest per-sample
         path); for the highest rate, feed :meth:`process` chunks of samples
@@ -542,14 +552,14 @@ class Generator:
         if (type(t_s) is float and type(thigh_deg) is float and axial_load_n is None and on_invalid == "raise"
                 and (knee_deg is None or type(knee_deg) is float)):
             # The streaming path: Python floats need no conversion.
-            fast: _Dict[str, _Any] = self._native.step(t_s, thigh_deg, knee_deg, True, None)
+            fast: Row = self._native.step(t_s, thigh_deg, knee_deg, True, None)
             self._log.append(("step", t_s, thigh_deg, knee_deg, True, None))
             return fast
         raise_invalid = _on_invalid(on_invalid)
         knee = None if knee_deg is None else _scalar("knee_deg", knee_deg)
         load = None if axial_load_n is None else _scalar("axial_load_n", axial_load_n)
         t, th = _scalar("t_s", t_s), _scalar("thigh_deg", thigh_deg)
-        row: _Dict[str, _Any] = self._native.step(t, th, knee, raise_invalid, load)
+        row: Row = self._native.step(t, th, knee, raise_invalid, load)
         self._log.append(("step", t, th, knee, raise_invalid, load))
         return row
 
@@ -559,11 +569,11 @@ class Generator:
         self._start = (self._native.config, self._native.mode)
         self._log = []
 
-    def sensor_timeout(self) -> _Dict[str, _Any]:
+    def sensor_timeout(self) -> Row:
         """Tells the generator the sensor went stale: returns the last
         references with the safe-state current (``SAFE_STATE | SENSOR_STALE``)."""
         self._log.append(("timeout",))
-        row: _Dict[str, _Any] = self._native.sensor_timeout()
+        row: Row = self._native.sensor_timeout()
         return row
 
     @property

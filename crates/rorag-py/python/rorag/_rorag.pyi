@@ -1,11 +1,11 @@
 """Type stubs of the native module ``rorag._rorag`` (checked by mypy stubtest)."""
 
-from typing import Any, Dict, Final, List, Literal, Optional, Tuple, final, overload
+from typing import Any, Dict, Final, Iterator, List, Literal, Mapping, Optional, Tuple, final, overload
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "IMU_FLAG_BITS", "InputError", "MODES", "STATUS_BITS", "__version__", "calibrate", "calibrate_imu", "imu_to_thigh", "load_imu_config", "save_imu_config", "synth_imu", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "simulate", "real_life_metrics", "time_to_lock_s", "warp"]
+__all__ = ["COLUMNS", "CORE_STATUS_MASK", "CalibrationError", "Config", "ConfigError", "Generator", "IMU_FLAG_BITS", "InputError", "MODES", "Row", "STATUS_BITS", "__version__", "calibrate", "calibrate_imu", "imu_to_thigh", "load_imu_config", "save_imu_config", "synth_imu", "cycle_events", "cycle_metrics", "cycle_metrics_from_events", "gait_phase_metrics", "knee_metrics", "load_config", "read_events", "read_walk", "save_config", "simulate", "real_life_metrics", "time_to_lock_s", "warp"]
 
 __version__: Final[str]
 MODES: Final[List[str]]
@@ -99,6 +99,21 @@ class Config:
     def __eq__(self, value: object, /) -> bool: ...
 
 @final
+class Row(Mapping[str, Any]):
+    """One output row: a read-only mapping of the columns of ``COLUMNS``
+    to Python scalars (registered as a ``collections.abc.Mapping``)."""
+    def __getitem__(self, key: str, /) -> Any: ...
+    def __iter__(self) -> Iterator[str]: ...
+    def __len__(self) -> int: ...
+    def __contains__(self, key: object, /) -> bool: ...
+    def keys(self) -> List[str]: ...  # type: ignore[override]
+    def values(self) -> List[Any]: ...  # type: ignore[override]
+    def items(self) -> List[Tuple[str, Any]]: ...  # type: ignore[override]
+    def get(self, key: str, default: Any = None) -> Any: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+    def __eq__(self, other: object, /) -> bool: ...
+
+@final
 class Generator:
     def __new__(cls, config: Config, mode: Optional[_Mode] = None) -> "Generator": ...
     def process(
@@ -116,7 +131,7 @@ class Generator:
         knee_deg: Optional[float] = None,
         raise_invalid: bool = True,
         axial_load_n: Optional[float] = None,
-    ) -> Dict[str, Any]: ...
+    ) -> Row: ...
     def replay_steps(
         self,
         kinds: npt.NDArray[np.uint8],
@@ -126,7 +141,7 @@ class Generator:
         axial_load: Optional[_F64] = None,
     ) -> Dict[str, npt.NDArray[Any]]: ...
     def reset(self) -> None: ...
-    def sensor_timeout(self) -> Dict[str, Any]: ...
+    def sensor_timeout(self) -> Row: ...
     @property
     def mode(self) -> _Mode: ...
     @mode.setter
