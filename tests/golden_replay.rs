@@ -19,62 +19,62 @@ const GOLDEN: &[(&str, &str, &str)] = &[
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "open-loop",
-        "64016d2279cfd50c0875f3dfd7bc61e257622b0e7ca6954717d236eb2aa3f42d",
+        "ffee9e3e2e34eb155907faaacfe22bed4912e84feefdacb1e9eeb6d0e8a45143",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "paper",
-        "35cdd62abed44fc65ca831682d32ce238756f6dd5071d29b16a8111d87a232ce",
+        "546b0142801508e9a37d4a45cd3ba3a987a2dee6bf2a8664afeb85aefdbbfe0c",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "phase-lock",
-        "d00b1455f40368453776cddbfc0f909ad7ab0e9a9e5ded5c3936eb2c089aa68c",
+        "ac9ecd4f79d0846bcd5e59283eef928dd782a341c4e47f997fc6f33ad8e5f707",
     ),
     (
         "fukuchi2018_WBDS01_walkT01_right",
         "previous-cycle",
-        "8cc482240eaed3adb676b661fffcd10428140697d32135e5fb6a1029bfcd5085",
+        "15ffda07d06b5a1ee91fc9d5bbd4d57fa28d4ade4f66798f4f499d3b1901e900",
     ),
     (
         "nonan_gaitprint_middle_right",
         "open-loop",
-        "aeacb52a4ea8aa66a471aae8843a0d7f1cca189eea4b626e1e3b82b3b022ac44",
+        "68acad42b5c9bf5accaebe02da1e644a10ea0bca786625cf0c52812b4e250ab3",
     ),
     (
         "nonan_gaitprint_middle_right",
         "paper",
-        "7be4ab3b5a81eefd975200c53fd00033b2e224d7a90b5e1a235bdd063fcac0be",
+        "825a2d51faab6323929ead3adf7e03556eb9c645f896172a05f9313a3efa624f",
     ),
     (
         "nonan_gaitprint_middle_right",
         "phase-lock",
-        "4fcea9fe4f226fb9ec77b8206208d120b8eb2fbb6271334580fb8268fefb49b4",
+        "5eb1fcf61614adc1fa8ce8ecd675f519e4b5d049195742ba0fba0c49e1afb584",
     ),
     (
         "nonan_gaitprint_middle_right",
         "previous-cycle",
-        "3db2a0ae1a09a37f1d05f832bf889e39d50d5ecc286b5248f73e426abb807aae",
+        "4df4e2340759fc86705363be5db3c2a9be93008ec364ac4fa5c7396159078868",
     ),
     (
         "nonan_gaitprint_young_right",
         "open-loop",
-        "659ebbac1b7d39961202836016ec0e9f3575c534d09e7367cb150420e5d58302",
+        "206f6baa34f093ed1d6e405ca76486c92066f6b6cc8f672d92199f25757e1c6b",
     ),
     (
         "nonan_gaitprint_young_right",
         "paper",
-        "5de50e0aac7cae577351db83e71aec34f68fc4eba991799ab2602e981fbde81a",
+        "db3887f67d9072427de5b7afd08e187da3bcf680acf934c34110c500b2d7ae23",
     ),
     (
         "nonan_gaitprint_young_right",
         "phase-lock",
-        "0902e7b8ec1ce07aa44825ab1a43df09891fd837bdb510c0655c01c7914df672",
+        "7fbbec2137d69b563c539eb0f4b45862cba4095c0da8fa9c58cb3359edf3d900",
     ),
     (
         "nonan_gaitprint_young_right",
         "previous-cycle",
-        "126eb0136413e847d58c345b0ae7ce8f6ab9f4ff30fe6f3830788c4e5ba9894f",
+        "e622ec54642f466c5be0e8b1c14df420230dad1261bc71eb91a1f08a8a485438",
     ),
 ];
 
@@ -144,7 +144,7 @@ fn replay_outputs_of_the_bundled_walks_are_unchanged_in_every_mode() {
 /// (`KNEE_MISSING`), replayed in the default mode. Each path is asserted
 /// present in the output it hashes, so the hash guards it.
 const STATUS_PATHS_SHA256: &str =
-    "ac6bb40eda7fd71b22b7ccb81f99046f665028bfc41d817b8a226daa53ebfc06";
+    "76066d8410bb0cfe3c22340ee90bd04f5c9c0792cfa736f2f659c717ed1c0045";
 
 #[test]
 #[cfg_attr(rorag_no_data, ignore = "needs the real walks (RORAG_DATA_DIR)")]

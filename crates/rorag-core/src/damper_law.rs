@@ -64,13 +64,15 @@
 //! loaded above `load_on_n`; unloaded below half of it (hysteresis against
 //! a noisy cell), or on the pre-swing cue while the cell still reads the
 //! weight that is passing to the other leg, or earlier, at the thigh's peak
-//! extension (its smooth rate past minus the release rate, inside the
+//! extension (its prompt rate past minus the release rate, inside the
 //! pre-swing window) once the cell reads less than
 //! [`WEIGHT_LEAVING_FRACTION`] of the stance's peak: the weight is leaving
 //! for the other leg, and the knee gets the pre-swing flexion a sound knee
 //! has by toe-off. A knee released that way is
 //! held again on the stopping cue, and on a heel strike or a thigh moving
-//! back if the cell never read the toe-off (a cell stuck high must not
+//! back (on both rates: the smooth one is still past the extension's
+//! threshold for a filter lag after such a release) if the cell never read
+//! the toe-off (a cell stuck high must not
 //! leave the knee released into the next stance); once the cell reads less
 //! than half of `load_on_n` (toe-off) the next loading holds it.
 //!
@@ -100,7 +102,8 @@
 //!         = i_min                                                otherwise (it cannot push), or the reference
 //!                                                                already moves the other way
 //! i_stop  = smallest i with tau_y(i) + c(i) knee' >= I knee'^2 / (2 d) + tau_n,   while the knee flexes
-//!           d = max(knee_peak - knee - T knee', T knee'),  tau_n = m r (g sin(thigh - knee) - L_t thigh'^2 sin knee)
+//!           d = max(knee_peak - knee - T knee', T knee'),  tau_n = m r (g sin(thigh - knee) - s L_t thigh'^2 sin knee)
+//!           s = 1 with the thigh past the centre of its swing, else 0
 //! T = tau_coil + 1 / (2 pi knee_cutoff_hz),   K = pi / (6 T)
 //! ```
 //!
@@ -376,30 +379,42 @@ impl ShankModel {
 const GRAVITY_M_S2: f64 = 9.806_65;
 
 /// The torque on the knee that is not the damper's, N m (flexion positive):
-/// gravity on the shank and the centripetal acceleration of the knee about
-/// a hip at rest (docs/PLANT.md §3 with the hip still and the thigh not
-/// accelerating):
+/// gravity on the shank and, once the thigh is past the centre of its
+/// swing, the centripetal acceleration of the knee about a hip at rest
+/// (docs/PLANT.md §3 with the hip still):
 ///
 /// ```text
-/// tau_n = m r (g sin phi - L_t theta_t'^2 sin theta_k),   phi = theta_t - theta_k
+/// tau_n = m r (g sin phi - s L_t theta_t'^2 sin theta_k),   phi = theta_t - theta_k
+/// s     = 1 if theta_t >= thigh centre, else 0
 /// ```
 ///
 /// `phi` is the shank's inclination from the vertical (ankle ahead of the
 /// knee positive). Both terms extend a flexed knee whose shank hangs behind
 /// the vertical, as in late swing flexion: gravity turns the shank toward
 /// the vertical, and the knee's circle about the hip flings the shank out
-/// in line with the thigh. What is left out is unknown to a knee that
-/// measures the thigh's angle only: the hip's own acceleration and the
-/// thigh's angular acceleration (near zero at mid-swing, where the thigh's
-/// forward rate peaks and the knee its flexion). 0 for a non-finite input.
+/// in line with the thigh. The thigh's angular acceleration is left out:
+/// it adds `(I + m r L_t cos theta_k) theta_t''` (the knee angle is the
+/// thigh's less the shank's), which a knee measuring the thigh's angle
+/// knows only twice differentiated, a filter lag or two late. Its sign is
+/// known, though: the thigh accelerates forward out of its peak extension
+/// to the centre of its swing (a swinging thigh is near harmonic about its
+/// centre, `theta_t'' = -w^2 (theta_t - centre)`) and decelerates after
+/// it. Behind the centre it flexes the knee by as much as the centripetal
+/// term extends it (at the peak extension all of it, at the centre none),
+/// so there the centripetal term is not counted on; past it the two extend
+/// the knee together, and counting the centripetal one alone stays on the
+/// side of braking. 0 for a non-finite input.
 #[inline]
 pub fn natural_torque_nm(shank: &ShankModel, input: &LawInput) -> f64 {
     const DEG: f64 = core::f64::consts::PI / 180.0;
     let phi = (input.thigh_deg - input.knee_deg) * DEG;
     let thigh_rate = input.thigh_rate_deg_s * DEG;
-    let tau = shank.moment_kg_m
-        * (GRAVITY_M_S2 * libm::sin(phi)
-            - shank.thigh_length_m * thigh_rate * thigh_rate * libm::sin(input.knee_deg * DEG));
+    let swing = if input.thigh_deg >= input.thigh_centre_deg {
+        shank.thigh_length_m * thigh_rate * thigh_rate * libm::sin(input.knee_deg * DEG)
+    } else {
+        0.0
+    };
+    let tau = shank.moment_kg_m * (GRAVITY_M_S2 * libm::sin(phi) - swing);
     if tau.is_finite() { tau } else { 0.0 }
 }
 
@@ -462,12 +477,12 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
         let load = input.axial_load_n;
         let off = load < 0.5 * cfg.load_on_n;
         // The weight leaving the leg at the thigh's peak extension: the
-        // knee may start its pre-swing flexion (the smooth rate past
-        // `-margin`, so that the landing cue does not hold it again).
+        // knee may start its pre-swing flexion. A release cue, it reads the
+        // prompt rate (module docs, "Which thigh rate").
         let leaving = in_pre_swing_window
             && !state.stopped
             && load < WEIGHT_LEAVING_FRACTION * state.stance_load_peak_n
-            && rate > -margin;
+            && input.thigh_rate_deg_s > -margin;
         if state.loaded {
             state.stance_load_peak_n = state.stance_load_peak_n.max(load);
             if off || pre_swing || leaving {
@@ -479,10 +494,15 @@ pub fn update_support(cfg: &DamperConfig, state: &mut LawState, input: &LawInput
             // weight passing to the other leg: toe-off (the cell reads
             // none) re-arms the cell; a stop, a heel strike or the thigh
             // moving back (the swing over) without one holds the knee, as
-            // it would without a cell.
+            // it would without a cell. The thigh moving back is read on
+            // both rates: released at the peak extension on the prompt rate,
+            // the knee would otherwise be held again at once while the
+            // smooth one, a filter lag behind, still reads the extension.
+            let swing_over =
+                state.last_phase - p > 0.5 || (rate < -margin && input.thigh_rate_deg_s < -margin);
             if off {
                 state.pre_swing_release = false;
-            } else if stopping || landing {
+            } else if stopping || swing_over {
                 state.loaded = true;
                 state.pre_swing_release = false;
                 state.stance_load_peak_n = load;

@@ -217,6 +217,39 @@ fn the_cell_releases_the_knee_once_the_weight_leaves_at_the_thigh_reversal() {
         "at the reversal, the weight leaving"
     );
     assert!(s.pre_swing_release, "the cell still reads load");
+    // A release cue, it reads the prompt rate: the smooth one, a filter lag
+    // behind, may still read the thigh moving back, and neither releases
+    // then nor holds again the knee so released.
+    let mut s = LawState::default();
+    at_rest_current(&cfg, &mut s, &input(0.2, -60.0, weight));
+    let lagging = |p: f64, load: f64| LawInput {
+        thigh_rate_smooth_deg_s: -30.0,
+        ..input(p, -1.0, load)
+    };
+    assert_eq!(
+        at_rest_current(&cfg, &mut s, &lagging(0.5, 0.8 * weight)),
+        (0.0, false),
+        "released on the prompt rate"
+    );
+    assert!(
+        !at_rest_current(&cfg, &mut s, &lagging(0.505, 0.7 * weight)).1,
+        "not held again while the smooth rate lags"
+    );
+    // Both rates reading the thigh moving back: the swing is over.
+    assert!(
+        at_rest_current(&cfg, &mut s, &input(0.51, -30.0, 0.7 * weight)).1,
+        "the thigh moving back on both rates"
+    );
+    let mut s = LawState::default();
+    at_rest_current(&cfg, &mut s, &input(0.2, -60.0, weight));
+    let prompt_back = LawInput {
+        thigh_rate_smooth_deg_s: -1.0,
+        ..input(0.5, -30.0, 0.8 * weight)
+    };
+    assert!(
+        at_rest_current(&cfg, &mut s, &prompt_back).1,
+        "the prompt rate still moving back: not yet"
+    );
     // The peak is the stance's own: a lighter next stance is measured
     // against its own peak.
     let mut s = LawState::default();

@@ -508,6 +508,15 @@ fn gravity_and_the_thigh_swing_extend_a_flexed_hanging_shank() {
     // Swinging the other way: the same (it goes as the rate squared).
     x.thigh_rate_deg_s = -200.0;
     assert!((natural_torque_nm(&shank, &x) - want).abs() < 1e-9);
+    // Behind the centre of its swing (10 deg) the thigh accelerates
+    // forward, flexing the knee as much as the centripetal term extends it:
+    // gravity alone, at the centre the two.
+    x.thigh_deg = 9.0;
+    let gravity = shank.moment_kg_m * 9.806_65 * libm::sin((9.0 - 30.0) * deg);
+    assert!((natural_torque_nm(&shank, &x) - gravity).abs() < 1e-9);
+    x.thigh_deg = 10.0;
+    let both = shank.moment_kg_m * 9.806_65 * libm::sin((10.0 - 30.0) * deg) + want;
+    assert!((natural_torque_nm(&shank, &x) - both).abs() < 1e-9);
     x.thigh_deg = f64::NAN;
     assert_eq!(natural_torque_nm(&shank, &x), 0.0, "NaN");
 }
