@@ -159,7 +159,13 @@ impl BinghamModel {
     #[inline]
     pub fn yield_torque_nm(&self, current_a: f64) -> f64 {
         let i = self.clamp_current(current_a);
-        let shape = libm::tanh(i / self.saturation_current_a) / self.full_scale();
+        self.yield_of_shape(libm::tanh(i / self.saturation_current_a) / self.full_scale())
+    }
+
+    /// Yield torque for the yield curve's shape `tanh(i / i_s) / tanh(i_max /
+    /// i_s)` (0 at 0 A, 1 at `i_max`), N m.
+    #[inline]
+    fn yield_of_shape(&self, shape: f64) -> f64 {
         self.yield_torque_off_nm + (self.yield_torque_max_nm - self.yield_torque_off_nm) * shape
     }
 
@@ -209,11 +215,7 @@ impl BinghamModel {
         // (a software `tanh` is most of this function's cost). The shape is
         // exactly 0 at 0 A and exactly 1 at `i_max`.
         let full = self.full_scale();
-        let r = |shape: f64, i: f64| {
-            self.yield_torque_off_nm
-                + (self.yield_torque_max_nm - self.yield_torque_off_nm) * shape
-                + self.viscous_nm_s_per_rad(i) * s
-        };
+        let r = |shape: f64, i: f64| self.yield_of_shape(shape) + self.viscous_nm_s_per_rad(i) * s;
         if !(torque_nm > r(0.0, 0.0)) {
             return 0.0;
         }
